@@ -1,0 +1,8 @@
+"""rotor_twin: a digital twin of rotating machinery with malfunctions.
+
+The numerics (``model``, ``faults``, ``reduction``, ``solvers``, ``analysis``,
+``signals``, ``diagnosis``) import no ROS; ``nodes`` are thin rclpy shells.
+All quantities inside are SI (m, kg, s, rad, N).
+"""
+
+__version__ = "0.1.0"
