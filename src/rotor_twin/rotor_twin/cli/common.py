@@ -1,0 +1,112 @@
+"""Argument helpers shared by the ``rotor-twin`` subcommands."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from rotor_twin.cli.main import UserError
+from rotor_twin.model.assembly import RotorModel, load_model
+
+RPM_TO_RAD_S = 2.0 * math.pi / 60.0
+
+
+def add_case_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("case", metavar="CASE.yaml", help="rotor description file")
+
+
+def add_speed_arguments(p: argparse.ArgumentParser, *, required: bool = False) -> None:
+    """``--speed W`` (rad/s) or ``--rpm N``."""
+    g = p.add_mutually_exclusive_group(required=required)
+    g.add_argument("--speed", type=float, metavar="W", help="reference speed in rad/s")
+    g.add_argument("--rpm", type=float, metavar="N", help="reference speed in rev/min")
+
+
+def speed_from_args(args: argparse.Namespace, model: RotorModel | None = None,
+                    default: float | None = None) -> float:
+    """Reference speed (rad/s) from --speed/--rpm, checked against the model."""
+    if getattr(args, "rpm", None) is not None:
+        w = args.rpm * RPM_TO_RAD_S
+    elif getattr(args, "speed", None) is not None:
+        w = args.speed
+    elif default is not None:
+        w = default
+    elif model is not None:
+        w = model.default_speed_rad_s
+    else:
+        raise UserError("give a speed with --speed W (rad/s) or --rpm N")
+    check_speed(w, model)
+    return float(w)
+
+
+def check_speed(w: float, model: RotorModel | None = None) -> None:
+    if not math.isfinite(w):
+        raise UserError(f"speed must be a finite number, got {w}")
+    if w < 0:
+        raise UserError(f"speed must be >= 0 rad/s, got {w}")
+    if model is not None and w > model.max_speed_rad_s:
+        raise UserError(f"speed {w:g} rad/s exceeds the rotor file's maximum "
+                        f"speed.max_rad_s = {model.max_speed_rad_s:g} rad/s ({model.source})")
+
+
+def parse_range(text: str, *, rpm: bool = False) -> np.ndarray:
+    """``A:B:N`` -> N speeds from A to B (rad/s; converted if ``rpm``)."""
+    parts = text.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        a, b, n = float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise UserError(f"speed range {text!r} must look like A:B:N, e.g. 0:1000:201") from None
+    if n < 2 or not (math.isfinite(a) and math.isfinite(b)) or a < 0 or b <= a:
+        raise UserError(f"speed range {text!r}: need 0 <= A < B and N >= 2")
+    out = np.linspace(a, b, n)
+    return out * RPM_TO_RAD_S if rpm else out
+
+
+def parse_nodes(text: str | None, model: RotorModel) -> list[str]:
+    """Comma-separated user node numbers, checked against the model."""
+    if not text:
+        labels = sorted({model.node_labels[p.node] for p in model.probes},
+                        key=model.node_labels.index)
+        return labels or [model.node_labels[0]]
+    out = []
+    for tok in text.split(","):
+        tok = tok.strip()
+        try:
+            model.node_index(tok)
+        except KeyError as exc:
+            raise UserError(str(exc.args[0])) from None
+        out.append(tok)
+    return out
+
+
+def load_case(path: str) -> RotorModel:
+    if not Path(path).exists():
+        raise UserError(f"rotor file {path!r} does not exist")
+    return load_model(path)
+
+
+def write_json(obj: Any, target: str | None) -> None:
+    """Write JSON to a file, or to stdout when target is None or '-'."""
+    text = json.dumps(obj, indent=2, default=_json_default)
+    if target in (None, "-"):
+        print(text)
+    else:
+        Path(target).parent.mkdir(parents=True, exist_ok=True)
+        Path(target).write_text(text + "\n")
+
+
+def _json_default(o: Any) -> Any:
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.bool_):
+        return bool(o)
+    raise TypeError(f"not JSON serialisable: {type(o).__name__}")

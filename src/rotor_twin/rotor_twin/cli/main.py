@@ -1,0 +1,60 @@
+"""``rotor-twin`` command line: one subcommand per module ``cli/cmd_*.py``.
+
+Each command module defines ``register(subparsers) -> None`` that adds its
+parser and sets ``func=handler`` (``handler(args) -> int``). User mistakes
+(:class:`UserError`, :class:`RotorFileError`) are printed as one clear line
+and exit with status 2; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import pkgutil
+import sys
+
+from rotor_twin.io.rotor_file import RotorFileError
+
+
+class UserError(Exception):
+    """A mistake in the command line or its inputs, reported without traceback."""
+
+
+def _command_modules() -> list[str]:
+    import rotor_twin.cli as pkg
+
+    return sorted(
+        m.name for m in pkgutil.iter_modules(pkg.__path__) if m.name.startswith("cmd_")
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="rotor-twin",
+        description="Digital twin of rotating machinery with malfunctions "
+        "(speeds in rad/s, lengths in m unless an option says otherwise).",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in _command_modules():
+        importlib.import_module(f"rotor_twin.cli.{name}").register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except (UserError, RotorFileError) as exc:
+        print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"rotor-twin {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,501 @@
+"""Rotor description files (YAML): parsing and validation.
+
+The schema is documented in ``docs/rotor-file.md``. Every user mistake raises
+:class:`RotorFileError` naming the file, the entry and what is wrong; callers
+(CLI, nodes) print it without a traceback.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import re
+
+import yaml
+
+
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads ``1e9`` and ``2.0e11`` as floats (YAML 1.2 style);
+    plain PyYAML (YAML 1.1) would read them as strings."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
+        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
+        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""",
+        re.X,
+    ),
+    list("-+0123456789."),
+)
+
+
+def yaml_load(text: str) -> Any:
+    """Load YAML with floats such as ``1e9`` read as numbers."""
+    return yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+
+
+class RotorFileError(ValueError):
+    """A rotor file that is malformed or physically impossible."""
+
+    def __init__(self, source: str, entry: str, problem: str):
+        self.source, self.entry, self.problem = source, entry, problem
+        super().__init__(f"{source}: {entry}: {problem}")
+
+
+@dataclass(frozen=True)
+class MaterialSpec:
+    name: str
+    youngs_modulus_pa: float
+    density_kg_m3: float
+    poisson: float
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """One shaft segment from node ``node_i`` to ``node_j`` (user numbers)."""
+
+    label: str
+    node_i: int
+    node_j: int
+    length_m: float
+    od_m: float
+    id_m: float
+    material: str
+    subdivide: int
+    entry: str
+
+
+@dataclass(frozen=True)
+class ShaftSpec:
+    name: str
+    rotor: str
+    first_node: int
+    z_start_m: float
+    segments: tuple[SegmentSpec, ...]
+
+
+@dataclass(frozen=True)
+class DiskSpec:
+    node: int
+    mass_kg: float
+    polar_kg_m2: float
+    diametral_kg_m2: float
+    entry: str
+
+
+@dataclass(frozen=True)
+class BearingSpec:
+    name: str
+    node: int
+    node2: int | None  # None: to ground
+    k: tuple[float, float, float, float]  # kxx, kxy, kyx, kyy (N/m)
+    c: tuple[float, float, float, float]  # cxx, cxy, cyx, cyy (N·s/m)
+    entry: str
+
+
+@dataclass(frozen=True)
+class UnbalanceSpec:
+    node: int
+    mr_kg_m: float
+    phase_rad: float
+    entry: str
+
+
+@dataclass(frozen=True)
+class ProbeSpec:
+    name: str
+    node: int
+    angle_rad: float
+    entry: str
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """A malfunction declared in the file; its parameters are checked by
+    ``rotor_twin.faults`` when the model is built."""
+
+    name: str
+    kind: str
+    params: dict[str, Any]
+    active: bool
+    entry: str
+
+
+@dataclass(frozen=True)
+class RotorSpec:
+    name: str
+    speed_ratio: float
+
+
+@dataclass
+class RotorDescription:
+    """Everything a rotor file says, validated, in SI units."""
+
+    source: str
+    name: str
+    description: str
+    materials: dict[str, MaterialSpec]
+    rotors: list[RotorSpec]
+    shafts: list[ShaftSpec]
+    disks: list[DiskSpec]
+    bearings: list[BearingSpec]
+    damping_alpha0: float
+    damping_beta0: float
+    damping_include_bearings: bool
+    unbalances: list[UnbalanceSpec]
+    probes: list[ProbeSpec]
+    faults: list[FaultSpec]
+    speed_max_rad_s: float
+    speed_default_rad_s: float
+    raw: dict[str, Any] = field(repr=False, default_factory=dict)
+
+
+_TOP_KEYS = {
+    "name",
+    "description",
+    "materials",
+    "rotors",
+    "shafts",
+    "disks",
+    "bearings",
+    "damping",
+    "unbalances",
+    "probes",
+    "faults",
+    "speed",
+}
+
+
+class _Checker:
+    """Small helpers that raise RotorFileError with the file and entry named."""
+
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, entry: str, problem: str) -> None:
+        raise RotorFileError(self.source, entry, problem)
+
+    def mapping(self, value: Any, entry: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            self.fail(entry, f"expected a mapping of keys, got {type(value).__name__}")
+        return value
+
+    def sequence(self, value: Any, entry: str) -> list[Any]:
+        if value is None:
+            return []
+        if not isinstance(value, list):
+            self.fail(entry, f"expected a list, got {type(value).__name__}")
+        return value
+
+    def keys(self, d: dict[str, Any], entry: str, allowed: set[str], required: set[str]) -> None:
+        unknown = sorted(set(d) - allowed)
+        if unknown:
+            self.fail(
+                entry,
+                f"unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}"
+                f" (allowed: {', '.join(sorted(allowed))})",
+            )
+        missing = sorted(required - set(d))
+        if missing:
+            self.fail(entry, f"missing required key{'s' if len(missing) > 1 else ''} "
+                      f"{', '.join(map(repr, missing))}")
+
+    def number(
+        self,
+        d: dict[str, Any],
+        key: str,
+        entry: str,
+        *,
+        default: float | None = None,
+        positive: bool = False,
+        nonnegative: bool = False,
+    ) -> float:
+        if key not in d:
+            if default is None:
+                self.fail(entry, f"missing required key {key!r}")
+            return float(default)
+        v = d[key]
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(f"{entry}.{key}", f"expected a number, got {v!r}")
+        v = float(v)
+        if not math.isfinite(v):
+            self.fail(f"{entry}.{key}", f"must be finite, got {v!r}")
+        if positive and v <= 0:
+            self.fail(f"{entry}.{key}", f"must be > 0, got {v!r}")
+        if nonnegative and v < 0:
+            self.fail(f"{entry}.{key}", f"must be >= 0, got {v!r}")
+        return v
+
+    def integer(self, d: dict[str, Any], key: str, entry: str, *, default: int | None = None,
+                minimum: int | None = None) -> int:
+        if key not in d:
+            if default is None:
+                self.fail(entry, f"missing required key {key!r}")
+            return int(default)
+        v = d[key]
+        if isinstance(v, bool) or not isinstance(v, int):
+            self.fail(f"{entry}.{key}", f"expected an integer, got {v!r}")
+        if minimum is not None and v < minimum:
+            self.fail(f"{entry}.{key}", f"must be >= {minimum}, got {v}")
+        return int(v)
+
+    def string(self, d: dict[str, Any], key: str, entry: str, default: str | None = None) -> str:
+        if key not in d:
+            if default is None:
+                self.fail(entry, f"missing required key {key!r}")
+            return default
+        v = d[key]
+        if not isinstance(v, str) or not v:
+            self.fail(f"{entry}.{key}", f"expected a non-empty string, got {v!r}")
+        return v
+
+    def angle(self, d: dict[str, Any], base: str, entry: str, default: float = 0.0) -> float:
+        """Angle given as ``<base>_deg`` or ``<base>_rad``; returns radians."""
+        has_deg, has_rad = f"{base}_deg" in d, f"{base}_rad" in d
+        if has_deg and has_rad:
+            self.fail(entry, f"give either {base}_deg or {base}_rad, not both")
+        if has_deg:
+            return math.radians(self.number(d, f"{base}_deg", entry))
+        if has_rad:
+            return self.number(d, f"{base}_rad", entry)
+        return default
+
+
+def load_rotor_file(path: str | Path) -> RotorDescription:
+    """Read and validate a rotor YAML file."""
+    path = Path(path)
+    source = str(path)
+    if not path.exists():
+        raise RotorFileError(source, "file", "does not exist")
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise RotorFileError(source, "file", f"cannot be read ({exc.strerror})") from None
+    return parse_rotor_text(text, source)
+
+
+def parse_rotor_text(text: str, source: str = "<string>") -> RotorDescription:
+    """Parse rotor YAML text; ``source`` names it in error messages."""
+    try:
+        data = yaml_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "YAML"
+        problem = getattr(exc, "problem", None) or str(exc)
+        raise RotorFileError(source, where, f"not valid YAML: {problem}") from None
+    return parse_rotor_dict(data, source)
+
+
+def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
+    """Validate a rotor description already loaded from YAML."""
+    ck = _Checker(source)
+    data = ck.mapping(data, "top level")
+    ck.keys(data, "top level", _TOP_KEYS, {"materials", "shafts", "bearings"})
+
+    name = data.get("name", Path(source).stem)
+    description = str(data.get("description", ""))
+
+    materials: dict[str, MaterialSpec] = {}
+    mats = ck.mapping(data["materials"], "materials")
+    if not mats:
+        ck.fail("materials", "at least one material is needed")
+    for mname, m in mats.items():
+        entry = f"materials.{mname}"
+        m = ck.mapping(m, entry)
+        ck.keys(m, entry, {"youngs_modulus_pa", "density_kg_m3", "poisson"},
+                {"youngs_modulus_pa", "density_kg_m3"})
+        nu = ck.number(m, "poisson", entry, default=0.3)
+        if not -1.0 < nu < 0.5:
+            ck.fail(f"{entry}.poisson", f"must lie in (-1, 0.5), got {nu}")
+        materials[str(mname)] = MaterialSpec(
+            str(mname),
+            ck.number(m, "youngs_modulus_pa", entry, positive=True),
+            ck.number(m, "density_kg_m3", entry, positive=True),
+            nu,
+        )
+
+    rotors: list[RotorSpec] = []
+    for i, r in enumerate(ck.sequence(data.get("rotors"), "rotors")):
+        entry = f"rotors[{i}]"
+        r = ck.mapping(r, entry)
+        ck.keys(r, entry, {"name", "speed_ratio"}, {"name"})
+        ratio = ck.number(r, "speed_ratio", entry, default=1.0)
+        if ratio == 0:
+            ck.fail(f"{entry}.speed_ratio", "must not be zero (a shaft that does not spin "
+                    "is a stator: model it with bearings)")
+        rotors.append(RotorSpec(ck.string(r, "name", entry), ratio))
+    if not rotors:
+        rotors = [RotorSpec("rotor", 1.0)]
+    rotor_names = [r.name for r in rotors]
+    if len(set(rotor_names)) != len(rotor_names):
+        ck.fail("rotors", "rotor names must be unique")
+
+    shafts: list[ShaftSpec] = []
+    node_owner: dict[int, str] = {}
+    shaft_list = ck.sequence(data["shafts"], "shafts")
+    if not shaft_list:
+        ck.fail("shafts", "at least one shaft is needed")
+    for s_i, s in enumerate(shaft_list):
+        entry = f"shafts[{s_i}]"
+        s = ck.mapping(s, entry)
+        ck.keys(s, entry, {"name", "rotor", "first_node", "z_start_m", "material", "segments"},
+                {"segments"})
+        sname = ck.string(s, "name", entry, default=f"shaft{s_i + 1}")
+        rotor = ck.string(s, "rotor", entry, default=rotor_names[0])
+        if rotor not in rotor_names:
+            ck.fail(f"{entry}.rotor", f"unknown rotor {rotor!r} (declared: {', '.join(rotor_names)})")
+        first = ck.integer(s, "first_node", entry, default=1, minimum=1)
+        z0 = ck.number(s, "z_start_m", entry, default=0.0)
+        default_mat = s.get("material")
+        segs: list[SegmentSpec] = []
+        seg_list = ck.sequence(s["segments"], f"{entry}.segments")
+        if not seg_list:
+            ck.fail(f"{entry}.segments", "a shaft needs at least one segment")
+        for k, seg in enumerate(seg_list):
+            se = f"{entry}.segments[{k}]"
+            seg = ck.mapping(seg, se)
+            ck.keys(seg, se, {"length_m", "od_m", "id_m", "material", "subdivide", "label"},
+                    {"length_m", "od_m"})
+            L = ck.number(seg, "length_m", se, positive=True)
+            od = ck.number(seg, "od_m", se, positive=True)
+            idm = ck.number(seg, "id_m", se, default=0.0, nonnegative=True)
+            if idm >= od:
+                ck.fail(f"{se}.id_m", f"inner diameter {idm} m must be smaller than the outer "
+                        f"diameter {od} m")
+            mat = seg.get("material", default_mat)
+            if mat is None:
+                ck.fail(se, "no material (give it here or on the shaft)")
+            if mat not in materials:
+                ck.fail(f"{se}.material", f"unknown material {mat!r} (declared: "
+                        f"{', '.join(materials)})")
+            sub = ck.integer(seg, "subdivide", se, default=1, minimum=1)
+            label = str(seg.get("label", f"{sname}:{k + 1}"))
+            segs.append(SegmentSpec(label, first + k, first + k + 1, L, od, idm, mat, sub, se))
+        for n in range(first, first + len(segs) + 1):
+            if n in node_owner:
+                ck.fail(entry, f"node {n} is already used by shaft {node_owner[n]!r}; "
+                        "shafts need distinct node numbers")
+            node_owner[n] = sname
+        shafts.append(ShaftSpec(sname, rotor, first, z0, tuple(segs)))
+
+    nodes = set(node_owner)
+
+    def node_ref(d: dict[str, Any], key: str, entry: str) -> int:
+        n = ck.integer(d, key, entry, minimum=1)
+        if n not in nodes:
+            ck.fail(f"{entry}.{key}", f"node {n} does not exist (nodes are "
+                    f"{min(nodes)}..{max(nodes)})")
+        return n
+
+    disks: list[DiskSpec] = []
+    for i, dsk in enumerate(ck.sequence(data.get("disks"), "disks")):
+        entry = f"disks[{i}]"
+        dsk = ck.mapping(dsk, entry)
+        ck.keys(dsk, entry, {"node", "mass_kg", "polar_kg_m2", "diametral_kg_m2"},
+                {"node", "mass_kg"})
+        disks.append(DiskSpec(
+            node_ref(dsk, "node", entry),
+            ck.number(dsk, "mass_kg", entry, positive=True),
+            ck.number(dsk, "polar_kg_m2", entry, default=0.0, nonnegative=True),
+            ck.number(dsk, "diametral_kg_m2", entry, default=0.0, nonnegative=True),
+            entry,
+        ))
+
+    bearings: list[BearingSpec] = []
+    bkeys = {"name", "node", "node2", "kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx"}
+    for i, b in enumerate(ck.sequence(data["bearings"], "bearings")):
+        entry = f"bearings[{i}]"
+        b = ck.mapping(b, entry)
+        ck.keys(b, entry, bkeys, {"node"})
+        n1 = node_ref(b, "node", entry)
+        n2 = node_ref(b, "node2", entry) if "node2" in b and b["node2"] is not None else None
+        if n2 == n1:
+            ck.fail(f"{entry}.node2", "an inter-shaft bearing needs two different nodes")
+        k = tuple(ck.number(b, key, entry, default=0.0) for key in ("kxx", "kxy", "kyx", "kyy"))
+        c = tuple(ck.number(b, key, entry, default=0.0) for key in ("cxx", "cxy", "cyx", "cyy"))
+        if k[0] < 0 or k[3] < 0 or c[0] < 0 or c[3] < 0:
+            ck.fail(entry, "direct stiffness and damping (kxx, kyy, cxx, cyy) must be >= 0")
+        bname = str(b.get("name", f"bearing{i + 1}"))
+        bearings.append(BearingSpec(bname, n1, n2, k, c, entry))  # type: ignore[arg-type]
+    if len({b.name for b in bearings}) != len(bearings):
+        ck.fail("bearings", "bearing names must be unique")
+
+    damping = ck.mapping(data.get("damping", {}) or {}, "damping")
+    ck.keys(damping, "damping", {"alpha0", "beta0", "include_bearings"}, set())
+    alpha0 = ck.number(damping, "alpha0", "damping", default=0.0, nonnegative=True)
+    beta0 = ck.number(damping, "beta0", "damping", default=0.0, nonnegative=True)
+    inc = damping.get("include_bearings", False)
+    if not isinstance(inc, bool):
+        ck.fail("damping.include_bearings", f"expected true or false, got {inc!r}")
+
+    unbalances: list[UnbalanceSpec] = []
+    for i, u in enumerate(ck.sequence(data.get("unbalances"), "unbalances")):
+        entry = f"unbalances[{i}]"
+        u = ck.mapping(u, entry)
+        ck.keys(u, entry, {"node", "mr_kg_m", "phase_deg", "phase_rad"}, {"node", "mr_kg_m"})
+        unbalances.append(UnbalanceSpec(
+            node_ref(u, "node", entry),
+            ck.number(u, "mr_kg_m", entry, nonnegative=True),
+            ck.angle(u, "phase", entry),
+            entry,
+        ))
+
+    probes: list[ProbeSpec] = []
+    for i, p in enumerate(ck.sequence(data.get("probes"), "probes")):
+        entry = f"probes[{i}]"
+        p = ck.mapping(p, entry)
+        ck.keys(p, entry, {"name", "node", "angle_deg", "angle_rad"}, {"name", "node"})
+        probes.append(ProbeSpec(ck.string(p, "name", entry), node_ref(p, "node", entry),
+                                ck.angle(p, "angle", entry), entry))
+    if len({p.name for p in probes}) != len(probes):
+        ck.fail("probes", "probe names must be unique")
+
+    faults: list[FaultSpec] = []
+    fdata = data.get("faults") or {}
+    fdata = ck.mapping(fdata, "faults")
+    for fname, f in fdata.items():
+        entry = f"faults.{fname}"
+        f = ck.mapping(f, entry)
+        kind = ck.string(f, "kind", entry)
+        active = f.get("active", True)
+        if not isinstance(active, bool):
+            ck.fail(f"{entry}.active", f"expected true or false, got {active!r}")
+        params = {k: v for k, v in f.items() if k not in ("kind", "active")}
+        for key in ("node", "node2"):
+            if key in params:
+                node_ref(params, key, entry)
+        faults.append(FaultSpec(str(fname), kind, params, active, entry))
+
+    speed = ck.mapping(data.get("speed", {}) or {}, "speed")
+    ck.keys(speed, "speed", {"max_rad_s", "default_rad_s"}, set())
+    vmax = ck.number(speed, "max_rad_s", "speed", default=2000.0, positive=True)
+    vdef = ck.number(speed, "default_rad_s", "speed", default=min(100.0, vmax), nonnegative=True)
+    if vdef > vmax:
+        ck.fail("speed.default_rad_s", f"{vdef} rad/s exceeds speed.max_rad_s = {vmax} rad/s")
+
+    return RotorDescription(
+        source=source,
+        name=str(name),
+        description=description,
+        materials=materials,
+        rotors=rotors,
+        shafts=shafts,
+        disks=disks,
+        bearings=bearings,
+        damping_alpha0=alpha0,
+        damping_beta0=beta0,
+        damping_include_bearings=inc,
+        unbalances=unbalances,
+        probes=probes,
+        faults=faults,
+        speed_max_rad_s=vmax,
+        speed_default_rad_s=vdef,
+        raw=data,
+    )

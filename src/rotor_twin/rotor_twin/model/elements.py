@@ -1,0 +1,193 @@
+"""Element matrices: Timoshenko shaft element, rigid disk, linear bearing.
+
+DOF order per node is ``x, y, rx, ry`` (see docs/conventions.md), with
+``ry = dx/dz`` and ``rx = -dy/dz``. A shaft element has 8 DOFs: node i then
+node j. The planar Timoshenko matrices below act on ``[w1, phi1, w2, phi2]``
+with ``phi = dw/dz``; the x-z plane uses ``[x, ry]`` and the y-z plane
+``[y, -rx]``.
+
+References: Friswell, Penny, Garvey, Lees, *Dynamics of Rotating Machines*
+(CUP 2010), ch. 5; Nelson & McVaugh (1976); Cowper (1966) for the shear
+coefficient.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Material:
+    """Isotropic elastic material (SI units)."""
+
+    name: str
+    youngs_modulus_pa: float
+    density_kg_m3: float
+    poisson: float = 0.3
+
+    @property
+    def shear_modulus_pa(self) -> float:
+        return self.youngs_modulus_pa / (2.0 * (1.0 + self.poisson))
+
+
+def section_properties(od: float, id_: float) -> tuple[float, float]:
+    """Area (m²) and second moment of area (m⁴) of a (hollow) circular section."""
+    area = np.pi / 4.0 * (od**2 - id_**2)
+    inertia = np.pi / 64.0 * (od**4 - id_**4)
+    return area, inertia
+
+
+def cowper_shear_coefficient(od: float, id_: float, poisson: float) -> float:
+    """Cowper's shear coefficient for a solid or hollow circular section."""
+    m = id_ / od
+    m2 = m * m
+    nu = poisson
+    return 6.0 * (1.0 + nu) * (1.0 + m2) ** 2 / (
+        (7.0 + 6.0 * nu) * (1.0 + m2) ** 2 + (20.0 + 12.0 * nu) * m2
+    )
+
+
+def _planar_matrices(
+    length: float, od: float, id_: float, material: Material, shear: bool = True
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Planar Timoshenko matrices on ``[w1, phi1, w2, phi2]``.
+
+    Returns (translational mass, rotary inertia, bending stiffness).
+    """
+    L = length
+    E, rho = material.youngs_modulus_pa, material.density_kg_m3
+    A, I = section_properties(od, id_)
+    if shear:
+        kappa = cowper_shear_coefficient(od, id_, material.poisson)
+        phi = 12.0 * E * I / (kappa * material.shear_modulus_pa * A * L * L)
+    else:
+        phi = 0.0
+    p = phi
+    d = (1.0 + p) ** 2
+
+    m1 = 13 / 35 + 7 * p / 10 + p * p / 3
+    m2 = (11 / 210 + 11 * p / 120 + p * p / 24) * L
+    m3 = 9 / 70 + 3 * p / 10 + p * p / 6
+    m4 = (13 / 420 + 3 * p / 40 + p * p / 24) * L
+    m5 = (1 / 105 + p / 60 + p * p / 120) * L * L
+    m6 = (1 / 140 + p / 60 + p * p / 120) * L * L
+    mt = (rho * A * L / d) * np.array(
+        [
+            [m1, m2, m3, -m4],
+            [m2, m5, m4, -m6],
+            [m3, m4, m1, -m2],
+            [-m4, -m6, -m2, m5],
+        ]
+    )
+
+    r1 = 6 / 5
+    r2 = (1 / 10 - p / 2) * L
+    r3 = (2 / 15 + p / 6 + p * p / 3) * L * L
+    r4 = (-1 / 30 - p / 6 + p * p / 6) * L * L
+    mr = (rho * I / (d * L)) * np.array(
+        [
+            [r1, r2, -r1, r2],
+            [r2, r3, -r2, r4],
+            [-r1, -r2, r1, -r2],
+            [r2, r4, -r2, r3],
+        ]
+    )
+
+    k = E * I / ((1.0 + p) * L**3)
+    kb = k * np.array(
+        [
+            [12, 6 * L, -12, 6 * L],
+            [6 * L, (4 + p) * L * L, -6 * L, (2 - p) * L * L],
+            [-12, -6 * L, 12, -6 * L],
+            [6 * L, (2 - p) * L * L, -6 * L, (4 + p) * L * L],
+        ]
+    )
+    return mt, mr, kb
+
+
+# Maps from the 8 element DOFs to the planar coordinates of each plane.
+_TX = np.zeros((4, 8))
+_TX[0, 0] = 1.0  # x1
+_TX[1, 3] = 1.0  # ry1
+_TX[2, 4] = 1.0  # x2
+_TX[3, 7] = 1.0  # ry2
+_TY = np.zeros((4, 8))
+_TY[0, 1] = 1.0  # y1
+_TY[1, 2] = -1.0  # -rx1
+_TY[2, 5] = 1.0  # y2
+_TY[3, 6] = -1.0  # -rx2
+
+
+def plane_maps() -> tuple[np.ndarray, np.ndarray]:
+    """Maps (4x8) from element DOFs to the x-z plane ``[x1, ry1, x2, ry2]``
+    and the y-z plane ``[y1, -rx1, y2, -rx2]`` coordinates."""
+    return _TX.copy(), _TY.copy()
+
+
+@dataclass(frozen=True)
+class ShaftElementMatrices:
+    """8x8 matrices of one shaft element (element DOFs ``x,y,rx,ry`` of node i, then j).
+
+    ``G`` is the gyroscopic matrix per unit spin speed (skew-symmetric), so the
+    element contributes ``Ω G q'`` to the equations of motion.
+    ``K_plane`` is the planar bending stiffness (4x4) used by the crack model.
+    """
+
+    M: np.ndarray
+    K: np.ndarray
+    G: np.ndarray
+    K_plane: np.ndarray
+
+
+def shaft_element(
+    length: float,
+    od: float,
+    id_: float,
+    material: Material,
+    *,
+    shear: bool = True,
+    rotary_inertia: bool = True,
+    gyroscopic: bool = True,
+) -> ShaftElementMatrices:
+    """Timoshenko shaft element with rotary inertia and gyroscopics."""
+    mt, mr, kb = _planar_matrices(length, od, id_, material, shear=shear)
+    tx, ty = _TX, _TY
+    m_plane = mt + mr if rotary_inertia else mt
+    M = tx.T @ m_plane @ tx + ty.T @ m_plane @ ty
+    K = tx.T @ kb @ tx + ty.T @ kb @ ty
+    # Polar inertia per length is twice the diametral one for a circular
+    # section: G = (Ip/Id) (Txᵀ R Ty − Tyᵀ R Tx), with R the rotary inertia.
+    G = 2.0 * (tx.T @ mr @ ty - ty.T @ mr @ tx) if gyroscopic else np.zeros((8, 8))
+    return ShaftElementMatrices(M=M, K=K, G=G, K_plane=kb)
+
+
+def disk_matrices(
+    mass_kg: float, polar_kg_m2: float, diametral_kg_m2: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Rigid disk: 4x4 mass matrix and gyroscopic matrix per unit speed.
+
+    Spin angular momentum ``Ip Ω (ry, -rx, 1)`` gives
+    ``Id rx'' + Ip Ω ry' = Mx`` and ``Id ry'' - Ip Ω rx' = My``.
+    """
+    M = np.diag([mass_kg, mass_kg, diametral_kg_m2, diametral_kg_m2])
+    G = np.zeros((4, 4))
+    G[2, 3] = polar_kg_m2
+    G[3, 2] = -polar_kg_m2
+    return M, G
+
+
+def disk_from_geometry(
+    width_m: float, od_m: float, id_m: float, density_kg_m3: float
+) -> tuple[float, float, float]:
+    """Mass, polar and diametral inertia of a uniform annular disk."""
+    m = density_kg_m3 * np.pi / 4.0 * (od_m**2 - id_m**2) * width_m
+    ip = m / 8.0 * (od_m**2 + id_m**2)
+    idiam = ip / 2.0 + m * width_m**2 / 12.0
+    return m, ip, idiam
+
+
+def bearing_block(kxx: float, kxy: float, kyx: float, kyy: float) -> np.ndarray:
+    """2x2 block on (x, y): force on the journal = -block @ [x, y]."""
+    return np.array([[kxx, kxy], [kyx, kyy]], dtype=float)
