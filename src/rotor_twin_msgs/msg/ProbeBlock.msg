@@ -1,0 +1,27 @@
+# A block of displacement samples from all probes of the twin.
+# header.stamp: simulated time of the first sample in the block.
+std_msgs/Header header
+
+# Sampling rate of every probe [Hz].
+float64 sample_rate_hz
+
+# Probe names, in the order of the blocks in data.
+string[] probe_names
+
+# Number of samples of each probe in this block.
+uint32 samples_per_probe
+
+# Displacements [m], probe-major: data[p*samples_per_probe + k] is sample k of probe p.
+float64[] data
+
+# Spin speed of the reference rotor [rad/s], one per sample.
+float64[] speed_rad_s
+
+# Shaft angle of the reference rotor [rad], one per sample.
+float64[] shaft_angle_rad
+
+# Simulated times [s] of the once-per-revolution (keyphasor) marks inside the block.
+float64[] keyphasor_times
+
+# Block counter, increases by one per block (gaps mean lost blocks).
+uint64 sequence
