@@ -24,7 +24,7 @@ def _load_helper():
     return mod
 
 
-def test_probe_block_from_other_process(ros_node, ros_domain_id):
+def test_probe_block_from_other_process(ros_node, ros_domain_id, tmp_path):
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from rotor_twin_msgs.msg import ProbeBlock
@@ -43,23 +43,25 @@ def test_probe_block_from_other_process(ros_node, ros_domain_id):
     ros_node.create_subscription(ProbeBlock, topic, on_block, qos)
 
     env = dict(os.environ, ROS_DOMAIN_ID=str(ros_domain_id))
-    proc = subprocess.Popen(
-        [sys.executable, str(PUBLISHER), topic],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.STDOUT,
-        env=env,
-    )
+    log_path = tmp_path / "publisher.log"
+    with open(log_path, "wb") as log_file:
+        proc = subprocess.Popen(
+            [sys.executable, str(PUBLISHER), topic],
+            stdin=subprocess.PIPE,
+            stdout=log_file,
+            stderr=subprocess.STDOUT,
+            env=env,
+        )
     try:
         arrived = got.wait(timeout=60.0)
     finally:
         proc.stdin.close()  # tells the publisher to stop
         try:
-            out, _ = proc.communicate(timeout=20.0)
+            proc.wait(timeout=20.0)
         except subprocess.TimeoutExpired:
             proc.kill()
-            out, _ = proc.communicate()
-    log = out.decode(errors="replace")
+            proc.wait()
+    log = log_path.read_text(errors="replace")
     assert arrived, f"no ProbeBlock received within 60 s; publisher output:\n{log}"
     assert proc.returncode == 0, f"publisher exited with {proc.returncode}:\n{log}"
 
