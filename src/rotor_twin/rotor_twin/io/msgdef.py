@@ -1,0 +1,176 @@
+"""Message definitions for MCAP schemas, built the way rosbag2 builds them.
+
+rosbag2 stores, per topic type, the "full text" of the definition: the type's own
+``.msg`` file followed by every (transitive) dependency, each introduced by a line of
+80 ``=`` and ``MSG: <type as spelled in the field>``. Readers without ROS (Foxglove,
+``mcap_ros2``, rosbags) decode messages from that text alone, so it has to be complete
+and in the same layout. The files are read from ``<prefix>/share/<pkg>/msg/`` over the
+prefixes in ``AMENT_PREFIX_PATH`` plus ``sys.prefix`` (the PyPI ROS wheels install
+there but do not set ``AMENT_PREFIX_PATH``). No rclpy is needed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import sys
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+
+__all__ = [
+    "DELIMITER",
+    "MessageDefinition",
+    "MessageDefinitionError",
+    "full_text",
+    "message_definition",
+    "search_prefixes",
+    "split_type_name",
+    "type_hash",
+]
+
+#: Line that separates the definitions in a full text (80 ``=``).
+DELIMITER = "=" * 80 + "\n"
+
+_MSG_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
+_IDL_INCLUDE = re.compile(r'(?:^|\n)#include\s+(?:"|<)([a-zA-Z0-9_/]+)\.idl(?:"|>)')
+_PRIMITIVES = frozenset(
+    "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 "
+    "string".split()
+)
+_NAME = r"[a-zA-Z][a-zA-Z0-9_]*"
+_TYPE_RE = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
+_MAX_DEPTH = 50
+
+
+class MessageDefinitionError(LookupError):
+    """A type's definition or hash could not be found or parsed."""
+
+
+@dataclass(frozen=True)
+class MessageDefinition:
+    """A schema as stored in MCAP: ``encoding`` is ``ros2msg`` or ``ros2idl``."""
+
+    type_name: str
+    encoding: str
+    text: str
+
+
+def search_prefixes() -> list[Path]:
+    """Install prefixes searched for ``share/<pkg>``: AMENT_PREFIX_PATH entries, then sys.prefix."""
+    prefixes: list[Path] = []
+    for entry in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if entry and Path(entry) not in prefixes:
+            prefixes.append(Path(entry))
+    if Path(sys.prefix) not in prefixes:
+        prefixes.append(Path(sys.prefix))
+    return prefixes
+
+
+def split_type_name(type_name: str) -> tuple[str, str, str]:
+    """Split ``pkg/msg/Name`` or ``pkg/Name`` into ``(pkg, "msg", Name)``."""
+    match = _TYPE_RE.match(type_name)
+    if match is None:
+        raise MessageDefinitionError(
+            f"type name {type_name!r} is not of the form 'pkg/msg/Name' or 'pkg/Name'"
+        )
+    pkg, namespace, name = match.groups()
+    return pkg, namespace or "msg", name
+
+
+def _find_file(type_name: str, extension: str) -> Path | None:
+    pkg, namespace, name = split_type_name(type_name)
+    for prefix in search_prefixes():
+        candidate = prefix / "share" / pkg / namespace / f"{name}{extension}"
+        if candidate.is_file():
+            return candidate
+    return None
+
+
+def _not_found(type_name: str, what: str) -> MessageDefinitionError:
+    pkg, namespace, name = split_type_name(type_name)
+    searched = ", ".join(str(p / "share" / pkg / namespace) for p in search_prefixes())
+    return MessageDefinitionError(
+        f"no {what} for {type_name!r} ({name}); searched: {searched}. "
+        "Add the install prefix of package "
+        f"{pkg!r} to AMENT_PREFIX_PATH."
+    )
+
+
+def _dependencies(text: str, extension: str, pkg: str) -> list[str]:
+    deps: set[str] = set()
+    if extension == ".msg":
+        for match in _MSG_FIELD_TYPE.finditer(text):
+            field_type = match.group(1)
+            if field_type in _PRIMITIVES:
+                continue
+            deps.add(field_type if "/" in field_type else f"{pkg}/{field_type}")
+    else:
+        deps.update(m.group(1) for m in _IDL_INCLUDE.finditer(text))
+    # rosbag2 iterates a std::set: byte-wise lexicographic order.
+    return sorted(deps)
+
+
+def _build(root: str, extension: str, label: str) -> str:
+    seen: set[str] = set()
+
+    def append(type_name: str, depth: int) -> str:
+        if depth <= 0:
+            raise MessageDefinitionError(f"recursion too deep resolving {root!r}")
+        path = _find_file(type_name, extension)
+        if path is None:
+            raise _not_found(type_name, f"{extension} file")
+        text = path.read_text(encoding="utf-8")
+        result = text
+        for dep in _dependencies(text, extension, split_type_name(type_name)[0]):
+            if dep not in seen:
+                seen.add(dep)
+                result += "\n" + DELIMITER + f"{label}: {dep}\n" + append(dep, depth - 1)
+        return result
+
+    return append(root, _MAX_DEPTH)
+
+
+@lru_cache(maxsize=256)
+def _message_definition_cached(type_name: str, prefixes: tuple[str, ...]) -> MessageDefinition:
+    del prefixes  # part of the cache key only
+    split_type_name(type_name)
+    if _find_file(type_name, ".msg") is not None:
+        return MessageDefinition(type_name, "ros2msg", _build(type_name, ".msg", "MSG"))
+    if _find_file(type_name, ".idl") is not None:
+        text = DELIMITER + f"IDL: {type_name}\n" + _build(type_name, ".idl", "IDL")
+        return MessageDefinition(type_name, "ros2idl", text)
+    raise _not_found(type_name, "message definition (.msg or .idl)")
+
+
+def message_definition(type_name: str) -> MessageDefinition:
+    """Full definition of ``type_name`` as rosbag2 writes it (``.msg``, else ``.idl`` fallback).
+
+    Raises :class:`MessageDefinitionError` naming the type and the searched prefixes when a
+    file (the root or any dependency) is missing.
+    """
+    key = tuple(str(p) for p in search_prefixes())
+    return _message_definition_cached(type_name, key)
+
+
+def full_text(type_name: str) -> str:
+    """The ``ros2msg`` full text of ``type_name`` (root, then dependencies with separators)."""
+    return message_definition(type_name).text
+
+
+def type_hash(type_name: str) -> str:
+    """RIHS01 type hash of ``type_name`` from ``share/<pkg>/msg/<Name>.json`` (REP-2011)."""
+    pkg, namespace, name = split_type_name(type_name)
+    path = _find_file(type_name, ".json")
+    if path is None:
+        raise _not_found(type_name, "type description (.json)")
+    wanted = f"{pkg}/{namespace}/{name}"
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        for entry in data["type_hashes"]:
+            if entry["type_name"] == wanted:
+                return str(entry["hash_string"])
+    except (ValueError, KeyError, TypeError) as exc:
+        raise MessageDefinitionError(f"cannot parse type hash of {type_name!r} in {path}") from exc
+    raise MessageDefinitionError(f"{path} has no type hash for {wanted!r}")
