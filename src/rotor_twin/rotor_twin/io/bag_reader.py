@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from pathlib import Path
 from types import TracebackType
-from typing import Any, BinaryIO, NamedTuple
+from typing import Any, BinaryIO, NamedTuple, Self
 
 import yaml
 from mcap.data_stream import ReadDataStream
@@ -153,7 +153,7 @@ def _index_from_summary(f: _File, size: int) -> bool:
         return False
     try:
         summary = SeekingReader(f.stream).get_summary()
-    except Exception:  # noqa: BLE001 - any damage in the summary means: scan instead
+    except Exception:  # noqa: BLE001 (a damaged summary just means: scan the records)
         return False
     if summary is None or summary.statistics is None:
         return False
@@ -204,7 +204,9 @@ def _index_by_scan(f: _File, size: int) -> None:
                     elif isinstance(rec, Message):
                         f.counts[rec.channel_id] = f.counts.get(rec.channel_id, 0) + 1
                         n_messages += 1
-                f.chunks.append(_Chunk(offset=pos, start_ns=chunk.message_start_time, order=n_chunks))
+                f.chunks.append(
+                    _Chunk(offset=pos, start_ns=chunk.message_start_time, order=n_chunks)
+                )
                 n_chunks += 1
             elif opcode == Opcode.SCHEMA:
                 schema = Schema.read(record_stream)
@@ -219,8 +221,12 @@ def _index_by_scan(f: _File, size: int) -> None:
                 n_messages += 1
             elif opcode == Opcode.FOOTER:
                 Footer.read(record_stream)
-                return  # complete file, just not indexed
-        except Exception as exc:  # noqa: BLE001 - damaged record: stop here, keep what we have
+                if stream.read(len(_MAGIC)) == _MAGIC:
+                    return  # complete file, just not indexed (or with a damaged summary)
+                pos = stream.tell()
+                f.problem = "ends after the footer without the closing MCAP magic"
+                break
+        except Exception as exc:  # noqa: BLE001 (damaged record: keep what was read)
             f.problem = f"damaged record (opcode {opcode:#x}) at byte {pos}: {exc}"
             break
     f.truncated = True
@@ -243,7 +249,7 @@ def _bag_files(path: Path) -> tuple[list[Path], dict[str, Any] | None]:
             doc = yaml.safe_load(meta_path.read_text(encoding="utf-8"))
             info = doc["rosbag2_bagfile_information"]
             rel = [str(p) for p in info["relative_file_paths"]]
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise BagError(f"{meta_path}: not valid rosbag2 metadata ({exc})") from exc
         storage = info.get("storage_identifier", "mcap")
         if storage != "mcap":
@@ -331,7 +337,7 @@ class Bag:
         try:
             record = Chunk.read(ReadDataStream(f.stream))
             records = _chunk_records(record)
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise BagError(f"{f.path}: chunk at byte {chunk.offset} is damaged: {exc}") from exc
         for rec in records:  # chunks may (re)define schemas and channels
             if isinstance(rec, Schema):
@@ -352,7 +358,7 @@ class Bag:
                 heap.append((msg.log_time, fi, -1, 1, i, msg))
         heapq.heapify(heap)
         while heap:
-            time_ns, fi, order, kind, _, item = heapq.heappop(heap)
+            _, fi, order, kind, _, item = heapq.heappop(heap)
             f = self._files[fi]
             if kind == 0:
                 for i, msg in enumerate(self._chunk_messages(f, item)):
@@ -418,7 +424,7 @@ class Bag:
         for f in self._files:
             f.stream.close()
 
-    def __enter__(self) -> Bag:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(
@@ -449,7 +455,7 @@ def _rclpy_type(type_name: str) -> Any:
         module = importlib.import_module(f"{pkg}.{namespace}")
         cls = getattr(module, name)
         from rclpy.serialization import deserialize_message  # noqa: F401
-    except Exception:  # noqa: BLE001 - not importable here: use the dynamic decoder
+    except Exception:  # noqa: BLE001 (not importable here: use the dynamic decoder)
         return None
     return cls
 
@@ -469,7 +475,7 @@ def _dynamic_decoder(type_name: str, schema_text: str) -> Any:
     schema = Schema(id=1, name=type_name, encoding="ros2msg", data=schema_text.encode("utf-8"))
     try:
         decoder = DecoderFactory().decoder_for("cdr", schema)
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         raise DecodeError(f"cannot parse the schema of {type_name!r}: {exc}") from exc
     if decoder is None:
         raise DecodeError(f"no decoder for {type_name!r}")
@@ -512,5 +518,5 @@ def decode(
     decoder = _dynamic_decoder(type_name, schema_text)
     try:
         return decoder(bytes(cdr))
-    except Exception as exc:  # noqa: BLE001
+    except Exception as exc:
         raise DecodeError(f"cannot decode a {type_name!r} message: {exc}") from exc

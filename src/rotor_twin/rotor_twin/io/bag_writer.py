@@ -24,7 +24,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Self
 
 import yaml
 from mcap import __version__ as _mcap_version
@@ -35,9 +35,9 @@ from rotor_twin import __version__ as _rotor_twin_version
 from rotor_twin.io.msgdef import MessageDefinition, message_definition, type_hash
 
 __all__ = [
+    "QOS_DEFAULTS",
     "BagExistsError",
     "BagWriter",
-    "QOS_DEFAULTS",
     "TopicInfo",
     "dump_qos_profiles",
     "normalize_qos_profile",
@@ -367,7 +367,7 @@ class BagWriter:
         """True once :meth:`close` has run."""
         return self._closed
 
-    def __enter__(self) -> BagWriter:
+    def __enter__(self) -> Self:
         return self
 
     def __exit__(
@@ -430,7 +430,7 @@ class BagWriter:
 
     def _open_file(self) -> None:
         name = f"{self.path.name}_{len(self._files)}.mcap"
-        stream = open(self.path / name, "xb")  # noqa: SIM115 - closed in _close_file
+        stream = open(self.path / name, "xb")  # noqa: SIM115 (closed in _close_file)
         self._stream = stream
         self._files.append(_FileInfo(path=name))
         self._mcap = _McapWriter(
