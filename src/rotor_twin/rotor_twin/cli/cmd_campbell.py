@@ -1,0 +1,77 @@
+"""``rotor-twin campbell``: Campbell diagram and critical speeds over a speed range."""
+
+from __future__ import annotations
+
+import argparse
+
+from rotor_twin.analysis.campbell import campbell
+from rotor_twin.cli.common import add_case_argument, load_case, parse_range, write_json
+from rotor_twin.cli.main import UserError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("campbell", help="Campbell diagram and critical speeds",
+                       description="Modes tracked over reference speeds A..B (each rotor at its "
+                       "ratio); critical speeds where they meet the order lines.")
+    add_case_argument(p)
+    p.add_argument("--speeds", required=True, metavar="A:B:N",
+                   help="reference speeds, N points from A to B (rad/s, or rpm with --rpm)")
+    p.add_argument("--rpm", action="store_true", help="--speeds are in rev/min")
+    p.add_argument("--count", type=int, default=8, metavar="N", help="modes to track (default 8)")
+    p.add_argument("--orders", default=None, metavar="R1,R2",
+                   help="excitation orders (× reference speed); default: each rotor's ratio")
+    p.add_argument("--damped", action="store_true",
+                   help="include damping C (default: undamped gyroscopic modes)")
+    p.add_argument("--plot", metavar="FILE.png", help="write the Campbell diagram")
+    p.add_argument("--json", metavar="OUT", help="write the results as JSON ('-' for stdout)")
+    p.set_defaults(func=run)
+
+
+def parse_orders(text: str | None, model) -> tuple[float, ...]:
+    if not text:
+        return tuple(sorted({float(r) for r in abs(model.speed_ratios)}))
+    try:
+        out = tuple(float(t) for t in text.split(","))
+    except ValueError:
+        raise UserError(f"--orders {text!r} must be numbers separated by commas") from None
+    if any(o <= 0 for o in out):
+        raise UserError(f"--orders {text!r}: orders must be > 0")
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    model = load_case(args.case)
+    speeds = parse_range(args.speeds, rpm=args.rpm)
+    if speeds[-1] > model.max_speed_rad_s:
+        raise UserError(f"speed {speeds[-1]:g} rad/s exceeds the rotor file's maximum "
+                        f"speed.max_rad_s = {model.max_speed_rad_s:g} rad/s ({model.source})")
+    if args.count < 1:
+        raise UserError(f"--count must be >= 1, got {args.count}")
+    try:
+        res = campbell(model, speeds, args.count, damped=args.damped,
+                       orders=parse_orders(args.orders, model), progress=True)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        res.plot(path=args.plot, title=f"Campbell diagram: {model.name}")
+    if args.json:
+        write_json(res.to_dict(), args.json)
+    if args.json != "-":
+        print(f"Campbell {model.name}: {len(speeds)} speeds {speeds[0]:g}..{speeds[-1]:g} rad/s, "
+              f"{args.count} modes ({'damped' if args.damped else 'undamped'})")
+        print(f"frequencies at {speeds[0]:g} rad/s: "
+              + ", ".join(f"{w:.2f}" for w in res.natural_frequency_rad_s[0]))
+        if res.critical_speeds:
+            print("critical speeds (rad/s):")
+            for c in res.critical_speeds:
+                print(f"  {c.speed_rad_s:10.2f} rad/s ({c.speed_rad_s * 30 / 3.141592653589793:8.1f}"
+                      f" rpm)  mode {c.mode + 1} {c.whirl:8s} order {c.order:g}×")
+        else:
+            print("no critical speed in the range")
+        for f in (args.plot, args.json):
+            if f:
+                print(f"wrote {f}")
+    return 0

@@ -1,0 +1,95 @@
+"""``rotor-twin demo``: the twin's linear analyses on the built-in two-span rotor.
+
+Runs modes, a Campbell diagram and an unbalance sweep (0–1000 rad/s, nodes 24
+and 8), writes campbell.png, unbalance_bode.png, mode_shapes.png and
+summary.json into the output folder and prints a short summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from rotor_twin.cli.common import load_case, write_json
+from rotor_twin.cli.main import UserError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("demo", help="linear analyses of the built-in two-span rotor",
+                       description="Modes, Campbell (0-1000 rad/s), unbalance response "
+                       "(0-1000 rad/s, nodes 24 and 8) of config/two_span.yaml, with plots.")
+    p.add_argument("--out", default="out/demo", metavar="DIR",
+                   help="output folder (default out/demo)")
+    p.add_argument("--case", default=None, metavar="CASE.yaml",
+                   help="rotor file (default: the built-in two_span.yaml)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from rotor_twin.analysis.campbell import campbell
+    from rotor_twin.analysis.modes import complex_modes
+    from rotor_twin.analysis.unbalance import unbalance_response
+    from rotor_twin.paths import default_case
+
+    if args.case is None:
+        try:
+            case = str(default_case())
+        except FileNotFoundError as exc:
+            raise UserError(str(exc)) from None
+    else:
+        case = args.case
+    model = load_case(case)
+    out = Path(args.out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UserError(f"cannot create output folder {str(out)!r}: {exc.strerror}") from None
+    top = min(1000.0, model.max_speed_rad_s)
+    nodes = [n for n in ("24", "8") if n in model.node_labels] or [model.node_labels[0]]
+
+    modes0 = complex_modes(model, 0.0, damped=False)
+    modes_op = complex_modes(model, model.default_speed_rad_s)
+    cr = campbell(model, np.linspace(0.0, top, 51), 8, progress=True)
+    ur = unbalance_response(model, np.linspace(0.0, top, 1001))
+
+    files = {
+        "campbell": out / "campbell.png",
+        "unbalance_bode": out / "unbalance_bode.png",
+        "mode_shapes": out / "mode_shapes.png",
+        "summary": out / "summary.json",
+    }
+    cr.plot(path=str(files["campbell"]), title=f"Campbell diagram: {model.name}")
+    ur.plot_bode(nodes, path=str(files["unbalance_bode"]),
+                 title=f"Unbalance response: {model.name}")
+    modes_op.plot_mode_shapes(count=4, path=str(files["mode_shapes"]))
+    summary = {
+        "case": case,
+        "name": model.name,
+        "n_dof": model.n_dof,
+        "mass_kg": model.total_mass_kg,
+        "modes_at_0_rad_s_undamped": modes0.to_dict(8),
+        "modes_at_default_speed": modes_op.to_dict(8),
+        "critical_speeds": [c.to_dict() for c in cr.critical_speeds],
+        "unbalance_peaks": {n: [{"speed_rad_s": s, "major_m": a} for s, a in ur.peaks(n)]
+                            for n in nodes},
+        "files": {k: str(v) for k, v in files.items()},
+    }
+    write_json(summary, str(files["summary"]))
+
+    f0 = modes0.natural_frequency_rad_s[::2][:4]
+    print(f"rotor-twin demo: {model.name} ({model.n_dof} DOF, {model.total_mass_kg:.1f} kg)")
+    print("natural frequencies at 0 rad/s (undamped, rad/s): " + ", ".join(f"{w:.2f}" for w in f0))
+    print(f"damping ratios at {model.default_speed_rad_s:g} rad/s: "
+          + ", ".join(f"{z:.3f}" for z in modes_op.damping_ratio[:4]))
+    print("critical speeds (rad/s): " + ", ".join(
+        f"{c.speed_rad_s:.2f} ({c.whirl[0].upper()})" for c in cr.critical_speeds))
+    for n in nodes:
+        print(f"unbalance peak at node {n}: " + ", ".join(
+            f"{a:.4e} m at {s:.2f} rad/s" for s, a in ur.peaks(n)))
+    print("wrote " + ", ".join(str(v) for v in files.values()))
+    return 0

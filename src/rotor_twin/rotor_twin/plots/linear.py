@@ -1,0 +1,127 @@
+"""Plots of the linear analyses: Campbell diagram, Bode plot, mode shapes (matplotlib)."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from rotor_twin.analysis.campbell import CampbellResults
+    from rotor_twin.analysis.modes import ModalResults
+    from rotor_twin.analysis.unbalance import UnbalanceResults
+
+
+def _figure(nrows: int = 1, ncols: int = 1, **kw):
+    import matplotlib.pyplot as plt
+
+    return plt.subplots(nrows, ncols, **kw)
+
+
+def _save(fig, path: str | None):
+    if path:
+        from pathlib import Path
+
+        Path(path).parent.mkdir(parents=True, exist_ok=True)
+        fig.savefig(path, dpi=120, bbox_inches="tight")
+        import matplotlib.pyplot as plt
+
+        plt.close(fig)
+    return fig
+
+
+def plot_campbell(cr: CampbellResults, path: str | None = None, title: str | None = None):
+    """Tracked frequencies vs speed (forward solid, backward dashed), order lines, criticals."""
+    fig, ax = _figure(figsize=(8, 5.5))
+    s = cr.speeds_rad_s
+    for k in range(cr.n_modes):
+        fw = cr.whirl(k) == "forward"
+        ax.plot(s, cr.natural_frequency_rad_s[:, k], "-" if fw else "--",
+                color="C0" if fw else "C3", lw=1.5,
+                label=("forward" if fw else "backward") if k < 2 else None)
+    top = np.nanmax(cr.natural_frequency_rad_s)
+    for i, order in enumerate(cr.orders):
+        ax.plot(s, order * s, ":", color="k" if i == 0 else f"C{i + 4}", lw=1,
+                label=f"{order:g}× speed")
+    for i, c in enumerate(cr.critical_speeds):
+        ax.plot(c.speed_rad_s, c.frequency_rad_s, "o", mfc="none", color="k", ms=7)
+        ax.annotate(f"{c.speed_rad_s:.1f} ({c.whirl[0].upper()})",
+                    (c.speed_rad_s, c.frequency_rad_s), textcoords="offset points",
+                    xytext=(6, -13) if i % 2 else (-58, 6), fontsize=8)
+    ax.set_ylim(0, 1.05 * top)
+    ax.set_xlim(s[0], s[-1])
+    ax.set_xlabel("reference speed Ω (rad/s)")
+    ax.set_ylabel("natural frequency (rad/s)")
+    ax.set_title(title or ("Campbell diagram (damped)" if cr.damped else
+                           "Campbell diagram (undamped, gyroscopic)"))
+    ax.grid(alpha=0.3)
+    ax.plot([], [], "o", mfc="none", color="k", label="critical speed")
+    ax.legend(loc="upper left", fontsize=8)
+    return _save(fig, path)
+
+
+def plot_bode(ur: UnbalanceResults, nodes: list[str], path: str | None = None,
+              title: str | None = None):
+    """Amplitude (x, y, major semi-axis) and phase vs speed at each node, per rotor."""
+    fig, axes = _figure(2, 1, figsize=(9, 7), sharex=True)
+    s = ur.speeds_rad_s
+    styles = {"x": "-", "y": "--", "major": "-"}
+    for n_i, node in enumerate(nodes):
+        for j in range(ur.n_rotors):
+            tag = f"node {node}" + (f", {ur.rotor_names[j]} @ {ur.speed_ratios[j]:g}Ω"
+                                    if ur.n_rotors > 1 else "")
+            color = f"C{(n_i * ur.n_rotors + j) % 10}"
+            X, Y = ur.component(node, j)
+            if not np.any(X) and not np.any(Y):
+                continue
+            axes[0].semilogy(s, np.abs(X), styles["x"], color=color, lw=1.0, label=f"{tag} x")
+            axes[0].semilogy(s, np.abs(Y), styles["y"], color=color, lw=1.0, alpha=0.7,
+                             label=f"{tag} y")
+            axes[1].plot(s, np.degrees(np.unwrap(np.angle(X))), color=color, lw=1.0,
+                         label=f"{tag} x")
+        if ur.n_rotors > 1:
+            axes[0].semilogy(s, ur.amplitude(node, "major"), "-", color="k", lw=1.6 - 0.3 * n_i,
+                             label=f"node {node} combined major")
+        else:
+            axes[0].semilogy(s, ur.amplitude(node, "major"), ":", color=f"C{n_i}", lw=2,
+                             label=f"node {node} major")
+        for sp, a in ur.peaks(node):
+            axes[0].plot(sp, a, "v", color="k", ms=5)
+    lo, hi = axes[0].get_ylim()
+    axes[0].set_ylim(max(lo, hi * 1e-4), hi)
+    axes[0].set_ylabel("amplitude, 0-peak (m)")
+    axes[0].set_title(title or "Unbalance response (Bode)")
+    axes[0].grid(alpha=0.3, which="both")
+    axes[0].legend(fontsize=7, ncol=2)
+    axes[1].set_ylabel("phase of x (deg)")
+    axes[1].set_xlabel("reference speed Ω (rad/s)")
+    axes[1].grid(alpha=0.3)
+    return _save(fig, path)
+
+
+def plot_mode_shapes(mr: ModalResults, count: int = 4, path: str | None = None):
+    """Deflected shape (x and y at phase 0, and the orbit major semi-axis) along z."""
+    count = min(count, mr.n_modes)
+    fig, axes = _figure(count, 1, figsize=(8, 2.0 * count + 0.8), sharex=True, squeeze=False)
+    n_nodes = mr.shapes.shape[0] // 4
+    z = mr.node_z if mr.node_z is not None else np.arange(n_nodes, dtype=float)
+    order = np.argsort(z, kind="stable")
+    for k in range(count):
+        ax = axes[k, 0]
+        X = mr.shapes[0::4, k]
+        Y = mr.shapes[1::4, k]
+        major = 0.5 * (np.abs(X + 1j * Y) + np.abs(X - 1j * Y))
+        ax.plot(z[order], X.real[order], "-o", ms=2.5, lw=1, label="x (phase 0)")
+        ax.plot(z[order], Y.real[order], "-s", ms=2.5, lw=1, label="y (phase 0)")
+        ax.plot(z[order], major[order], ":", color="k", lw=1.2, label="major semi-axis")
+        ax.axhline(0, color="0.7", lw=0.5)
+        ax.set_ylabel("normalised")
+        ax.set_title(f"mode {k + 1}: {mr.natural_frequency_rad_s[k]:.2f} rad/s "
+                     f"({mr.frequency_hz[k]:.2f} Hz), ζ = {mr.damping_ratio[k]:.3f}, "
+                     f"{mr.whirl[k]}", fontsize=9)
+        ax.grid(alpha=0.3)
+        if k == 0:
+            ax.legend(fontsize=7, loc="upper right")
+    axes[-1, 0].set_xlabel("axial position z (m)")
+    fig.suptitle(f"Mode shapes at {mr.speed_rad_s:g} rad/s", fontsize=10)
+    return _save(fig, path)
