@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from rotor_twin.analysis.modes import ModalResults, complex_modes
 from rotor_twin.cli.common import (
@@ -30,10 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def format_table(res: ModalResults, count: int) -> str:
-    lines = [f"modes at {res.speed_rad_s:g} rad/s ({res.speed_rad_s * 30 / 3.141592653589793:.1f}"
-             " rpm)",
-             f"{'#':>3} {'f (rad/s)':>11} {'f (Hz)':>9} {'f_d (rad/s)':>11} {'f_0 (rad/s)':>11} "
-             f"{'zeta':>7} {'log dec':>8}  whirl"]
+    rpm = res.speed_rad_s * 30 / math.pi
+    head = (f"{'#':>3} {'f (rad/s)':>11} {'f (Hz)':>9} {'f_d (rad/s)':>11} {'f_0 (rad/s)':>11} "
+            f"{'zeta':>7} {'log dec':>8}  whirl")
+    lines = [f"modes at {res.speed_rad_s:g} rad/s ({rpm:.1f} rpm)", head]
     d = res.to_dict(count)["modes"]
     for k, m in enumerate(d, 1):
         lines.append(f"{k:>3} {m['frequency_rad_s']:11.2f} {m['frequency_hz']:9.2f} "
