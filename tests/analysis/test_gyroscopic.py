@@ -13,7 +13,6 @@ import copy
 
 import numpy as np
 import pytest
-
 from rotor_twin.analysis.campbell import campbell
 from rotor_twin.analysis.modes import modes_from_matrices, whirl_index
 from rotor_twin.io.rotor_file import parse_rotor_dict

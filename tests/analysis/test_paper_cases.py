@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rotor_twin.analysis.campbell import campbell
 from rotor_twin.analysis.modes import complex_modes
 from rotor_twin.analysis.unbalance import unbalance_response

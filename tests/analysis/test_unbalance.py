@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from rotor_twin.analysis.unbalance import major_semi_axis, unbalance_response
 from rotor_twin.io.rotor_file import parse_rotor_dict
 from rotor_twin.model.assembly import build_model
@@ -97,6 +96,7 @@ def test_two_rotors_each_at_its_own_speed_through_a_coupling_spring():
             X, Y = res.component(node, rotor=j)
             scale = np.abs(ref[:, dof]).max()
             np.testing.assert_allclose(X, ref[:, dof], rtol=2e-3, atol=2e-3 * scale)
+            np.testing.assert_allclose(Y, -1j * ref[:, dof], rtol=2e-3, atol=2e-3 * scale)
     # the combination's amplitude is the sum of the two components
     a = res.amplitude(11, "major")
     parts = sum(major_semi_axis(*res.component(11, rotor=j)) for j in range(2))

@@ -8,7 +8,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
-
 from rotor_twin.cli.main import main
 from rotor_twin.model.assembly import load_model
 

@@ -10,7 +10,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import scipy.linalg as sla
-
 from rotor_twin.io.rotor_file import parse_rotor_dict
 from rotor_twin.model.assembly import build_model
 from rotor_twin.model.elements import Material, shaft_element
