@@ -44,11 +44,11 @@ def clamped(model):
 
 def analytic_stiffness():
     A = np.pi / 4 * OD**2
-    I = np.pi / 64 * OD**4
+    Iz = np.pi / 64 * OD**4
     kappa = 6 * (1 + NU) / (7 + 6 * NU)
     G = E / (2 * (1 + NU))
-    flex = np.array([[L**3 / (3 * E * I) + L / (kappa * G * A), L**2 / (2 * E * I)],
-                     [L**2 / (2 * E * I), L / (E * I)]])
+    flex = np.array([[L**3 / (3 * E * Iz) + L / (kappa * G * A), L**2 / (2 * E * Iz)],
+                     [L**2 / (2 * E * Iz), L / (E * Iz)]])
     return np.linalg.inv(flex)
 
 

@@ -17,9 +17,9 @@ E, NU, L, OD, KB = 2.0e11, 0.3, 0.8, 0.03, 5.0e7
 
 
 def shaft_k() -> float:
-    A, I = np.pi / 4 * OD**2, np.pi / 64 * OD**4
+    A, Iz = np.pi / 4 * OD**2, np.pi / 64 * OD**4
     kGA = 6 * (1 + NU) / (7 + 6 * NU) * E / (2 * (1 + NU)) * A
-    return 1.0 / (L**3 / (48 * E * I) + L / (4 * kGA) + 1.0 / (2 * KB))
+    return 1.0 / (L**3 / (48 * E * Iz) + L / (4 * kGA) + 1.0 / (2 * KB))
 
 
 def jeffcott_shaft(name: str, rotor: str, first: int, mass: float, damper: float,

@@ -30,20 +30,20 @@ def _section(od: float, id_: float) -> tuple[float, float]:
 def timoshenko_ss(n: int, L: float, od: float, id_: float) -> float:
     """Bending-branch root of the Timoshenko frequency equation, simply supported, mode n:
     (κGA k² − ρAω²)(EI k² + κGA − ρIω²) − (κGA k)² = 0 with k = nπ/L."""
-    A, I = _section(od, id_)
+    A, Iz = _section(od, id_)
     kGA = _kappa(od, id_) * E / (2 * (1 + NU)) * A
     k = n * np.pi / L
     # a ω⁴ + b ω² + c = 0
-    a = RHO * A * RHO * I
-    b = -(kGA * k * k * RHO * I + RHO * A * (E * I * k * k + kGA))
-    c = kGA * k * k * (E * I * k * k + kGA) - (kGA * k) ** 2
+    a = RHO * A * RHO * Iz
+    b = -(kGA * k * k * RHO * Iz + RHO * A * (E * Iz * k * k + kGA))
+    c = kGA * k * k * (E * Iz * k * k + kGA) - (kGA * k) ** 2
     w2 = (-b - np.sqrt(b * b - 4 * a * c)) / (2 * a)
     return float(np.sqrt(w2))
 
 
 def euler_bernoulli_ss(n: int, L: float, od: float, id_: float) -> float:
-    A, I = _section(od, id_)
-    return (n * np.pi / L) ** 2 * np.sqrt(E * I / (RHO * A))
+    A, Iz = _section(od, id_)
+    return (n * np.pi / L) ** 2 * np.sqrt(E * Iz / (RHO * A))
 
 
 def beam_model(L: float, od: float, id_: float, n_el: int):
@@ -112,6 +112,6 @@ def test_euler_bernoulli_cantilever():
     keep = np.arange(4, 4 * (n_el + 1))
     w2 = sla.eigh(K[np.ix_(keep, keep)], M[np.ix_(keep, keep)], eigvals_only=True)
     w = np.sqrt(w2[:6:2])
-    A, I = _section(od, 0.0)
-    ref = np.array([1.875104, 4.694091, 7.854757]) ** 2 * np.sqrt(E * I / (RHO * A * L**4))
+    A, Iz = _section(od, 0.0)
+    ref = np.array([1.875104, 4.694091, 7.854757]) ** 2 * np.sqrt(E * Iz / (RHO * A * L**4))
     np.testing.assert_allclose(w, ref, rtol=1e-4)

@@ -167,22 +167,29 @@ def _critical_speeds(model, cr: CampbellResults, shapes_hist, damped: bool,
     return out
 
 
-def _secant(model, order, ref_shape, a, fa, b, fb, damped, iters: int = 6):
-    """Refine a root of ω(Ω) − order·Ω in [a, b] (regula falsi with fresh modes)."""
+def _secant(model, order, ref_shape, a, fa, b, fb, damped, iters: int = 8):
+    """Refine a root of ω(Ω) − order·Ω in [a, b] (Illinois regula falsi, fresh modes)."""
 
     def f(x: float) -> float:
         res = complex_modes(model, x, damped=damped, with_undamped=False)
         j = int(np.argmax(mac(ref_shape, res.shapes)[0]))
         return float(res.natural_frequency_rad_s[j] - order * x)
 
+    side = 0
     x = a - fa * (b - a) / (fb - fa)
     for _ in range(iters):
         fx = f(x)
-        if abs(fx) < 1e-9 * (abs(x) + 1.0):
+        if abs(fx) < 1e-7 * (abs(x) + 1.0):
             break
         if np.sign(fx) == np.sign(fa):
             a, fa = x, fx
+            if side == -1:
+                fb *= 0.5
+            side = -1
         else:
             b, fb = x, fx
+            if side == 1:
+                fa *= 0.5
+            side = 1
         x = a - fa * (b - a) / (fb - fa)
     return x, x * order

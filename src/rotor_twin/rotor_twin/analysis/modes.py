@@ -117,7 +117,7 @@ def state_space_modes(
     MinvK = sla.solve(M, K, assume_a="pos")
     MinvD = sla.solve(M, D, assume_a="pos")
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-MinvK, -MinvD]])
-    lam, V = sla.eig(A)
+    lam, V = sla.eig(A, overwrite_a=True, check_finite=False)
     wn = np.abs(lam)
     zeta = -lam.real / np.maximum(wn, 1e-300)
     keep = (lam.imag > 0) & (zeta < overdamped_zeta) & (lam.imag > 1e-9 * (wn + 1.0))
@@ -170,7 +170,8 @@ def modes_from_matrices(
                 und = np.abs(lam)
         else:
             und = np.abs(lam)
-    names = dof_names or [f"{i // 4 + 1}:{('x', 'y', 'rx', 'ry')[i % 4]}" for i in range(M.shape[0])]
+    dirs = ("x", "y", "rx", "ry")
+    names = dof_names or [f"{i // 4 + 1}:{dirs[i % 4]}" for i in range(M.shape[0])]
     return ModalResults(
         speed_rad_s=float(speed_rad_s),
         eigenvalues=lam,

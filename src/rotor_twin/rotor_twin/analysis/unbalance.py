@@ -85,7 +85,8 @@ class UnbalanceResults:
         """Complex reading [N] of a probe for rotor ``rotor``'s component."""
         k = self.probe_names.index(name)
         r = self.response[rotor, :, self.probe_nodes[k]]
-        return np.cos(self.probe_angles_rad[k]) * r[:, 0] + np.sin(self.probe_angles_rad[k]) * r[:, 1]
+        a = self.probe_angles_rad[k]
+        return np.cos(a) * r[:, 0] + np.sin(a) * r[:, 1]
 
     def peaks(self, node: int | str, direction: str = "major", rotor: int | None = None,
               min_prominence: float = 0.05) -> list[tuple[float, float]]:

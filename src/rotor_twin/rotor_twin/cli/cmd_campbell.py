@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 
 from rotor_twin.analysis.campbell import campbell
 from rotor_twin.cli.common import add_case_argument, load_case, parse_range, write_json
@@ -67,8 +68,9 @@ def run(args: argparse.Namespace) -> int:
         if res.critical_speeds:
             print("critical speeds (rad/s):")
             for c in res.critical_speeds:
-                print(f"  {c.speed_rad_s:10.2f} rad/s ({c.speed_rad_s * 30 / 3.141592653589793:8.1f}"
-                      f" rpm)  mode {c.mode + 1} {c.whirl:8s} order {c.order:g}×")
+                rpm = c.speed_rad_s * 30 / math.pi
+                print(f"  {c.speed_rad_s:10.2f} rad/s ({rpm:8.1f} rpm)  mode {c.mode + 1} "
+                      f"{c.whirl:8s} order {c.order:g}×")
         else:
             print("no critical speed in the range")
         for f in (args.plot, args.json):
