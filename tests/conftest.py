@@ -25,6 +25,9 @@ _DEFAULT_ENV = {
     "FASTDDS_BUILTIN_TRANSPORTS": "UDPv4",
     "ROS_PYTHON_CHECK_FIELDS": "1",
     "MPLBACKEND": "Agg",
+    # Small dense eigenproblems run 3-10x slower with threaded BLAS on 2 shared cores.
+    "OPENBLAS_NUM_THREADS": "1",
+    "OMP_NUM_THREADS": "1",
 }
 for _k, _v in _DEFAULT_ENV.items():
     os.environ.setdefault(_k, _v)
