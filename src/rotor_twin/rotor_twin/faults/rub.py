@@ -1,0 +1,95 @@
+"""Rotor–stator rub at a node: full annular and partial (stator arc)."""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+
+from rotor_twin.faults import kernels
+from rotor_twin.faults.base import REQUIRED, Fault, Param, integer, number
+
+
+def node_dofs(fault: Fault, model: Any, key: str = "node") -> tuple[int, int]:
+    """(0-based node index, rotor index) of a user node, or a clear error."""
+    try:
+        i = model.node_index(fault.values.get(key, key))
+    except KeyError as e:
+        fault._fail(key, str(e.args[0]))
+    return i, int(model.node_rotor[i])
+
+
+def shaft_radius_at(model: Any, node: int) -> float:
+    """Largest outer radius of the shaft elements meeting at node ``node`` (0-based)."""
+    r = [e.od_m / 2 for e in model.elements if node in (e.node_i, e.node_j)]
+    return max(r) if r else 0.0
+
+
+class Rub(Fault):
+    """Full annular rub: penalty contact kc(r − δ) with Coulomb friction μ Fn
+    opposing the relative surface velocity R Ω + whirl (docs/faults.md)."""
+
+    kind = "rub"
+    kind_code = kernels.KIND_RUB
+    STRUCTURAL = ("node",)
+    SPEC: ClassVar[dict[str, Param]] = {
+        "node": Param(REQUIRED, integer, "user node number of the rub"),
+        "clearance_m": Param(REQUIRED, number(nonnegative=True), "radial clearance δ (m)"),
+        "contact_stiffness_n_per_m": Param(REQUIRED, number(positive=True),
+                                           "penalty contact stiffness kc (N/m)"),
+        "friction": Param(0.0, number(nonnegative=True), "Coulomb friction coefficient μ"),
+        "radius_m": Param(None, number(positive=True),
+                          "shaft radius at the contact (m); default: the shaft's there"),
+        "contact_damping_n_s_per_m": Param(0.0, number(nonnegative=True),
+                                           "contact damping on the normal velocity (N·s/m)"),
+        "friction_velocity_scale_m_per_s": Param(
+            0.0, number(nonnegative=True),
+            "tanh regularisation of sign(v) with this velocity scale; 0: sharp sign"),
+    }
+
+    def _arc(self, values: dict[str, Any]) -> tuple[float, float]:
+        return 0.0, 2.0 * math.pi
+
+    def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
+        i, rotor = node_dofs(self, model)
+        radius = values["radius_m"]
+        if radius is None:
+            radius = shaft_radius_at(model, i)
+            if radius <= 0:
+                self._fail("radius_m", "no shaft element at this node: give radius_m")
+        p = np.zeros(kernels.RUB_NPARAMS)
+        p[kernels.RUB_KC] = values["contact_stiffness_n_per_m"]
+        p[kernels.RUB_DELTA] = values["clearance_m"]
+        p[kernels.RUB_MU] = values["friction"]
+        p[kernels.RUB_RADIUS] = radius
+        p[kernels.RUB_CC] = values["contact_damping_n_s_per_m"]
+        p[kernels.RUB_VEPS] = values["friction_velocity_scale_m_per_s"]
+        p[kernels.RUB_ARC0], p[kernels.RUB_ARCW] = self._arc(values)
+        return [4 * i, 4 * i + 1], rotor, p, None
+
+
+class PartialRub(Rub):
+    """Partial rub: the rub law active only while the whirl angle
+    φ = atan2(y, x) lies in the stator arc [arc_start_deg, arc_end_deg]
+    (degrees from x toward y; an arc with end < start wraps through 0)."""
+
+    kind = "partial_rub"
+    kind_code = kernels.KIND_PARTIAL_RUB
+    SPEC: ClassVar[dict[str, Param]] = {
+        **Rub.SPEC,
+        "arc_start_deg": Param(REQUIRED, number(lo=0.0, hi=360.0), "arc start (deg)"),
+        "arc_end_deg": Param(REQUIRED, number(lo=0.0, hi=360.0), "arc end (deg)"),
+    }
+
+    def _check_together(self, values: dict[str, Any]) -> None:
+        if values["arc_start_deg"] % 360.0 == values["arc_end_deg"] % 360.0 and not (
+            values["arc_start_deg"] == 0.0 and values["arc_end_deg"] == 360.0
+        ):
+            self._fail("arc_end_deg", "the arc is empty (start == end); use 0 and 360 for a "
+                       "full ring, or kind rub")
+
+    def _arc(self, values: dict[str, Any]) -> tuple[float, float]:
+        a0, a1 = values["arc_start_deg"], values["arc_end_deg"]
+        width = a1 - a0 if a1 > a0 else a1 - a0 + 360.0
+        return math.radians(a0 % 360.0), math.radians(width)
