@@ -98,3 +98,34 @@ faults:
     friction: 0.15
     radius_m: 0.225       # ASSUMPTION: shaft radius at node 24 (D 450-460 mm)
     active: false
+  crack:
+    # Not in the paper (it names the crack but does not model it). Breathing crack in
+    # the element between nodes 21 and 22 (seg 21, D 420 mm, 390 mm long, near the
+    # rub/unbalance station of the right span). ASSUMPTION: depth a/D = 0.4, so the
+    # open crack lowers that element's bending stiffness by 75 % (crack normal) and
+    # 33 % (along the crack front) - large enough for clear 2x/3x components.
+    # Weight-dominated breathing: open while the crack faces -y (open_direction_deg 270).
+    kind: crack
+    nodes: [21, 22]
+    depth_ratio: 0.4
+    model: switching
+    angle_offset_deg: 0.0
+    active: false
+  oil_whirl:
+    # Not in the paper. Short-bearing (Ocvirk) oil film replacing the 1.5e8 N/m
+    # bearing at node 2. ASSUMPTIONS: journal D 140 mm (R 70 mm, the shaft at node 2),
+    # L/D = 0.5 (L 70 mm), radial clearance 150 um (C/R ~ 2e-3), oil viscosity
+    # 0.04 Pa s (ISO VG 46 near 40 C), static load 3300 N (about half the left
+    # rotor's 673 kg weight). Then the eccentricity ratio is 0.51 at 100 rad/s and
+    # 0.12 at 800 rad/s, and the linearised model (oil film coefficients about the
+    # static position + the rest of the rotor) loses stability near 795 rad/s with a
+    # whirl at 0.49x running speed, falling to 0.43x at 1000 rad/s (oil whirl that
+    # locks onto the first mode: whip) - threshold inside 0-1000 rad/s.
+    kind: oil_film
+    bearing: left_drive_end
+    radius_m: 0.07
+    length_m: 0.07
+    clearance_m: 1.5e-4
+    viscosity_pa_s: 0.04
+    load_n: 3300.0
+    active: false

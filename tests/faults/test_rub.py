@@ -211,7 +211,7 @@ def test_arc_wrapping_through_zero(two_span):
 
 
 def test_inactive_fault_gives_zero_and_switches_at_run_time(two_span):
-    rub, = build_faults(two_span)  # file says active: false
+    rub, = build_faults(two_span, names=["rub"])  # file says active: false
     q = np.array([[2e-4, 0.0]])
     assert not rub.evaluate(q, q * 0, 0.0, 450.0)[0].any()
     params = rub.params

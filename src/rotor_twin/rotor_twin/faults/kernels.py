@@ -67,16 +67,16 @@ def rub_eval(params, q, qd, theta, speed, f, J, Jd):
     delta = params[RUB_DELTA]
     if r2 <= delta * delta:
         return
-    r = math.sqrt(r2)
+    ir = 1.0 / math.sqrt(r2)
+    r = r2 * ir
     xd = qd[0]
     yd = qd[1]
     kc = params[RUB_KC]
     cc = params[RUB_CC]
-    vn = (x * xd + y * yd) / r  # radial (normal) velocity
+    vn = (x * xd + y * yd) * ir  # radial (normal) velocity
     Fn = kc * (r - delta) + cc * vn
     if Fn <= 0.0:
         return
-    ir = 1.0 / r
     # gradients of r and vn
     rx = x * ir
     ry = y * ir
@@ -139,6 +139,152 @@ def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
         _zero(f, J, Jd)
 
 
+# --- breathing crack --------------------------------------------------------
+CRACK_MODEL, CRACK_BXI, CRACK_BETA, CRACK_OFFSET, CRACK_OPEN = range(5)
+CRACK_KPLANE = 5  # 16 entries: the element's 4x4 planar stiffness, row-major
+CRACK_NPARAMS = CRACK_KPLANE + 16
+CRACK_SWITCHING = 0.0
+CRACK_COSINE = 1.0
+
+# element DOFs of the x-z plane [x1, ry1, x2, ry2] and the y-z plane
+# [y1, -rx1, y2, -rx2] (see model/elements.py)
+_PLANE_IDX = ((0, 3, 4, 7), (1, 2, 5, 6))
+_PLANE_SGN = ((1.0, 1.0, 1.0, 1.0), (1.0, -1.0, 1.0, -1.0))
+
+
+@njit(cache=True)
+def crack_breathing(model, psi_rel):
+    """Opening h in [0, 1] of a crack whose normal is ``psi_rel`` from the
+    opening direction: switching ``h = [cos ψ > 0]``, cosine ``h = (1 + cos ψ)/2``."""
+    cp = math.cos(psi_rel)
+    if model == CRACK_COSINE:
+        return 0.5 * (1.0 + cp)
+    return 1.0 if cp > 0.0 else 0.0
+
+
+@njit(cache=True)
+def crack_eval(params, q, qd, theta, speed, f, J, Jd):
+    """Breathing crack: ``f = ΔK(θ) q_e`` on the 8 element DOFs with
+    ``ΔK = −h(ψ) Σ_ab D_ab T_aᵀ K_plane T_b``, ``D = Rᵀ diag(β_ξ, β_η) R``,
+    ``R`` the rotation by the crack angle ``ψ = θ + offset`` (fixed frame)."""
+    _zero(f, J, Jd)
+    psi = theta + params[CRACK_OFFSET]
+    h = crack_breathing(params[CRACK_MODEL], psi - params[CRACK_OPEN])
+    if h == 0.0:
+        return
+    c = math.cos(psi)
+    s = math.sin(psi)
+    bx = params[CRACK_BXI]
+    be = params[CRACK_BETA]
+    d00 = -h * (bx * c * c + be * s * s)
+    d01 = -h * (bx - be) * c * s
+    d11 = -h * (bx * s * s + be * c * c)
+    for a in range(2):
+        for b in range(2):
+            if a == 0 and b == 0:
+                dab = d00
+            elif a == 1 and b == 1:
+                dab = d11
+            else:
+                dab = d01
+            for m in range(4):
+                im = _PLANE_IDX[a][m]
+                sm = _PLANE_SGN[a][m] * dab
+                for n in range(4):
+                    J[im, _PLANE_IDX[b][n]] += (sm * _PLANE_SGN[b][n]
+                                                * params[CRACK_KPLANE + 4 * m + n])
+    for i in range(8):
+        acc = 0.0
+        for j in range(8):
+            acc += J[i, j] * q[j]
+        f[i] = acc
+
+
+# --- short-bearing (Ocvirk) oil film, π-film --------------------------------
+OIL_K, OIL_C, OIL_FX, OIL_FY = range(4)  # K = μ R L³ / (2 C²); (FX, FY) external load
+OIL_NPARAMS = 4
+OIL_EPS_MAX = 0.999
+
+
+@njit(cache=True)
+def oil_film_eval(params, q, qd, theta, speed, f, J, Jd):
+    """Short-bearing oil film with a π-film on the line of centres (Ocvirk).
+
+    Line-of-centres forces on the journal (ε = e/C, ψ attitude):
+    ``F_r = −K [2 ε² |w|/(1−ε²)² + π ε̇ (1+2ε²)/(1−ε²)^{5/2}]``,
+    ``F_t = K [π ε w/(2 (1−ε²)^{3/2}) + 4 sign(w) ε ε̇/(1−ε²)²]``, ``w = ω − 2ψ̇``,
+    ``K = μ R L³/(2 C²)``. Restoring force ``f = −F − F_load``. Written in
+    Cartesian form (X = x/C, ...) with its exact gradient.
+    """
+    _zero(f, J, Jd)
+    K = params[OIL_K]
+    Cl = params[OIL_C]
+    X = q[0] / Cl
+    Y = q[1] / Cl
+    Xd = qd[0] / Cl
+    Yd = qd[1] / Cl
+    E = X * X + Y * Y
+    if E < 1e-24:
+        X = 1e-12
+        E = X * X + Y * Y
+    emax2 = OIL_EPS_MAX * OIL_EPS_MAX
+    if E > emax2:  # beyond the clearance the model has no meaning: freeze ε
+        sc = math.sqrt(emax2 / E)
+        X *= sc
+        Y *= sc
+        E = emax2
+    w = speed
+    om = 1.0 - E
+    rho = 1.0 / math.sqrt(E)
+    rho2 = rho * rho
+    a = 1.0 / (om * om)
+    a_E = 2.0 * a / om
+    c = a * math.sqrt(om)  # om^-1.5
+    c_E = 1.5 * c / om
+    b = (1.0 + 2.0 * E) * c / om  # (1+2E) om^-2.5
+    b_E = 2.0 * c / om + 2.5 * b / om
+    m = E * w - 2.0 * (X * Yd - Y * Xd)
+    p = X * Xd + Y * Yd
+    # the π-film lies where the pressure is positive: its half flips with sign(ω − 2ψ̇)
+    sg = 1.0 if m >= 0.0 else -1.0
+    A1 = sg * m * a * rho
+    A2 = p * b * rho2
+    A3 = m * c * rho2
+    A4 = sg * p * a * rho
+    hp = 0.5 * math.pi
+    Fx = -2.0 * A1 * X - math.pi * A2 * X - hp * A3 * Y - 4.0 * A4 * Y
+    Fy = -2.0 * A1 * Y - math.pi * A2 * Y + hp * A3 * X + 4.0 * A4 * X
+    f[0] = -K * Fx - params[OIL_FX]
+    f[1] = -K * Fy - params[OIL_FY]
+    # gradients w.r.t. (X, Y, Xd, Yd)
+    dE = (2.0 * X, 2.0 * Y, 0.0, 0.0)
+    ds = (Yd, -Xd, -Y, X)
+    dp = (Xd, Yd, X, Y)
+    dX = (1.0, 0.0, 0.0, 0.0)
+    dY = (0.0, 1.0, 0.0, 0.0)
+    g = -K / Cl
+    for k in range(4):
+        dEk = dE[k]
+        drho = -0.5 * rho * rho2 * dEk
+        drho2 = -rho2 * rho2 * dEk
+        dm = w * dEk - 2.0 * ds[k]
+        dpk = dp[k]
+        dA1 = sg * (dm * a * rho + m * a_E * dEk * rho + m * a * drho)
+        dA2 = dpk * b * rho2 + p * b_E * dEk * rho2 + p * b * drho2
+        dA3 = dm * c * rho2 + m * c_E * dEk * rho2 + m * c * drho2
+        dA4 = sg * (dpk * a * rho + p * a_E * dEk * rho + p * a * drho)
+        dFx = (-2.0 * (dA1 * X + A1 * dX[k]) - math.pi * (dA2 * X + A2 * dX[k])
+               - hp * (dA3 * Y + A3 * dY[k]) - 4.0 * (dA4 * Y + A4 * dY[k]))
+        dFy = (-2.0 * (dA1 * Y + A1 * dY[k]) - math.pi * (dA2 * Y + A2 * dY[k])
+               + hp * (dA3 * X + A3 * dX[k]) + 4.0 * (dA4 * X + A4 * dX[k]))
+        if k < 2:
+            J[0, k] = g * dFx
+            J[1, k] = g * dFy
+        else:
+            Jd[0, k - 2] = g * dFx
+            Jd[1, k - 2] = g * dFy
+
+
 @njit(cache=True)
 def fault_eval(kind_code, params, q, qd, theta, speed, f, J, Jd):
     """Dispatch to the kernel of ``kind_code`` (see the KIND_* constants)."""
@@ -146,6 +292,10 @@ def fault_eval(kind_code, params, q, qd, theta, speed, f, J, Jd):
         rub_eval(params, q, qd, theta, speed, f, J, Jd)
     elif kind_code == KIND_PARTIAL_RUB:
         partial_rub_eval(params, q, qd, theta, speed, f, J, Jd)
+    elif kind_code == KIND_CRACK:
+        crack_eval(params, q, qd, theta, speed, f, J, Jd)
+    elif kind_code == KIND_OIL_FILM:
+        oil_film_eval(params, q, qd, theta, speed, f, J, Jd)
     else:
         _zero(f, J, Jd)
 

@@ -1,0 +1,93 @@
+"""Short-bearing (Ocvirk) oil film replacing a linear bearing.
+
+π-film (half-Sommerfeld on the line of centres) closed-form forces; the
+journal is the bearing's rotor node, the bearing shell is ground. Equations:
+docs/faults.md.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, ClassVar
+
+import numpy as np
+from scipy.optimize import brentq
+
+from rotor_twin.faults import kernels
+from rotor_twin.faults.base import REQUIRED, Fault, Param, number, text
+
+
+def ocvirk_load(eps: float, viscosity: float, radius: float, length: float,
+                clearance: float, speed: float) -> float:
+    """Static load capacity (N): ``W = μ U L³/(4 C²) ε/(1−ε²)² √(π²(1−ε²) + 16 ε²)``."""
+    u = radius * speed
+    return (viscosity * u * length**3 / (4 * clearance**2) * eps / (1 - eps**2) ** 2
+            * math.sqrt(math.pi**2 * (1 - eps**2) + 16 * eps**2))
+
+
+def attitude_angle(eps: float) -> float:
+    """Ocvirk attitude angle (rad): ``tan φ = π √(1−ε²) / (4ε)``."""
+    return math.atan2(math.pi * math.sqrt(1 - eps**2), 4 * eps)
+
+
+def static_eccentricity(load: float, viscosity: float, radius: float, length: float,
+                        clearance: float, speed: float) -> float:
+    """Eccentricity ratio carrying ``load`` at ``speed`` (inverse of ``ocvirk_load``)."""
+    if load <= 0:
+        return 0.0
+    return brentq(lambda e: ocvirk_load(e, viscosity, radius, length, clearance, speed)
+                  - load, 1e-12, 1 - 1e-12, xtol=1e-14)
+
+
+class OilFilm(Fault):
+    """Ocvirk short-bearing oil film at a linear bearing's node (replacing it)."""
+
+    kind = "oil_film"
+    kind_code = kernels.KIND_OIL_FILM
+    STRUCTURAL = ("bearing",)
+    SPEC: ClassVar[dict[str, Param]] = {
+        "bearing": Param(REQUIRED, text, "name of the linear bearing it replaces"),
+        "radius_m": Param(REQUIRED, number(positive=True), "journal radius R (m)"),
+        "length_m": Param(REQUIRED, number(positive=True), "bearing length L (m)"),
+        "clearance_m": Param(REQUIRED, number(positive=True), "radial clearance C (m)"),
+        "viscosity_pa_s": Param(REQUIRED, number(positive=True), "dynamic viscosity μ (Pa·s)"),
+        "load_n": Param(0.0, number(nonnegative=True),
+                        "static load the journal carries (N), e.g. its share of the weight"),
+        "load_direction_deg": Param(270.0, number(), "direction of that load (deg; 270 = −y)"),
+    }
+
+    def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
+        try:
+            b = model.bearing(values["bearing"])
+        except KeyError as e:
+            self._fail("bearing", str(e.args[0]))
+        if b.node_j is not None:
+            self._fail("bearing", f"bearing {b.name!r} joins two shafts; the oil film "
+                       "supports journals on ground bearings only")
+        R, L, C = values["radius_m"], values["length_m"], values["clearance_m"]
+        if C >= R:
+            self._fail("clearance_m", f"clearance {C} m is not smaller than the journal "
+                       f"radius {R} m")
+        p = np.zeros(kernels.OIL_NPARAMS)
+        p[kernels.OIL_K] = values["viscosity_pa_s"] * R * L**3 / (2 * C * C)
+        p[kernels.OIL_C] = C
+        a = math.radians(values["load_direction_deg"])
+        p[kernels.OIL_FX] = values["load_n"] * math.cos(a)
+        p[kernels.OIL_FY] = values["load_n"] * math.sin(a)
+        return [4 * b.node_i, 4 * b.node_i + 1], int(model.node_rotor[b.node_i]), p, b.name
+
+    def static_position(self, speed: float) -> np.ndarray:
+        """Journal centre (x, y) in m where the film carries ``load_n`` at ``speed``."""
+        v = self.values
+        eps = static_eccentricity(v["load_n"], v["viscosity_pa_s"], v["radius_m"],
+                                  v["length_m"], v["clearance_m"], abs(speed))
+        # the film force balances the load: it points against the load direction
+        load_dir = math.radians(v["load_direction_deg"])
+        psi = load_dir + math.copysign(attitude_angle(eps), speed) if eps > 0 else 0.0
+        return eps * v["clearance_m"] * np.array([math.cos(psi), math.sin(psi)])
+
+    def linearised(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """Stiffness and damping (2x2, N/m and N·s/m) about the static position."""
+        q = self.static_position(speed)[None]
+        _, J, Jd = self.evaluate(q, np.zeros_like(q), 0.0, speed)
+        return J[0], Jd[0]
