@@ -184,7 +184,17 @@ def order_spectrum(windows: AngleWindows, hann: bool = False) -> tuple[np.ndarra
         F[..., -1] /= 2.0
     # rfft(x)[j] = Σ x e^{-i k θ} = N X / 2 for x = Re(X e^{i k θ}), k = j / n_revs
     orders = np.arange(F.shape[-1]) / windows.n_revs
-    return orders, F
+    return orders, F * _phase_to_origin(windows, orders)
+
+
+def _phase_to_origin(windows: AngleWindows, orders: np.ndarray) -> np.ndarray:
+    """Factor that refers each window's phases to θ = 0 instead of the window start.
+
+    Integer orders are unchanged (the start is a multiple of 2π); fractional orders
+    (½×) are then consistent between windows, referred to the record's angle origin
+    (the first keyphasor mark when the angle comes from keyphasor times).
+    """
+    return np.exp(-1j * orders[None, None, :] * windows.theta[:, :1, None])
 
 
 def full_spectrum(
@@ -206,15 +216,19 @@ def full_spectrum(
         gain = n
     Z = np.fft.fftshift(np.fft.fft(z, axis=-1) / gain, axes=-1)
     orders = np.fft.fftshift(np.fft.fftfreq(n, d=1.0 / n)) / windows.n_revs
-    return orders, Z
+    return orders, Z * np.exp(-1j * orders[None, :] * windows.theta[:, :1])
 
 
 def order_amplitudes(
-    windows: AngleWindows, orders: tuple[float, ...] | np.ndarray = (0.5, 1.0, 2.0, 3.0)
+    windows: AngleWindows, orders: tuple[float, ...] | np.ndarray = (0.5, 1.0, 2.0, 3.0),
+    hann: bool = False,
 ) -> np.ndarray:
     """Complex 0-peak amplitudes ``[n_windows, n_channels, len(orders)]`` at exact orders.
 
     Each order times ``n_revs`` must be an integer (e.g. ½× needs an even ``n_revs``).
+    Steady lines are exact with either window; ``hann`` trades that for less leakage
+    from lines whose amplitude changes within the window (fast run-ups through a
+    resonance), at the cost of mixing in lines one bin away.
     """
     orders = np.asarray(orders, dtype=float)
     bins = orders * windows.n_revs
@@ -222,7 +236,7 @@ def order_amplitudes(
         raise ValueError(
             f"orders {orders.tolist()} do not fall on bins of a {windows.n_revs}-revolution "
             "window (order x n_revs must be an integer)")
-    _, X = order_spectrum(windows)
+    _, X = order_spectrum(windows, hann=hann)
     return X[..., np.round(bins).astype(int)]
 
 
@@ -269,19 +283,9 @@ def peak_order(orders: np.ndarray, spectrum_hann: np.ndarray, sel: np.ndarray) -
     delta = np.where(np.abs(denom) > 1e-12, 0.5 * (a - c) / np.where(denom == 0, 1, denom), 0.0)
     delta = np.clip(delta, -0.5, 0.5)
     d_order = orders[1] - orders[0]
-    peak = b - 0.25 * (a - c) * delta
-    # Hann amplitude at offset δ bins: sinc-like; correct the coherent-gain scalloping
-    amp = np.exp(peak) / _hann_scallop(delta)
+    # the vertex of the log-parabola estimates the main-lobe peak, i.e. the amplitude
+    amp = np.exp(b - 0.25 * (a - c) * delta)
     return np.stack([orders[j] + delta * d_order, amp], axis=-1)
-
-
-def _hann_scallop(delta: np.ndarray) -> np.ndarray:
-    """Hann window response (relative to on-bin) for a line ``delta`` bins off centre."""
-    d = np.asarray(delta, dtype=float)
-    small = np.abs(d) < 1e-9
-    dd = np.where(small, 0.5, d)
-    val = np.sinc(dd) / (1.0 - dd**2)
-    return np.where(small, 1.0, val)
 
 
 # --------------------------------------------------------------------------- orbit shape
@@ -478,11 +482,15 @@ def waterfall(
     samples_per_rev: int = 64,
     channel_names: list[str] | None = None,
 ) -> Waterfall:
-    """Order tracking over a run-up: Bode data of ``orders`` and a waterfall per window."""
+    """Order tracking over a run-up: Bode data of ``orders`` and a waterfall per window.
+
+    Amplitudes use a Hann window (less leakage between orders while the response
+    changes fast through a resonance); windows of a few revolutions follow the speed.
+    """
     win = track_orders(signals, sample_rate_hz, keyphasor_times=keyphasor_times,
                        shaft_angle_rad=shaft_angle_rad, t0=t0, n_revs=n_revs,
                        step_revs=step_revs, samples_per_rev=samples_per_rev)
-    amps = order_amplitudes(win, orders)
+    amps = order_amplitudes(win, orders, hann=True)
     so, S = order_spectrum(win, hann=True)
     names = channel_names or [f"ch{i}" for i in range(win.samples.shape[1])]
     tmid = 0.5 * (win.t_start + win.t_end)
