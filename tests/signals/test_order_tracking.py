@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from rotor_twin.signals import order_tracking as ot
 
 FS = 8000.0
@@ -50,10 +49,10 @@ def test_orders_recovered_constant_and_ramped_speed(accel):
 def test_fixed_frequency_fft_smears_but_order_tracking_does_not():
     # independent check of why resampling matters: a plain FFT of the ramped record
     # spreads 1× over many bins, the order spectrum keeps it in one
-    t, theta = _ramp_record(accel=120.0)
+    _t, theta = _ramp_record(accel=120.0)
     x = np.cos(theta)
     win = ot.track_orders(x, FS, shaft_angle_rad=theta, n_revs=16)
-    orders, X = ot.order_spectrum(win)
+    _orders, X = ot.order_spectrum(win)
     mag = np.abs(X[0, 0])
     assert mag[16] == pytest.approx(1.0, abs=1e-6)
     assert np.sum(mag**2) - mag[16] ** 2 < 1e-10
@@ -146,7 +145,7 @@ def test_waterfall_bode_matches_known_resonance():
     c2 = 2e-6 * np.exp(0.5j)  # a constant 2× (e.g. a probe-track runout)
     x = np.real(H * np.exp(1j * theta)) + np.real(c2 * np.exp(2j * theta))
     wf = ot.waterfall(x, FS, shaft_angle_rad=theta, n_revs=4, orders=(1.0, 2.0))
-    speed, amp, phase = wf.bode(1.0)
+    speed, amp, _phase = wf.bode(1.0)
     Hw = r * speed**2 / (wn**2 - speed**2 + 2j * zeta * wn * speed)
     np.testing.assert_allclose(amp, np.abs(Hw), rtol=0.03)
     _, amp2, phase2 = wf.bode(2.0)

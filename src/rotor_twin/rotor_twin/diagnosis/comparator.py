@@ -12,7 +12,7 @@ diagnostic_msgs/DiagnosticStatus: OK 0, WARN 1, ERROR 2.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -129,7 +129,8 @@ class Comparator:
     @property
     def flags(self) -> list[FaultFlag]:
         """Currently active flags."""
-        return [s.flag for s in self._state.values() if s.flag is not None and s.flag.active]
+        return [_snapshot(s.flag) for s in self._state.values()
+                if s.flag is not None and s.flag.active]
 
     @property
     def settled(self) -> bool:
@@ -349,14 +350,19 @@ class Comparator:
                 fl.level = OK
                 fl.confidence = conf
                 fl.message = f"{kind} at {f.plane}: cleared"
-                return fl
+                return _snapshot(fl)
             if conf >= cfg.clear_confidence:
                 fl.confidence = conf
                 fl.evidence = ev
             fl.level = ERROR if fl.confidence >= cfg.error_confidence else WARN
             fl.message = _MESSAGES[kind].format(plane=f.plane, conf=fl.confidence)
-            return fl
+            return _snapshot(fl)
         return None
+
+
+def _snapshot(fl: FaultFlag) -> FaultFlag:
+    """A copy, so the flags returned by one update do not change with later ones."""
+    return replace(fl, evidence=dict(fl.evidence))
 
 
 _MESSAGES = {

@@ -48,7 +48,7 @@ class FeatureSet:
     half_band_amplitude_m: float  # band HALF_BAND
     subsync_order: float  # signed fraction of running speed of the largest line
     subsync_peak_m: float  # that line's amplitude (circle radius)
-    high_harmonics_m: float  # RMS-equivalent amplitude of orders 4..10 (both directions)
+    high_harmonics_m: float  # root-sum-square of the circles at orders ±4..±10
     major_m: float  # 1× ellipse semi-major axis
     ellipticity: float  # 1× minor/major, + forward, − backward
     max_radius_m: float
@@ -126,7 +126,13 @@ def features_from_windows(
     fo, Z = ot.full_spectrum(windows, ix, iy, hann=True)
     sub = ot.band_amplitude(fo, Z, *SUBSYNC_BAND, exclude=(0.0, 1.0), n_revs=windows.n_revs)
     half = ot.band_amplitude(fo, Z, *HALF_BAND, exclude=(0.0, 1.0), n_revs=windows.n_revs)
-    high = ot.band_amplitude(fo, Z, *HIGH_HARMONICS, exclude=(), n_revs=windows.n_revs)
+    # harmonics are exact integer orders: read them on their bins (rectangular window),
+    # so broadband noise does not pass for sharp-contact harmonics
+    fo_r, Z_r = ot.full_spectrum(windows, ix, iy, hann=False)
+    ks = np.arange(int(HIGH_HARMONICS[0]), int(HIGH_HARMONICS[1]) + 1)
+    ks = ks[ks * windows.n_revs < fo_r.size // 2]
+    cols = np.concatenate([np.searchsorted(fo_r, ks - 1e-9), np.searchsorted(fo_r, -ks - 1e-9)])
+    high = np.sqrt(np.sum(np.abs(Z_r[:, cols]) ** 2, axis=-1))
     o = np.abs(fo)
     sel = (o >= SUBSYNC_BAND[0]) & (o <= SUBSYNC_BAND[1]) & (o < 1.0 - 1.0 / windows.n_revs)
     pk = ot.peak_order(fo, Z, sel)
