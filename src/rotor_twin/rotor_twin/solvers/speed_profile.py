@@ -1,0 +1,56 @@
+"""Reference speed as a function of time: constant, ramp to a setpoint, or arbitrary.
+
+Every profile gives, at the end of each time step, the reference speed Ω,
+the reference shaft angle θ = ∫ Ω dt (integrated exactly for piecewise-linear
+speed) and the angular acceleration Ω'. Rotor j turns at ``r_j Ω`` with
+angle ``r_j θ`` (its speed ratio).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+
+def ramp(omega0: float, theta0: float, target: float, rate: float, dt: float,
+         n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Speed moving from ``omega0`` toward ``target`` at ``|rate|`` rad/s², then
+    holding. Returns (Ω, θ, Ω') at t = dt, 2 dt, ..., n dt after the start.
+
+    θ is the exact integral of the piecewise-linear Ω; Ω' is the mean
+    acceleration over each step (0 once the target is reached).
+    """
+    tau = dt * np.arange(1, n + 1)
+    rate = abs(float(rate))
+    d = float(target) - float(omega0)
+    if rate == 0.0 or d == 0.0:
+        w = np.full(n, float(omega0))
+        return w, theta0 + omega0 * tau, np.zeros(n)
+    s = np.sign(d)
+    t_end = abs(d) / rate
+    tr = np.minimum(tau, t_end)
+    w = omega0 + s * rate * tr
+    th = theta0 + omega0 * tr + 0.5 * s * rate * tr**2 + target * (tau - tr)
+    w_prev = np.r_[omega0, w[:-1]]
+    return w, th, (w - w_prev) / dt
+
+
+def from_function(speed: Callable[[np.ndarray], np.ndarray], t0: float, omega0: float,
+                  theta0: float, dt: float, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Arbitrary speed Ω(t) sampled at the step ends; θ by the trapezoidal rule,
+    Ω' by the step difference. ``speed`` takes an array of times (s)."""
+    t = t0 + dt * np.arange(1, n + 1)
+    w = np.asarray(speed(t), dtype=float).reshape(n)
+    w_prev = np.r_[omega0, w[:-1]]
+    th = theta0 + np.cumsum(0.5 * dt * (w + w_prev))
+    return w, th, (w - w_prev) / dt
+
+
+def from_samples(w: np.ndarray, omega0: float, theta0: float,
+                 dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Speeds given at the end of each step (array); θ by trapezoids."""
+    w = np.asarray(w, dtype=float).ravel()
+    w_prev = np.r_[omega0, w[:-1]]
+    th = theta0 + np.cumsum(0.5 * dt * (w + w_prev))
+    return w, th, (w - w_prev) / dt
