@@ -36,9 +36,9 @@ from numba import njit
 @njit(cache=True)
 def no_faults(kind_code, params, q, qd, theta, speed, f, J, Jd):
     """Zero fault force: stands in for the dispatcher when no faults module exists."""
-    f[:, :] = 0.0
-    J[:, :, :] = 0.0
-    Jd[:, :, :] = 0.0
+    f[:] = 0.0
+    J[:, :] = 0.0
+    Jd[:, :] = 0.0
 
 
 try:
@@ -136,7 +136,7 @@ def _solve_small(A, b, m):
 
 @njit(cache=True)
 def _fault_forces(z, zd, theta_ref, omega_ref, ratios, kinds, par, par_off, loc, loc_off,
-                  frotor, active, a1, F, Jz, contact, ql, qdl, th, sp, fl, Jl, Jdl):
+                  frotor, active, a1, F, Jz, contact, ql, qdl, fl, Jl, Jdl):
     """Total fault force F (m) and Jacobian dF/dz (with u' = ũ' + a1 u) on z."""
     m = z.size
     for i in range(m):
@@ -150,20 +150,18 @@ def _fault_forces(z, zd, theta_ref, omega_ref, ratios, kinds, par, par_off, loc,
         l0, l1 = loc_off[k], loc_off[k + 1]
         nl = l1 - l0
         for a in range(nl):
-            ql[0, a] = z[loc[l0 + a]]
-            qdl[0, a] = zd[loc[l0 + a]]
+            ql[a] = z[loc[l0 + a]]
+            qdl[a] = zd[loc[l0 + a]]
         r = ratios[frotor[k]]
-        th[0] = r * theta_ref
-        sp[0] = r * omega_ref
-        fault_eval(kinds[k], par[par_off[k]:par_off[k + 1]], ql[:, :nl], qdl[:, :nl], th, sp,
-              fl[:, :nl], Jl[:, :nl, :nl], Jdl[:, :nl, :nl])
+        fault_eval(kinds[k], par[par_off[k]:par_off[k + 1]], ql[:nl], qdl[:nl],
+                   r * theta_ref, r * omega_ref, fl[:nl], Jl[:nl, :nl], Jdl[:nl, :nl])
         for a in range(nl):
             ia = loc[l0 + a]
-            F[ia] += fl[0, a]
-            if fl[0, a] != 0.0:
+            F[ia] += fl[a]
+            if fl[a] != 0.0:
                 contact[k] = 1
             for c in range(nl):
-                Jz[ia, loc[l0 + c]] += Jl[0, a, c] + a1 * Jdl[0, a, c]
+                Jz[ia, loc[l0 + c]] += Jl[a, c] + a1 * Jdl[a, c]
 
 
 @njit(cache=True)
@@ -240,8 +238,7 @@ def step(coef, q, qd, qdd, omega1, theta1, alpha1, omega_f,
                     zd[i] = zdt[i] + a1 * z[i]
                 _fault_forces(z[:m], zd[:m], theta1, omega1, ratios, kinds, par, par_off,
                               loc, loc_off, frotor, active, a1, F[:m], Jz, contact,
-                              lw[0:1], lw[1:2], lw[2, 0:1], lw[3, 0:1], lw[4:5],
-                              lj[0:1], lj[1:2])
+                              lw[0], lw[1], lw[2], lj[0], lj[1])
                 zmax = 0.0
                 gmax = 0.0
                 for i in range(m):

@@ -243,13 +243,14 @@ class NewmarkIntegrator:
 
 def check_time_step(dt: float, max_excitation_rad_s: float,
                     max_mode_rad_s: float | None = None, *, min_steps_per_period: int = 20,
-                    max_mode_phase: float = 1.0) -> list[str]:
+                    max_mode_phase: float = np.pi) -> list[str]:
     """Warnings (also issued as :class:`TimeStepWarning`) when ``dt`` is too coarse.
 
     The excitation (highest rotor speed) needs ``min_steps_per_period`` steps per
     period (average acceleration: period error ≈ (ω dt)²/12, 0.8 % at 20).
-    A retained mode with ω dt > ``max_mode_phase`` (period error > 8 %) is
-    not resolved: keep fewer modes or take a smaller step.
+    A retained mode with ω dt > ``max_mode_phase`` (π: fewer than two steps
+    per period) is not resolved — it costs work and adds nothing: keep fewer
+    modes or take a smaller step.
     """
     msgs = []
     if max_excitation_rad_s > 0:

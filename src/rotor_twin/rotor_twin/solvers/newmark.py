@@ -1,0 +1,111 @@
+"""Full-order Newmark-β with Newton–Raphson per step, as in the paper Eq. (3)–(8).
+
+Readable reference implementation (NumPy, one dense solve per Newton
+iteration); the fast path is ``solvers.kernel`` through ``solvers.stepper``.
+Per step n → n+1 (a0..a5 from :func:`newmark_coefficients`):
+
+    ẋ_{n+1} = x̃̇ + a1 x_{n+1},  ẍ_{n+1} = x̃̈ + a0 x_{n+1}              (4)–(5)
+    J Δx = F_{n+1} − M ẍ − (C + Ω G) ẋ − K x − f_nl(x, ẋ)                (7)–(8)
+    J = a0 M + a1 (C + Ω G + ∂f/∂ẋ) + K + ∂f/∂x
+
+The fault force and its Jacobian are re-evaluated at every iteration, and the
+speed, angle and unbalance are those at t_{n+1} (Ω may vary with time).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotor_twin.model.assembly import RotorModel
+from rotor_twin.solvers.errors import ConvergenceError
+from rotor_twin.solvers.kernel import newmark_coefficients
+
+
+@dataclass
+class NewmarkHistory:
+    """Full state history of a reference run (rows = steps, incl. t = 0)."""
+
+    t: np.ndarray
+    q: np.ndarray  # [N+1, n]
+    qd: np.ndarray
+    speed: np.ndarray  # reference speed, rad/s
+    theta: np.ndarray  # reference angle, rad
+    contact: np.ndarray  # [N+1, n_faults] bool
+    iterations: np.ndarray  # Newton iterations per step
+
+
+def _fault_terms(faults, ratios, q, qd, theta, omega):
+    """Fault force (n,) and Jacobians ∂f/∂q, ∂f/∂q̇ (n×n) on the full model."""
+    n = q.size
+    f = np.zeros(n)
+    Jq = np.zeros((n, n))
+    Jd = np.zeros((n, n))
+    flags = np.zeros(len(faults), dtype=bool)
+    for k, flt in enumerate(faults):
+        if not flt.active:
+            continue
+        d = np.asarray(flt.dofs, dtype=int)
+        r = ratios[int(getattr(flt, "rotor", 0))]
+        fl, jq, jd = flt.evaluate(q[d][None], qd[d][None], np.array([r * theta]),
+                                  np.array([r * omega]))
+        f[d] += fl[0]
+        Jq[np.ix_(d, d)] += jq[0]
+        Jd[np.ix_(d, d)] += jd[0]
+        flags[k] = np.any(fl[0] != 0.0)
+    return f, Jq, Jd, flags
+
+
+def newmark_full(model: RotorModel, dt: float, omega: np.ndarray, theta: np.ndarray,
+                 alpha: np.ndarray, *, faults: list | None = None, omega0: float | None = None,
+                 beta: float = 0.25, gamma: float = 0.5, rtol: float = 1e-10,
+                 max_iter: int = 30) -> NewmarkHistory:
+    """Integrate the full model over ``len(omega)`` steps of ``dt``.
+
+    ``omega``, ``theta``, ``alpha``: reference speed, angle and angular
+    acceleration at the end of each step (see ``solvers.speed_profile``).
+    Starts at rest; ``omega0`` is the speed at t = 0 (default ``omega[0]``).
+    """
+    faults = list(faults or [])
+    a0, a1, a2, a3, a4, a5 = newmark_coefficients(dt, beta, gamma)
+    M, C, K = model.M, model.C, model.K
+    ratios = model.speed_ratios
+    n_steps, n = len(omega), model.n_dof
+    w0 = float(omega[0] if omega0 is None else omega0)
+
+    def force(w, th, al):
+        return model.unbalance_force(ratios * th, ratios * w, ratios * al)
+
+    q = np.zeros((n_steps + 1, n))
+    qd = np.zeros((n_steps + 1, n))
+    contact = np.zeros((n_steps + 1, len(faults)), dtype=bool)
+    its = np.zeros(n_steps + 1, dtype=int)
+    qdd = np.linalg.solve(M, force(w0, 0.0, 0.0))
+    for k in range(n_steps):
+        w, th, al = omega[k], theta[k], alpha[k]
+        D = C + model.gyroscopic(w)
+        x_n, v_n = q[k], qd[k]
+        vt = -a1 * x_n - a4 * v_n - a5 * qdd  # Eq. (4)
+        at = -a0 * x_n - a2 * v_n - a3 * qdd
+        F = force(w, th, al)
+        x = x_n.copy()
+        for it in range(1, max_iter + 1):
+            v, acc = vt + a1 * x, at + a0 * x  # Eq. (5)
+            fn, Jq, Jd, flags = _fault_terms(faults, ratios, x, v, th, w)
+            R = F - M @ acc - D @ v - K @ x - fn  # Eq. (7)
+            J = a0 * M + a1 * (D + Jd) + K + Jq
+            dx = np.linalg.solve(J, R)  # Eq. (8)
+            x += dx
+            if np.max(np.abs(dx)) <= rtol * max(np.max(np.abs(x)), 1e-300):
+                break
+        else:
+            d = np.concatenate([np.asarray(f.dofs) for f in faults]) if faults else []
+            raise ConvergenceError(dt * (k + 1), w, float(np.max(np.abs(dx))),
+                                   {"faults": {"q": x[d].tolist(), "qd": v[d].tolist()}})
+        q[k + 1], qd[k + 1] = x, vt + a1 * x
+        qdd = at + a0 * x
+        its[k + 1] = it
+        _, _, _, contact[k + 1] = _fault_terms(faults, ratios, x, qd[k + 1], th, w)
+    t = dt * np.arange(n_steps + 1)
+    return NewmarkHistory(t, q, qd, np.r_[w0, omega], np.r_[0.0, theta], contact, its)

@@ -1,0 +1,178 @@
+"""High-level time response: model + faults + speed → :class:`TimeResponse`.
+
+``simulate`` is what the CLI and the ROS integrator node call. Time step:
+``dt = 2π / (steps_per_rev · Ω_max)`` with Ω_max the largest *reference*
+speed of the run (the setpoint or the ramp target), i.e. ``steps_per_rev``
+steps per revolution of the reference rotor (the inner rotor of a dual
+rotor; with ω2 = 1.4 ω1 the base period of 5 reference revolutions then
+holds 5·steps_per_rev steps).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from rotor_twin.model.assembly import RotorModel
+from rotor_twin.reduction.craig_bampton import ReducedModel, craig_bampton, full_order
+from rotor_twin.solvers import speed_profile
+from rotor_twin.solvers.newmark import newmark_full
+from rotor_twin.solvers.results import TimeResponse
+from rotor_twin.solvers.stepper import NewmarkIntegrator, check_time_step
+
+
+def resolve_faults(model: RotorModel, faults: Sequence | None) -> tuple[RotorModel, list]:
+    """Fault objects for names (built with ``rotor_twin.faults.build_faults`` and
+    switched on) or objects as given; the model without the bearings that a
+    fault replaces (e.g. an oil film)."""
+    if not faults:
+        return model, []
+    names = [f for f in faults if isinstance(f, str)]
+    objs = [f for f in faults if not isinstance(f, str)]
+    if names:
+        try:
+            from rotor_twin.faults import build_faults
+        except ImportError:
+            raise RuntimeError("fault models (rotor_twin.faults.build_faults) are not "
+                               "available in this installation") from None
+        built = list(build_faults(model, names))
+        for f in built:
+            f.active = True
+        objs = built + objs
+    replaced: list[str] = []
+    for f in objs:
+        r = getattr(f, "replaces_bearing", None)
+        if r:
+            replaced += [r] if isinstance(r, str) else list(r)
+    if replaced:
+        model = model.without_bearings(sorted(set(replaced)))
+    return model, objs
+
+
+def reduce_model(model: RotorModel, faults: list, n_modes: int | None) -> ReducedModel:
+    """Craig–Bampton with the fault DOFs as interface (``n_modes`` normal modes),
+    or the full model (``n_modes`` None)."""
+    iface = (np.unique(np.concatenate([np.asarray(f.dofs, dtype=int) for f in faults]))
+             if faults else np.zeros(0, dtype=int))
+    if n_modes is None:
+        return full_order(model, iface)
+    return craig_bampton(model, iface, int(n_modes))
+
+
+def output_rows(model: RotorModel, nodes: Sequence[str | int],
+                include_probes: bool = True) -> tuple[np.ndarray, list[str]]:
+    """Rows mapping q to ``<node>:x``, ``<node>:y`` and the probe readings."""
+    rows, names = [], []
+    for nd in nodes:
+        for d in ("x", "y"):
+            r = np.zeros(model.n_dof)
+            r[model.dof_index(nd, d)] = 1.0
+            rows.append(r)
+            names.append(f"{nd}:{d}")
+    if include_probes and model.probes:
+        P = model.probe_matrix()
+        rows += list(P)
+        names += [p.name for p in model.probes]
+    return np.array(rows).reshape(-1, model.n_dof), names
+
+
+def time_step(speed: float, steps_per_rev: float, ramp_to: float | None = None) -> float:
+    w = max(abs(speed), abs(ramp_to or 0.0))
+    if w <= 0:
+        raise ValueError("speed and ramp target are both zero: give a speed to set the "
+                         "time step (steps per revolution)")
+    if steps_per_rev <= 0:
+        raise ValueError(f"steps per revolution must be positive, got {steps_per_rev}")
+    return 2 * np.pi / (steps_per_rev * w)
+
+
+def simulate(model: RotorModel, speed: float, duration: float, *,
+             faults: Sequence | None = None, n_modes: int | None = None,
+             steps_per_rev: float = 100, ramp_to: float | None = None,
+             ramp_rate: float | None = None, nodes: Sequence[str | int] | None = None,
+             method: str = "kernel", record_every: int = 1, progress: bool = False,
+             block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5) -> TimeResponse:
+    """Newmark time response from rest.
+
+    ``speed``: reference speed (rad/s) at t = 0; with ``ramp_to`` and
+    ``ramp_rate`` (rad/s²) it then moves linearly to ``ramp_to`` and holds.
+    ``n_modes``: Craig–Bampton with that many fixed-interface modes (fault
+    DOFs as interface), None for the full model. ``method``: ``"kernel"``
+    (compiled, blocks) or ``"reference"`` (full-order NumPy Newton, ignores
+    ``n_modes``). Warns (:class:`TimeStepWarning`) when dt is too coarse;
+    raises :class:`ConvergenceError` when a step fails even with substeps.
+    """
+    if not (np.isfinite(duration) and duration > 0):
+        raise ValueError(f"duration must be positive, got {duration}")
+    if ramp_to is not None and not ramp_rate:
+        raise ValueError("a ramp needs a ramp rate (rad/s^2) > 0")
+    model, fobjs = resolve_faults(model, faults)
+    nodes = [str(n) for n in (nodes or [])]
+    dt = time_step(speed, steps_per_rev, ramp_to)
+    n_steps = int(np.ceil(duration / dt - 1e-9))
+    w_max = max(abs(speed), abs(ramp_to or 0.0))
+    R, names = output_rows(model, nodes)
+
+    t0 = time.perf_counter()
+    if method == "reference":
+        w, th, al = speed_profile.ramp(speed, 0.0, speed if ramp_to is None else ramp_to,
+                                       ramp_rate or 0.0, dt, n_steps)
+        check_time_step(dt, w_max * float(np.max(model.speed_ratios)))
+        h = newmark_full(model, dt, w, th, al, faults=fobjs, omega0=speed, beta=beta,
+                         gamma=gamma)
+        sel = slice(record_every, None, record_every)
+        out = h.q[sel] @ R.T
+        t, spd, theta, contact = h.t[sel], h.speed[sel], h.theta[sel], h.contact[sel]
+        theta = theta[:, None] * model.speed_ratios[None, :]
+        n_modes_used = None
+    elif method == "kernel":
+        rm = reduce_model(model, fobjs, n_modes)
+        check_time_step(dt, w_max * float(np.max(model.speed_ratios)),
+                        rm.max_frequency() if rm.method != "full" else None)
+        ig = NewmarkIntegrator(rm, dt, speed=speed, faults=fobjs, output_matrix=R,
+                               output_names=names, record_every=record_every, beta=beta,
+                               gamma=gamma)
+        if ramp_to is not None:
+            ig.set_speed(ramp_to, ramp_rate)
+        blocks = []
+        bar = _progress(n_steps, progress)
+        done = 0
+        block_steps = max(record_every, block_steps // record_every * record_every)
+        while done < n_steps:
+            k = min(block_steps, n_steps - done)
+            blocks.append(ig.step_block(k))
+            done += k
+            if bar is not None:
+                bar.update(k)
+        if bar is not None:
+            bar.close()
+        t = np.concatenate([b.t for b in blocks])
+        spd = np.concatenate([b.speed for b in blocks])
+        theta = np.concatenate([b.theta for b in blocks])
+        out = np.concatenate([b.outputs for b in blocks])
+        contact = np.concatenate([b.contact for b in blocks])
+        n_modes_used = n_modes
+    else:
+        raise ValueError(f"unknown method {method!r} (kernel or reference)")
+    wall = time.perf_counter() - t0
+    return TimeResponse(
+        t=t, speed=spd, theta=theta, outputs=out, output_names=names,
+        contact=np.asarray(contact, dtype=bool),
+        fault_names=[str(getattr(f, "name", f"fault{i}")) for i, f in enumerate(fobjs)],
+        nodes=nodes, speed_ratios=np.asarray(model.speed_ratios, dtype=float),
+        model_name=model.name,
+        method=("newmark_reference" if method == "reference" else
+                "newmark_full" if n_modes is None else f"newmark_cms{n_modes}"),
+        n_modes=n_modes_used, dt=dt, steps_per_rev=steps_per_rev, n_steps=n_steps,
+        wall_time_s=wall)
+
+
+def _progress(total: int, enabled: bool):
+    if not enabled or total < 50000:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=total, unit="step", unit_scale=True, file=sys.stderr, desc="newmark")

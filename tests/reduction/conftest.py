@@ -1,0 +1,19 @@
+"""Shared fixtures: the paper cases."""
+
+from pathlib import Path
+
+import pytest
+
+from rotor_twin.model.assembly import load_model
+
+CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+@pytest.fixture(scope="session")
+def two_span():
+    return load_model(CONFIG / "two_span.yaml")
+
+
+@pytest.fixture(scope="session")
+def dual_rotor():
+    return load_model(CONFIG / "dual_rotor.yaml")
