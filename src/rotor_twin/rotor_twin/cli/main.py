@@ -57,4 +57,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    # Re-import by name so the command modules and this share one UserError class.
+    from rotor_twin.cli.main import main as _main
+
+    sys.exit(_main())

@@ -1,0 +1,150 @@
+"""Replay node: republish a recorded bag on its topics, with ``/clock``.
+
+Thin shell over :class:`rotor_twin.io.replay.ReplayPlan`: messages go out as
+the recorded CDR bytes (no decode), at their original log-time spacing scaled
+by ``rate``; ``/clock`` carries the bag's log time so nodes started with
+``use_sim_time:=true`` (the comparator, the steady-state node) run against a
+replay exactly as against the live integrator. Topics whose type cannot be
+imported here are skipped and named.
+"""
+
+from __future__ import annotations
+
+import importlib
+import sys
+import threading
+import time
+from typing import Any
+
+import rclpy
+import yaml
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from rotor_twin.io.bag_reader import Bag
+from rotor_twin.io.replay import ReplayPlan
+
+
+def _import_type(type_name: str) -> Any:
+    pkg, namespace, name = type_name.split("/")
+    return getattr(importlib.import_module(f"{pkg}.{namespace}"), name)
+
+
+def qos_from_offers(offered: str) -> QoSProfile:
+    """QoS to republish with: reliable / transient-local when every recorded offer was."""
+    qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100)
+    try:
+        offers = yaml.safe_load(offered) if offered else []
+    except yaml.YAMLError:
+        offers = []
+    offers = offers if isinstance(offers, list) else []
+    rel = [str(o.get("reliability", "")).lower() for o in offers if isinstance(o, dict)]
+    dur = [str(o.get("durability", "")).lower() for o in offers if isinstance(o, dict)]
+    qos.reliability = (ReliabilityPolicy.BEST_EFFORT if rel and all(r in ("best_effort", "2")
+                       for r in rel) else ReliabilityPolicy.RELIABLE)
+    qos.durability = (DurabilityPolicy.TRANSIENT_LOCAL if dur and all(
+        d in ("transient_local", "1") for d in dur) else DurabilityPolicy.VOLATILE)
+    return qos
+
+
+class Replayer(Node):
+    """Publish the messages of a :class:`ReplayPlan` in time."""
+
+    def __init__(self, plan: ReplayPlan, *, publish_clock: bool = True, **kwargs: Any) -> None:
+        super().__init__("replay", **kwargs)
+        self.plan = plan
+        self.publishers_by_topic: dict[str, Any] = {}
+        self.skipped: dict[str, str] = {}
+        for name, info in plan.topics.items():
+            if name == "/clock":
+                continue
+            try:
+                msg_type = _import_type(info.type_name)
+            except (ImportError, AttributeError, ValueError):
+                self.skipped[name] = info.type_name
+                continue
+            self.publishers_by_topic[name] = self.create_publisher(
+                msg_type, name, qos_from_offers(info.offered_qos_profiles))
+        for name, type_name in self.skipped.items():
+            self.get_logger().warning(
+                f"skipping {name}: type {type_name!r} is not available here")
+        self.clock_pub = (self.create_publisher(Clock, "/clock", 10) if publish_clock else None)
+        self.published = 0
+        self._stop = threading.Event()
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def _publish_clock(self, log_time_ns: int) -> None:
+        if self.clock_pub is None:
+            return
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(int(log_time_ns), 1_000_000_000)
+        self.clock_pub.publish(msg)
+
+    def run_once(self) -> int:
+        """One pass over the plan; returns the number of messages published."""
+        start = time.monotonic()
+        n = 0
+        last_clock = -1
+        for item in self.plan:
+            if self._stop.is_set():
+                break
+            delay = start + item.wall_offset_s - time.monotonic()
+            if delay > 0 and self._stop.wait(delay):
+                break
+            if item.record.log_time_ns != last_clock:
+                self._publish_clock(item.record.log_time_ns)
+                last_clock = item.record.log_time_ns
+            pub = self.publishers_by_topic.get(item.record.topic)
+            if pub is not None:
+                pub.publish(item.record.data)
+                n += 1
+        self.published += n
+        return n
+
+
+def replay(
+    bag_path: str,
+    *,
+    rate: float = 1.0,
+    topics: list[str] | None = None,
+    loop: bool = False,
+    start_s: float = 0.0,
+    duration_s: float | None = None,
+    wait_for_subscribers_s: float = 2.0,
+    args: list[str] | None = None,
+) -> int:
+    """Replay a bag (blocking); returns the number of messages published."""
+    bag = Bag(bag_path)
+    plan = ReplayPlan(bag, topics=topics, start_s=start_s, duration_s=duration_s, rate=rate)
+    rclpy.init(args=args)
+    node = Replayer(plan)
+    total = 0
+    try:
+        # Give subscribers a moment to match before the first message goes out.
+        deadline = time.monotonic() + wait_for_subscribers_s
+        while time.monotonic() < deadline and not any(
+            p.get_subscription_count() for p in node.publishers_by_topic.values()
+        ):
+            time.sleep(0.05)
+        while True:
+            total += node.run_once()
+            if not loop or node._stop.is_set():
+                break
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        bag.close()
+        rclpy.try_shutdown()
+    return total
+
+
+def main(args: list[str] | None = None) -> None:
+    """Console entry: ``rotor-twin-replay BAG [--rate R] ...`` (same options as the CLI)."""
+    from rotor_twin.cli.main import main as cli_main
+
+    sys.exit(cli_main(["replay", *(sys.argv[1:] if args is None else args)]))
