@@ -55,7 +55,6 @@ def probe_blocks(duration_s: float = 2.0, speed0: float = 100.0, speed1: float =
 def write_bag(path: Path, msgs, topic: str = "/rotor/probes") -> None:
     """Write with this project's BagWriter, log time = stamp."""
     from rclpy.serialization import serialize_message
-
     from rotor_twin.io.bag_writer import BagWriter
 
     with BagWriter(path) as w:

@@ -4,8 +4,6 @@ cut-off bags, and things that are not bags."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
-
 from rotor_twin.analysis.recording import load_recording
 from rotor_twin.analysis.report import write_report
 from rotor_twin.cli.main import main as cli
@@ -85,7 +83,6 @@ def test_cut_off_bag_is_analysed_up_to_its_last_chunk(tmp_path):
     msgs, _ = probe_blocks(duration_s=4.0)
     bag = tmp_path / "cut"
     from rclpy.serialization import serialize_message
-
     from rotor_twin.io.bag_writer import BagWriter
 
     w = BagWriter(bag, chunk_size=20_000)
@@ -119,9 +116,8 @@ def test_not_a_bag_gets_a_clear_message(tmp_path, capsys):
 
 def test_unknown_topics_are_named_not_fatal(tmp_path):
     from rclpy.serialization import serialize_message
-    from std_msgs.msg import String
-
     from rotor_twin.io.bag_writer import BagWriter
+    from std_msgs.msg import String
 
     msgs, _ = probe_blocks(duration_s=1.0)
     bag = tmp_path / "mixed"

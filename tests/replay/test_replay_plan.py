@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import pytest
-
 from rotor_twin.io.bag_reader import BagError
 from rotor_twin.io.replay import ReplayPlan
 

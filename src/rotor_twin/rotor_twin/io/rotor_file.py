@@ -8,11 +8,10 @@ The schema is documented in ``docs/rotor-file.md``. Every user mistake raises
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
-
-import re
 
 import yaml
 
@@ -350,7 +349,8 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         sname = ck.string(s, "name", entry, default=f"shaft{s_i + 1}")
         rotor = ck.string(s, "rotor", entry, default=rotor_names[0])
         if rotor not in rotor_names:
-            ck.fail(f"{entry}.rotor", f"unknown rotor {rotor!r} (declared: {', '.join(rotor_names)})")
+            ck.fail(f"{entry}.rotor",
+                    f"unknown rotor {rotor!r} (declared: {', '.join(rotor_names)})")
         first = ck.integer(s, "first_node", entry, default=1, minimum=1)
         z0 = ck.number(s, "z_start_m", entry, default=0.0)
         default_mat = s.get("material")

@@ -58,7 +58,7 @@ def _planar_matrices(
     """
     L = length
     E, rho = material.youngs_modulus_pa, material.density_kg_m3
-    A, I = section_properties(od, id_)
+    A, I = section_properties(od, id_)  # noqa: E741 - I is the second moment of area
     if shear:
         kappa = cowper_shear_coefficient(od, id_, material.poisson)
         phi = 12.0 * E * I / (kappa * material.shear_modulus_pa * A * L * L)
