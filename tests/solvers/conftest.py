@@ -6,7 +6,7 @@ import pytest
 
 from rotor_twin.model.assembly import load_model
 
-CONFIG = Path(__file__).resolve().parents[1] / "config"
+CONFIG = Path(__file__).resolve().parents[2] / "config"
 
 
 @pytest.fixture(scope="session")
