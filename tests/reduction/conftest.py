@@ -3,7 +3,6 @@
 from pathlib import Path
 
 import pytest
-
 from rotor_twin.model.assembly import load_model
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"

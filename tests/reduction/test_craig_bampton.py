@@ -1,9 +1,10 @@
 """Craig–Bampton reduction against the full model."""
 
+import itertools
+
 import numpy as np
 import pytest
 import scipy.linalg as sla
-
 from rotor_twin.reduction.craig_bampton import craig_bampton, full_order
 
 
@@ -50,7 +51,7 @@ def test_converges_to_full_model_as_modes_are_added(two_span):
         rm = craig_bampton(two_span, iface(two_span), k)
         u = forced(rm.Mr, rm.Kr, rm.Cr, rm.Gr[0], rm.Ur[0], W)
         errs.append(np.abs(rm.recover(u)[d] - X[d]).max() / np.abs(X[d]).max())
-    assert all(a > b for a, b in zip(errs, errs[1:])), errs
+    assert all(a > b for a, b in itertools.pairwise(errs)), errs
     assert errs[-1] < 3e-3, errs
 
 

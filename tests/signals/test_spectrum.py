@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from rotor_twin.signals.spectrum import amplitude_spectrum, leading_lines, line_amplitudes
 
 

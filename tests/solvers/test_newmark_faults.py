@@ -2,7 +2,6 @@
 
 import numpy as np
 import pytest
-
 from rotor_twin.faults import build_faults
 from rotor_twin.reduction.craig_bampton import full_order
 from rotor_twin.solvers import speed_profile

@@ -4,7 +4,6 @@ import warnings
 
 import numpy as np
 import pytest
-
 from rotor_twin.reduction.craig_bampton import craig_bampton, full_order
 from rotor_twin.solvers import speed_profile
 from rotor_twin.solvers.errors import TimeStepWarning

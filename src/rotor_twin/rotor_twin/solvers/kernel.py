@@ -339,7 +339,7 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
     for k in range(n_steps):
         w1 = omega[k]
         pw = prep_omega[0]
-        if pw != pw or abs(w1 - pw) > speed_tol * max(abs(pw), 1.0):
+        if np.isnan(pw) or abs(w1 - pw) > speed_tol * max(abs(pw), 1.0):
             prep_omega[0] = w1
             prepare(M, C, Gs, K, w1, coef[0], coef[1], pos, A, B,
                     Sinv, SinvM, SinvC, H, W, Y, SinvA, SinvB)

@@ -68,7 +68,6 @@ def newmark_full(model: RotorModel, dt: float, omega: np.ndarray, theta: np.ndar
     Starts at rest; ``omega0`` is the speed at t = 0 (default ``omega[0]``).
     """
     faults = list(faults or [])
-    a0, a1, a2, a3, a4, a5 = newmark_coefficients(dt, beta, gamma)
     M, C, K = model.M, model.C, model.K
     ratios = model.speed_ratios
     n_steps, n = len(omega), model.n_dof
@@ -77,35 +76,57 @@ def newmark_full(model: RotorModel, dt: float, omega: np.ndarray, theta: np.ndar
     def force(w, th, al):
         return model.unbalance_force(ratios * th, ratios * w, ratios * al)
 
+    def step(x_n, v_n, acc_n, h, w, th, al):
+        """One Newton-iterated step of size h; None if it does not converge."""
+        c0, c1, c2, c3, c4, c5 = newmark_coefficients(h, beta, gamma)
+        D = C + model.gyroscopic(w)
+        vt = -c1 * x_n - c4 * v_n - c5 * acc_n  # Eq. (4)
+        at = -c0 * x_n - c2 * v_n - c3 * acc_n
+        F = force(w, th, al)
+        x = x_n.copy()
+        for it in range(1, max_iter + 1):
+            v, acc = vt + c1 * x, at + c0 * x  # Eq. (5)
+            fn, Jq, Jd, _ = _fault_terms(faults, ratios, x, v, th, w)
+            R = F - M @ acc - D @ v - K @ x - fn  # Eq. (7)
+            J = c0 * M + c1 * (D + Jd) + K + Jq
+            dx = np.linalg.solve(J, R)  # Eq. (8)
+            x += dx
+            if np.max(np.abs(dx)) <= rtol * max(np.max(np.abs(x)), 1e-300):
+                return x, vt + c1 * x, at + c0 * x, it, 0.0
+        return None, x, vt + c1 * x, it, float(np.max(np.abs(dx)))
+
     q = np.zeros((n_steps + 1, n))
     qd = np.zeros((n_steps + 1, n))
     contact = np.zeros((n_steps + 1, len(faults)), dtype=bool)
     its = np.zeros(n_steps + 1, dtype=int)
     qdd = np.linalg.solve(M, force(w0, 0.0, 0.0))
+    w_prev, th_prev = w0, 0.0
     for k in range(n_steps):
         w, th, al = omega[k], theta[k], alpha[k]
-        D = C + model.gyroscopic(w)
-        x_n, v_n = q[k], qd[k]
-        vt = -a1 * x_n - a4 * v_n - a5 * qdd  # Eq. (4)
-        at = -a0 * x_n - a2 * v_n - a3 * qdd
-        F = force(w, th, al)
-        x = x_n.copy()
-        for it in range(1, max_iter + 1):
-            v, acc = vt + a1 * x, at + a0 * x  # Eq. (5)
-            fn, Jq, Jd, flags = _fault_terms(faults, ratios, x, v, th, w)
-            R = F - M @ acc - D @ v - K @ x - fn  # Eq. (7)
-            J = a0 * M + a1 * (D + Jd) + K + Jq
-            dx = np.linalg.solve(J, R)  # Eq. (8)
-            x += dx
-            if np.max(np.abs(dx)) <= rtol * max(np.max(np.abs(x)), 1e-300):
+        x, v, a, it, res = step(q[k], qd[k], qdd, dt, w, th, al)
+        last = (v, a)  # on failure: last iterate's displacement and velocity
+        for nsub in (4, 16):  # retry a failed step with substeps
+            if x is not None:
                 break
-        else:
-            d = np.concatenate([np.asarray(f.dofs) for f in faults]) if faults else []
-            raise ConvergenceError(dt * (k + 1), w, float(np.max(np.abs(dx))),
-                                   {"faults": {"q": x[d].tolist(), "qd": v[d].tolist()}})
-        q[k + 1], qd[k + 1] = x, vt + a1 * x
-        qdd = at + a0 * x
+            xs, vs, acs = q[k], qd[k], qdd
+            alpha_s = (w - w_prev) / dt
+            for s in range(nsub):
+                tau = (s + 1) * dt / nsub
+                ws = w if s == nsub - 1 else w_prev + alpha_s * tau
+                ths = th if s == nsub - 1 else th_prev + w_prev * tau + 0.5 * alpha_s * tau**2
+                xs, vs, acs, it, res = step(xs, vs, acs, dt / nsub, ws, ths, al)
+                if xs is None:
+                    last = (vs, acs)
+                    break
+            x, v, a = xs, vs, acs
+        if x is None:
+            states = {getattr(f, "name", f"fault{i}"): {
+                "q": last[0][np.asarray(f.dofs)].tolist(),
+                "qd": last[1][np.asarray(f.dofs)].tolist()} for i, f in enumerate(faults)}
+            raise ConvergenceError(dt * (k + 1), w, res, states)
+        q[k + 1], qd[k + 1], qdd = x, v, a
         its[k + 1] = it
-        _, _, _, contact[k + 1] = _fault_terms(faults, ratios, x, qd[k + 1], th, w)
+        w_prev, th_prev = w, th
+        _, _, _, contact[k + 1] = _fault_terms(faults, ratios, x, v, th, w)
     t = dt * np.arange(n_steps + 1)
     return NewmarkHistory(t, q, qd, np.r_[w0, omega], np.r_[0.0, theta], contact, its)

@@ -35,7 +35,8 @@ class TimeResponse:
     dt: float = 0.0
     steps_per_rev: float = 0.0
     n_steps: int = 0
-    wall_time_s: float = 0.0
+    wall_time_s: float = 0.0  # whole call (reduction, setup, stepping)
+    stepping_time_s: float = 0.0  # the time-stepping loop only
     info: dict = field(default_factory=dict)
 
     # ------------------------------------------------------------- access
@@ -45,12 +46,14 @@ class TimeResponse:
 
     @property
     def real_time_factor(self) -> float:
-        """Simulated seconds per wall-clock second."""
-        return self.duration_s / self.wall_time_s if self.wall_time_s > 0 else float("inf")
+        """Simulated seconds per wall-clock second of stepping."""
+        w = self.stepping_time_s or self.wall_time_s
+        return self.duration_s / w if w > 0 else float("inf")
 
     @property
     def us_per_step(self) -> float:
-        return 1e6 * self.wall_time_s / max(self.n_steps, 1)
+        """Wall time per step of the stepping loop (µs)."""
+        return 1e6 * (self.stepping_time_s or self.wall_time_s) / max(self.n_steps, 1)
 
     @property
     def fs(self) -> float:
@@ -134,7 +137,7 @@ class TimeResponse:
 
 def _near(s: Spectrum, row: int, f_hz: float, half_width_bins: int = 3) -> Spectrum:
     """Single channel of a spectrum restricted to a few bins around ``f_hz``."""
-    k = int(round(f_hz / s.resolution_hz))
+    k = round(f_hz / s.resolution_hz)
     amp = np.zeros(s.amplitude.shape[-1])
     lo, hi = max(k - half_width_bins, 0), min(k + half_width_bins + 1, amp.size)
     amp[lo:hi] = s.amplitude[row, lo:hi]

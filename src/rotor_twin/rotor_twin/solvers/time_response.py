@@ -121,12 +121,14 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         w, th, al = speed_profile.ramp(speed, 0.0, speed if ramp_to is None else ramp_to,
                                        ramp_rate or 0.0, dt, n_steps)
         check_time_step(dt, w_max * float(np.max(model.speed_ratios)))
+        t_step = time.perf_counter()
         h = newmark_full(model, dt, w, th, al, faults=fobjs, omega0=speed, beta=beta,
                          gamma=gamma)
         sel = slice(record_every, None, record_every)
         out = h.q[sel] @ R.T
         t, spd, theta, contact = h.t[sel], h.speed[sel], h.theta[sel], h.contact[sel]
         theta = theta[:, None] * model.speed_ratios[None, :]
+        stepping = time.perf_counter() - t_step
         n_modes_used = None
     elif method == "kernel":
         rm = reduce_model(model, fobjs, n_modes)
@@ -137,7 +139,9 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
                                gamma=gamma)
         if ramp_to is not None:
             ig.set_speed(ramp_to, ramp_rate)
+        ig.step_block(0)  # loads the compiled kernel before timing
         blocks = []
+        t_step = time.perf_counter()
         bar = _progress(n_steps, progress)
         done = 0
         block_steps = max(record_every, block_steps // record_every * record_every)
@@ -147,6 +151,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
             done += k
             if bar is not None:
                 bar.update(k)
+        stepping = time.perf_counter() - t_step
         if bar is not None:
             bar.close()
         t = np.concatenate([b.t for b in blocks])
@@ -167,7 +172,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         method=("newmark_reference" if method == "reference" else
                 "newmark_full" if n_modes is None else f"newmark_cms{n_modes}"),
         n_modes=n_modes_used, dt=dt, steps_per_rev=steps_per_rev, n_steps=n_steps,
-        wall_time_s=wall)
+        wall_time_s=wall, stepping_time_s=stepping)
 
 
 def _progress(total: int, enabled: bool):

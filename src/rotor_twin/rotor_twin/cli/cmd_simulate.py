@@ -1,0 +1,126 @@
+"""``rotor-twin simulate``: Newmark time response (full or Craig–Bampton)."""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+
+from rotor_twin.cli.common import (
+    add_case_argument,
+    add_speed_arguments,
+    check_speed,
+    load_case,
+    parse_nodes,
+    speed_from_args,
+    write_json,
+)
+from rotor_twin.cli.main import UserError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate", help="Newmark time response (optionally with faults and a run-up)",
+        description="Newmark-β time response from rest at a speed, optionally with faults "
+        "and a speed ramp. dt = 2π/(steps-per-rev · Ω_max) of the reference rotor.")
+    add_case_argument(p)
+    add_speed_arguments(p)
+    p.add_argument("--duration", type=float, default=1.0, metavar="T",
+                   help="simulated time in s (default 1)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--modes", type=int, default=20, metavar="K",
+                   help="Craig–Bampton with K fixed-interface modes (default 20)")
+    g.add_argument("--full", action="store_true", help="full-order model (no reduction)")
+    p.add_argument("--steps-per-rev", type=float, default=100, metavar="N",
+                   help="time steps per revolution of the reference rotor (default 100)")
+    p.add_argument("--fault", action="append", default=[], metavar="NAME",
+                   help="switch on a fault of the rotor file (repeatable)")
+    p.add_argument("--nodes", default=None, metavar="LIST",
+                   help="comma-separated user nodes to record (default: probe nodes)")
+    p.add_argument("--ramp-to", type=float, default=None, metavar="W2",
+                   help="ramp the speed to W2 rad/s after the start")
+    p.add_argument("--ramp-rate", type=float, default=None, metavar="R",
+                   help="ramp rate in rad/s^2")
+    p.add_argument("--steady-revs", type=float, default=None, metavar="N",
+                   help="revolutions at the end used for spectrum and max radius "
+                   "(default: >= 10, whole base periods)")
+    p.add_argument("--json", default=None, metavar="OUT", help="write results as JSON ('-': stdout)")
+    p.add_argument("--plot", default=None, metavar="OUT.png", help="orbit, time trace, spectrum")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rotor_twin.solvers.errors import ConvergenceError, TimeStepWarning
+    from rotor_twin.solvers.time_response import simulate
+
+    model = load_case(args.case)
+    speed = speed_from_args(args, model)
+    if not (math.isfinite(args.duration) and args.duration > 0):
+        raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
+    if not (math.isfinite(args.steps_per_rev) and args.steps_per_rev >= 4):
+        raise UserError(f"--steps-per-rev must be >= 4, got {args.steps_per_rev}")
+    if args.ramp_to is not None:
+        check_speed(args.ramp_to, model)
+        if not args.ramp_rate or args.ramp_rate <= 0 or not math.isfinite(args.ramp_rate):
+            raise UserError("--ramp-to needs --ramp-rate R > 0 (rad/s^2)")
+    if max(speed, args.ramp_to or 0.0) <= 0:
+        raise UserError("give a speed > 0 (or --ramp-to) to set the time step")
+    names = [f.name for f in model.fault_specs]
+    for f in args.fault:
+        if f not in names:
+            raise UserError(f"no fault {f!r} in {args.case} (faults: {', '.join(names) or 'none'})")
+    n_modes = None if args.full else args.modes
+    if n_modes is not None and n_modes < 0:
+        raise UserError(f"--modes must be >= 0, got {n_modes}")
+    nodes = parse_nodes(args.nodes, model)
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", TimeStepWarning)
+        try:
+            r = simulate(model, speed, args.duration, faults=args.fault, n_modes=n_modes,
+                         steps_per_rev=args.steps_per_rev, ramp_to=args.ramp_to,
+                         ramp_rate=args.ramp_rate, nodes=nodes,
+                         progress=not args.no_progress)
+        except ConvergenceError as exc:
+            raise UserError(str(exc)) from None
+        except ValueError as exc:
+            raise UserError(str(exc)) from None
+    for w in caught:
+        if issubclass(w.category, TimeStepWarning):
+            print(f"rotor-twin simulate: warning: {w.message}", file=sys.stderr)
+
+    ss = r.steady_state(args.steady_revs)
+    out = {
+        "speed": float(r.speed[-1]),
+        "speed_start": speed,
+        "nodes": ss.summary(nodes),
+        "wall_time_s": r.wall_time_s,
+        "stepping_time_s": r.stepping_time_s,
+        "method": r.method,
+        "modes": n_modes,
+        "faults": args.fault,
+        "steps": r.n_steps,
+        "dt_s": r.dt,
+        "steps_per_rev": args.steps_per_rev,
+        "duration_s": r.duration_s,
+        "us_per_step": r.us_per_step,
+        "real_time_factor": r.real_time_factor,
+        "steady_state_revolutions": float((ss.theta[-1, 0] - ss.theta[0, 0]) / (2 * math.pi)),
+        "contact_fraction": {n: float(ss.contact[:, i].mean())
+                             for i, n in enumerate(r.fault_names)},
+    }
+    if args.json:
+        write_json(out, args.json)
+    else:
+        for nd, v in out["nodes"].items():
+            lines = ", ".join(f"{ln['frequency_rad_s']:.1f} rad/s: x {1e6 * ln['x_amplitude']:.2f}"
+                              f" / y {1e6 * ln['y_amplitude']:.2f} µm"
+                              for ln in v["spectrum"][:4])
+            print(f"node {nd}: max radius {1e6 * v['max_radius']:.2f} µm; lines {lines}")
+        print(f"{r.method}: {r.n_steps} steps in {r.wall_time_s:.3f} s "
+              f"({r.us_per_step:.2f} µs/step, real-time factor {r.real_time_factor:.1f})")
+    if args.plot:
+        r.plot(nodes[0], path=args.plot)
+    return 0
