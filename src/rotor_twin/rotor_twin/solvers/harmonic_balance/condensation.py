@@ -1,0 +1,239 @@
+"""Exact condensation of the linear rotor onto the fault DOFs (receptance).
+
+Per harmonic frequency ν the linear dynamic stiffness is
+``Z(ν) = K − ν²M + iν(C + Σ_j Ω_j G_j)``. With ``H = Z⁻¹`` (receptance) and
+the unbalance force ``f_l`` on harmonic l, the full response is
+
+    Q_l = H f_l − H[:, N] F_l        (paper Eq. (26), written with receptances)
+
+so on the fault DOFs N: ``Z_c (Q_N − Q_L,N) + F = 0`` with the condensed
+dynamic stiffness (Schur complement) ``Z_c = (H_NN)⁻¹`` and the linear
+(particular) response ``Q_L = H f``. One batched LU per speed gives every
+harmonic; the results are cached per speed. The FE matrices are banded
+(after a reverse Cuthill–McKee ordering), so each harmonic costs one complex
+banded LU (LAPACK gbsv), O(n·b²), instead of a dense O(n³) factorisation.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
+
+
+@dataclass(frozen=True)
+class Excitation:
+    """Harmonic force ``Re(Ω_ref^p · vector · e^{iΩ_j t})`` turning with rotor j."""
+
+    rotor: int
+    vector: np.ndarray  # (n,) complex
+    speed_power: float = 2.0
+
+
+@dataclass
+class LinearStructure:
+    """``M q'' + (C + Σ_j Ω_j G_j) q' + K q = Σ excitations`` (any linear model)."""
+
+    M: np.ndarray
+    K: np.ndarray
+    C: np.ndarray
+    G: np.ndarray  # (n_rotors, n, n) per unit speed
+    speed_ratios: np.ndarray
+    excitations: list[Excitation] = field(default_factory=list)
+    dof_names: list[str] | None = None
+
+    @property
+    def n_dof(self) -> int:
+        return self.M.shape[0]
+
+    def sparse_parts(self, speed: float):
+        """CSR M, C + Σ Ω_j G_j and Σ ratio_j G_j (for ∂Z/∂Ω products)."""
+        if getattr(self, "_sparse", None) is None:
+            self._sparse = (sp.csr_matrix(self.M), sp.csr_matrix(self.C),
+                            [sp.csr_matrix(g) for g in self.G])
+        M, C, G = self._sparse
+        Cg = C + sum(r * speed * g for r, g in zip(self.speed_ratios, G))
+        Gs = sum(r * g for r, g in zip(self.speed_ratios, G))
+        return M, Cg, Gs
+
+    @property
+    def pencil(self) -> BandedPencil:
+        """Banded K, M, C, G (built once)."""
+        if getattr(self, "_pencil", None) is None:
+            self._pencil = BandedPencil(self)
+        return self._pencil
+
+    @classmethod
+    def from_rotor_model(cls, model) -> LinearStructure:
+        """The rotor model with its unbalances (force ratio_j² Ω² U_j at Ω_j)."""
+        U = model.unbalance_vectors()
+        ratios = np.asarray(model.speed_ratios, float)
+        exc = [Excitation(j, U[j] * ratios[j] ** 2, 2.0) for j in range(len(ratios))
+               if np.any(U[j])]
+        return cls(model.M, model.K, model.C, model.G, ratios, exc, list(model.dof_names))
+
+    def dynamic_stiffness(self, hset: HarmonicSet, speed: float) -> np.ndarray:
+        """Z for every harmonic, (n_h, n, n) complex."""
+        nu = hset.frequencies(speed)
+        Cg = self.C + np.tensordot(self.speed_ratios * speed, self.G, axes=1)
+        return (self.K[None] - (nu**2)[:, None, None] * self.M[None]
+                + 1j * nu[:, None, None] * Cg[None])
+
+    def dynamic_stiffness_dspeed(self, hset: HarmonicSet, speed: float) -> np.ndarray:
+        """∂Z/∂Ω_ref for every harmonic (ν = a Ω_ref, Ω_j = ratio_j Ω_ref)."""
+        a = hset.frequency_ratios()
+        Cg = self.C + np.tensordot(self.speed_ratios * speed, self.G, axes=1)
+        Gs = np.tensordot(self.speed_ratios, self.G, axes=1)
+        return (-2.0 * (a**2 * speed)[:, None, None] * self.M[None]
+                + 1j * a[:, None, None] * Cg[None]
+                + 1j * (a * speed)[:, None, None] * Gs[None])
+
+    def forces(self, hset: HarmonicSet, speed: float, derivative: bool = False) -> np.ndarray:
+        """Excitation amplitudes per harmonic (n_h, n) (or their ∂/∂Ω_ref)."""
+        f = np.zeros((hset.n_harmonics, self.n_dof), dtype=complex)
+        for e in self.excitations:
+            h = hset.position(hset.rotor_index[e.rotor])
+            p = e.speed_power
+            scale = (p * speed ** (p - 1) if p else 0.0) if derivative else speed**p
+            f[h] += scale * e.vector
+        return f
+
+
+class BandedPencil:
+    """Band storage of K, M, C and G_j in a bandwidth-reducing ordering, so that
+    ``Z(ν) = K − ν²M + iν(C + Σ Ω_j G_j)`` (and Zᵀ) are assembled per harmonic
+    in band form and solved with LAPACK gbsv."""
+
+    def __init__(self, structure: LinearStructure):
+        mats = [structure.K, structure.M, structure.C, *structure.G]
+        pattern = sp.csr_matrix(sum(np.abs(a) for a in mats) > 0)
+        perm = reverse_cuthill_mckee(pattern + pattern.T, symmetric_mode=True)
+        self.perm = np.asarray(perm)
+        self.inv = np.argsort(self.perm)
+        P = [a[np.ix_(self.perm, self.perm)] for a in mats]
+        rows, cols = np.nonzero(sum(np.abs(a) for a in P))
+        self.lower = int(max(0, (rows - cols).max()))
+        self.upper = int(max(0, (cols - rows).max()))
+        self.n = structure.n_dof
+        self.bands = np.stack([self._band(a, self.lower, self.upper) for a in P])
+        self.bands_T = np.stack([self._band(a.T, self.upper, self.lower) for a in P])
+
+    @staticmethod
+    def _band(a: np.ndarray, lower: int, upper: int) -> np.ndarray:
+        n = a.shape[0]
+        ab = np.zeros((lower + upper + 1, n))
+        for k in range(-lower, upper + 1):  # k = j − i
+            d = np.diagonal(a, offset=k)
+            if k >= 0:
+                ab[upper - k, k:] = d
+            else:
+                ab[upper - k, : n + k] = d
+        return ab
+
+    def assemble(self, nu: np.ndarray, rotor_speeds: np.ndarray, transpose: bool = False
+                 ) -> np.ndarray:
+        """Band storage of Z (or Zᵀ) for every ν, (n_h, l+u+1, n) complex."""
+        b = self.bands_T if transpose else self.bands
+        damp = b[2] + np.tensordot(rotor_speeds, b[3:], axes=1)
+        return (b[0][None] - (nu**2)[:, None, None] * b[1][None]
+                + 1j * nu[:, None, None] * damp[None])
+
+    def solve(self, nu: np.ndarray, rotor_speeds: np.ndarray, rhs: np.ndarray,
+              transpose: bool = False) -> np.ndarray:
+        """Solve Z(ν_h) X_h = rhs_h for all h (rhs in the original DOF order)."""
+        ab = self.assemble(nu, rotor_speeds, transpose)
+        lu = (self.upper, self.lower) if transpose else (self.lower, self.upper)
+        rp = rhs[:, self.perm, :]
+        out = np.empty_like(rp)
+        for h in range(len(nu)):
+            out[h] = sla.solve_banded(lu, ab[h], rp[h], check_finite=False)
+        return out[:, self.inv, :]
+
+
+@dataclass
+class CondensedLinearPart:
+    """The linear rotor at one speed, condensed onto the fault DOFs."""
+
+    speed: float
+    nl_dofs: np.ndarray
+    H_cols: np.ndarray  # (n_h, n, n_N): receptance columns H[:, N]
+    Zc: np.ndarray  # (n_h, n_N, n_N) condensed dynamic stiffness
+    Q_lin: np.ndarray  # (n_h, n) linear (no-fault) response
+    dZc: np.ndarray | None = None  # ∂Zc/∂Ω_ref
+    dQ_lin_nl: np.ndarray | None = None  # ∂Q_lin[N]/∂Ω_ref
+
+    @property
+    def Q_lin_nl(self) -> np.ndarray:
+        return self.Q_lin[:, self.nl_dofs]
+
+    def recover(self, F_nl: np.ndarray, dofs: np.ndarray | None = None) -> np.ndarray:
+        """Full-DOF harmonics ``Q = Q_L − H[:, N] F`` (paper Eq. (26)); (n_h, n_dofs)."""
+        Q = self.Q_lin - np.einsum("hij,hj->hi", self.H_cols, F_nl)
+        return Q if dofs is None else Q[:, dofs]
+
+
+def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
+             speed: float, derivative: bool = False) -> CondensedLinearPart:
+    """Condense the linear part at ``speed`` (one batched LU for all harmonics)."""
+    nl = np.asarray(nl_dofs, dtype=int)
+    n, m = structure.n_dof, len(nl)
+    pencil = structure.pencil
+    nu = hset.frequencies(speed)
+    spins = structure.speed_ratios * speed
+    f = structure.forces(hset, speed)
+    rhs = np.zeros((hset.n_harmonics, n, m + 1), dtype=complex)
+    rhs[:, nl, np.arange(m)] = 1.0
+    rhs[:, :, m] = f
+    X = pencil.solve(nu, spins, rhs)
+    H_cols, Q_lin = X[:, :, :m], X[:, :, m]
+    Zc = np.linalg.inv(H_cols[:, nl, :])
+    out = CondensedLinearPart(float(speed), nl, H_cols, Zc, Q_lin)
+    if derivative:
+        # rows H[N, :] from the transposed system; dH = −H dZ H
+        H_rows = np.swapaxes(pencil.solve(nu, spins, rhs[:, :, :m], transpose=True), 1, 2)
+        a = hset.frequency_ratios()
+        cM = -2.0 * a**2 * speed
+        cC = 1j * a
+        cG = 1j * a * speed
+        Msp, Csp, Gsp = structure.sparse_parts(speed)
+
+        def dZ_times(X: np.ndarray) -> np.ndarray:  # X (n_h, n, k) -> ∂Z/∂Ω X
+            k = X.shape[2]
+            Xf = np.moveaxis(X, 0, 1).reshape(n, -1)
+            parts = [np.moveaxis((A @ Xf).reshape(n, -1, k), 1, 0) for A in (Msp, Csp, Gsp)]
+            return (cM[:, None, None] * parts[0] + cC[:, None, None] * parts[1]
+                    + cG[:, None, None] * parts[2])
+
+        dHnn = -H_rows @ dZ_times(H_cols)
+        out.dZc = -Zc @ dHnn @ Zc
+        df = structure.forces(hset, speed, derivative=True)
+        rhs2 = df - dZ_times(Q_lin[:, :, None])[:, :, 0]
+        out.dQ_lin_nl = np.einsum("hij,hj->hi", H_rows, rhs2)
+    return out
+
+
+class CondensationCache:
+    """Small LRU cache of condensed linear parts keyed by speed."""
+
+    def __init__(self, structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
+                 size: int = 64):
+        self.structure, self.nl_dofs, self.hset, self.size = structure, nl_dofs, hset, size
+        self._data: OrderedDict[tuple[float, bool], CondensedLinearPart] = OrderedDict()
+
+    def get(self, speed: float, derivative: bool = False) -> CondensedLinearPart:
+        key = (float(speed), derivative)
+        hit = self._data.get(key) or (self._data.get((float(speed), True)) if not derivative
+                                      else None)
+        if hit is not None:
+            return hit
+        out = condense(self.structure, self.nl_dofs, self.hset, speed, derivative)
+        self._data[key] = out
+        if len(self._data) > self.size:
+            self._data.popitem(last=False)
+        return out

@@ -1,0 +1,214 @@
+"""Newton (incremental harmonic balance) on the fault DOFs only.
+
+Unknowns: the one-sided complex amplitudes ``Q_l`` of the fault DOFs, packed
+as real numbers ``[Re Q (all l), Im Q (l ≠ 0)]``. Residual per harmonic
+(paper Eq. (31)): ``R_l = Z_c,l (Q_l − Q_L,l) + F_l(Q)``; the Jacobian is
+analytic (condensed stiffness plus the AFT Toeplitz/Hankel blocks).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotor_twin.solvers.harmonic_balance.aft import AFT, FaultLayout, evaluate_faults
+from rotor_twin.solvers.harmonic_balance.condensation import (
+    CondensationCache,
+    CondensedLinearPart,
+    LinearStructure,
+)
+from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
+from rotor_twin.solvers.harmonic_balance.results import PeriodicSolution
+
+
+class ConvergenceError(RuntimeError):
+    """Newton did not converge; carries the speed and the last residual."""
+
+    def __init__(self, speed: float, residual: float, iterations: int, reason: str = ""):
+        self.speed, self.residual, self.iterations = float(speed), float(residual), iterations
+        super().__init__(f"harmonic balance did not converge at {speed:.6g} rad/s after "
+                         f"{iterations} iterations (relative residual {residual:.3e})"
+                         + (f": {reason}" if reason else ""))
+
+
+@dataclass
+class NewtonOptions:
+    tol: float = 1e-9  # relative residual (to the force scale)
+    step_tol: float = 1e-10  # relative Newton step
+    max_iter: int = 40
+    line_search: bool = True
+
+
+class HarmonicBalanceProblem:
+    """A linear structure, its faults and a harmonic set: residual, Jacobian, solve."""
+
+    def __init__(self, structure: LinearStructure, faults: list, hset: HarmonicSet,
+                 cache_size: int = 64):
+        self.structure, self.hset = structure, hset
+        self.layout = FaultLayout.from_faults(list(faults))
+        self.aft = AFT(hset)
+        self.cache = CondensationCache(structure, self.layout.nl_dofs, hset, cache_size)
+        nh, m = hset.n_harmonics, self.layout.n
+        self.n_h, self.m = nh, m
+        full = np.arange(2 * nh * m)
+        self.keep = np.setdiff1d(full, nh * m + np.arange(m))  # drop Im of the mean
+        self.n_unknowns = len(self.keep)
+        self.force_factor = 1.0  # homotopy parameter on the fault forces (1 = physical)
+
+    # --- packing ------------------------------------------------------------
+    def pack(self, Q: np.ndarray) -> np.ndarray:
+        return np.concatenate([Q.real.ravel(), Q.imag.ravel()])[self.keep]
+
+    def unpack(self, z: np.ndarray) -> np.ndarray:
+        w = np.zeros(2 * self.n_h * self.m)
+        w[self.keep] = z
+        h = self.n_h * self.m
+        return (w[:h] + 1j * w[h:]).reshape(self.n_h, self.m)
+
+    def _real_jacobian(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
+        """Real Jacobian of (Re R, Im R) w.r.t. (Re Q, Im Q) from complex blocks
+        δR = A δQ + B conj(δQ); A, B (n_h, n_h, m, m)."""
+        S, Df = A + B, A - B
+        n = self.n_h * self.m
+
+        def flat(X):
+            return X.transpose(0, 2, 1, 3).reshape(n, n)
+
+        J = np.empty((2 * n, 2 * n))
+        J[:n, :n] = flat(S.real)
+        J[:n, n:] = flat(-Df.imag)
+        J[n:, :n] = flat(S.imag)
+        J[n:, n:] = flat(Df.real)
+        return J[np.ix_(self.keep, self.keep)]
+
+    # --- force evaluation -----------------------------------------------------
+    def nonlinear_forces(self, Q: np.ndarray, speed: float, jacobian: bool = True):
+        """Force amplitudes F (n_h, m) and (A, B) blocks of ∂F/∂Q by AFT."""
+        nu = self.hset.frequencies(speed)
+        both = self.aft.to_time(np.concatenate([Q, 1j * nu[:, None] * Q], axis=1))
+        q, qd = both[:, : self.m], both[:, self.m:]
+        f, J, D = evaluate_faults(self.layout, self.hset, q, qd, self.aft.theta, speed,
+                                  jacobian)
+        F = self.aft.to_freq(f) * self.force_factor
+        if not jacobian:
+            return F, None, None
+        A, B = self.aft.jacobian_blocks(J, D, nu)
+        return F, A * self.force_factor, B * self.force_factor
+
+    def residual(self, z: np.ndarray, speed: float, jacobian: bool = True,
+                 lin: CondensedLinearPart | None = None):
+        """Real residual r(z) (force units) and its analytic Jacobian dr/dz."""
+        lin = lin or self.cache.get(speed)
+        Q = self.unpack(z)
+        F, A, B = self.nonlinear_forces(Q, speed, jacobian)
+        R = np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F
+        r = self.pack(R)
+        if not jacobian:
+            return r, None, F
+        A = A.copy()
+        idx = np.arange(self.n_h)
+        A[idx, idx] += lin.Zc
+        return r, self._real_jacobian(A, B), F
+
+    def residual_dspeed(self, z: np.ndarray, speed: float, rel_step: float = 1e-6) -> np.ndarray:
+        """∂r/∂Ω_ref: linear part analytic (∂Z_c, ∂Q_L); the explicit speed
+        dependence of the fault forces (velocities ν ∝ Ω, spin speed) by a
+        central difference of the AFT forces at fixed Q."""
+        lin = self.cache.get(speed, derivative=True)
+        Q = self.unpack(z)
+        dR = (np.einsum("hij,hj->hi", lin.dZc, Q - lin.Q_lin_nl)
+              - np.einsum("hij,hj->hi", lin.Zc, lin.dQ_lin_nl))
+        h = rel_step * max(abs(speed), 1.0)
+        Fp, _, _ = self.nonlinear_forces(Q, speed + h, jacobian=False)
+        Fm, _, _ = self.nonlinear_forces(Q, speed - h, jacobian=False)
+        return self.pack(dR + (Fp - Fm) / (2 * h))
+
+    def force_scale(self, lin: CondensedLinearPart, F: np.ndarray | None = None) -> float:
+        s = np.abs(np.einsum("hij,hj->hi", lin.Zc, lin.Q_lin_nl)).max()
+        if F is not None:
+            s = max(s, np.abs(F).max())
+        return float(s) if s > 0 else 1.0
+
+    # --- Newton ----------------------------------------------------------------
+    def solve(self, speed: float, z0: np.ndarray | None = None,
+              options: NewtonOptions | None = None, stability: bool = True
+              ) -> PeriodicSolution:
+        """Periodic (or quasi-periodic) steady state at ``speed``; raises
+        :class:`ConvergenceError` with the speed and residual if Newton fails."""
+        opt = options or NewtonOptions()
+        t0 = time.perf_counter()
+        lin = self.cache.get(speed)
+        if z0 is not None:
+            z, it, res, F = self.newton(np.array(z0, float), speed, lin, opt)
+        else:
+            z, it, res, F = self.robust_newton(speed, lin, opt)
+        sol = self.make_solution(z, speed, lin, F, it, res, time.perf_counter() - t0)
+        if stability:
+            from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
+            sol.stability = floquet_stability(self, sol)
+        return sol
+
+    def robust_newton(self, speed: float, lin: CondensedLinearPart, opt: NewtonOptions):
+        """Newton from the linear response; if that fails (contact kinks can trap
+        it), from scaled linear guesses, then by homotopy on the fault forces."""
+        zl = self.pack(lin.Q_lin_nl)
+        err: ConvergenceError | None = None
+        for s in (1.0, 0.85, 0.6):
+            try:
+                return self.newton(s * zl, speed, lin, opt)
+            except ConvergenceError as exc:
+                err = exc
+        z, total = zl, 0
+        try:
+            for eps in np.linspace(0.1, 1.0, 10):
+                self.force_factor = float(eps)
+                z, it, res, F = self.newton(z, speed, lin, opt)
+                total += it
+        except ConvergenceError as exc:
+            raise ConvergenceError(speed, err.residual, err.iterations + total,
+                                   "also failed by force homotopy") from exc
+        finally:
+            self.force_factor = 1.0
+        return z, total, res, F
+
+    def newton(self, z: np.ndarray, speed: float, lin: CondensedLinearPart,
+               opt: NewtonOptions):
+        """Damped Newton: full steps while they reduce ||r||₂, else backtracking
+        (Armijo) along the Newton direction."""
+        r, J, F = self.residual(z, speed, True, lin)
+        scale = self.force_scale(lin, F)
+        res = np.abs(r).max() / scale
+        if res < opt.tol:
+            return z, 0, res, F
+        for it in range(1, opt.max_iter + 1):
+            try:
+                dz = -np.linalg.solve(J, r)
+            except np.linalg.LinAlgError:
+                raise ConvergenceError(speed, res, it, "singular Jacobian") from None
+            if not np.all(np.isfinite(dz)):
+                raise ConvergenceError(speed, res, it, "non-finite Newton step")
+            lam, n0 = 1.0, float(r @ r)
+            while True:
+                zn = z + lam * dz
+                rn, Jn, Fn = self.residual(zn, speed, True, lin)
+                if not opt.line_search or float(rn @ rn) <= (1 - 1e-4 * lam) * n0 or lam < 1e-6:
+                    break
+                lam *= 0.5
+            z, r, J, F = zn, rn, Jn, Fn
+            res = np.abs(r).max() / scale
+            step = np.abs(lam * dz).max() / max(np.abs(z).max(), 1e-300)
+            if res < opt.tol or (step < opt.step_tol and res < 1e3 * opt.tol):
+                return z, it, res, F
+        raise ConvergenceError(speed, res, opt.max_iter)
+
+    def make_solution(self, z, speed, lin, F, iterations, residual, solve_time
+                      ) -> PeriodicSolution:
+        return PeriodicSolution(
+            speed=float(speed), hset=self.hset, nl_dofs=self.layout.nl_dofs,
+            Q_nl=self.unpack(z), F_nl=F, linear=lin, z=np.array(z),
+            converged=True, residual=float(residual), iterations=int(iterations),
+            solve_time_s=float(solve_time), dof_names=self.structure.dof_names,
+        )
