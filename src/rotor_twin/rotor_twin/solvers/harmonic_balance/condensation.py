@@ -123,6 +123,7 @@ class BandedPencil:
         self.n = structure.n_dof
         self.bands = np.stack([self._band(a, self.lower, self.upper) for a in P])
         self.bands_T = np.stack([self._band(a.T, self.upper, self.lower) for a in P])
+        self._structure_mats = (structure.K, structure.M, structure.C, structure.G)
 
     @staticmethod
     def _band(a: np.ndarray, lower: int, upper: int) -> np.ndarray:
@@ -146,14 +147,35 @@ class BandedPencil:
 
     def solve(self, nu: np.ndarray, rotor_speeds: np.ndarray, rhs: np.ndarray,
               transpose: bool = False) -> np.ndarray:
-        """Solve Z(ν_h) X_h = rhs_h for all h (rhs in the original DOF order)."""
+        """Solve Z(ν_h) X_h = rhs_h for all h (rhs in the original DOF order).
+        Small systems: batched dense LU; larger: LAPACK zgbsv per harmonic."""
+        if self.n <= 48:
+            return self._dense_solve(nu, rotor_speeds, rhs, transpose)
         ab = self.assemble(nu, rotor_speeds, transpose)
-        lu = (self.upper, self.lower) if transpose else (self.lower, self.upper)
+        kl, ku = (self.upper, self.lower) if transpose else (self.lower, self.upper)
         rp = rhs[:, self.perm, :]
         out = np.empty_like(rp)
+        work = np.zeros((2 * kl + ku + 1, self.n), dtype=complex, order="F")
         for h in range(len(nu)):
-            out[h] = sla.solve_banded(lu, ab[h], rp[h], check_finite=False)
+            work[kl:] = ab[h]
+            _, _, x, info = _zgbsv(kl, ku, work, rp[h], overwrite_ab=0, overwrite_b=0)
+            if info != 0:
+                raise np.linalg.LinAlgError(f"dynamic stiffness singular at ν = {nu[h]:g}")
+            out[h] = x
         return out[:, self.inv, :]
+
+    def _dense_solve(self, nu, rotor_speeds, rhs, transpose):
+        if getattr(self, "_dense", None) is None:
+            self._dense = self._structure_mats
+        K, M, C, G = self._dense
+        Cg = C + np.tensordot(rotor_speeds, G, axes=1)
+        Z = K[None] - (nu**2)[:, None, None] * M[None] + 1j * nu[:, None, None] * Cg[None]
+        if transpose:
+            Z = np.swapaxes(Z, 1, 2)
+        return np.linalg.solve(Z, rhs)
+
+
+_zgbsv = sla.get_lapack_funcs("gbsv", dtype=complex)
 
 
 @dataclass

@@ -1,0 +1,143 @@
+"""Floquet stability of harmonic-balance solutions (monodromy matrix).
+
+The linear rotor is reduced by Craig–Bampton onto the fault DOFs (kept as
+physical boundary coordinates) plus the lowest fixed-interface modes; the
+fault forces are linearised about the HB solution, ``∂f/∂q(t)``, ``∂f/∂q'(t)``
+sampled along one period T. The variational equation
+
+    M_r ÿ + (C_r + Σ Ω_j G_r,j + Bᵀ D(t) B) ẏ + (K_r + Bᵀ J(t) B) y = 0
+
+is stepped over T with the Cayley (trapezoidal) map
+``Φ_k = (I − hA_k/2)⁻¹ (I + hA_k/2)``, which maps the stable half-plane into
+the unit disc exactly; the monodromy matrix is the product of the Φ_k
+(tree-reduced). Multipliers μ outside the unit circle classify the loss of
+stability: real μ > 1 fold (saddle-node), real μ < −1 period doubling, a
+complex pair Neimark–Sacker. Quasi-periodic (incommensurate) responses have
+no period: their stability is reported as unknown.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.linalg as sla
+
+from rotor_twin.solvers.harmonic_balance.aft import evaluate_faults
+from rotor_twin.solvers.harmonic_balance.results import PeriodicSolution, Stability
+
+UNIT_TOL = 1e-6
+
+
+@dataclass
+class ReducedModel:
+    """Craig–Bampton model with the fault DOFs as its last coordinates."""
+
+    M: np.ndarray
+    K: np.ndarray
+    C: np.ndarray
+    G: np.ndarray  # (n_rotors, n_r, n_r)
+    n_boundary: int
+    basis: np.ndarray  # (n, n_r) physical = basis @ reduced
+
+
+def craig_bampton_reduction(structure, boundary: np.ndarray, n_modes: int = 24
+                            ) -> ReducedModel:
+    """Fixed-interface modes + constraint modes of ``structure`` at ``boundary``."""
+    n = structure.n_dof
+    b = np.asarray(boundary, dtype=int)
+    i = np.setdiff1d(np.arange(n), b)
+    K, M = structure.K, structure.M
+    Kii = K[np.ix_(i, i)]
+    Psi = -np.linalg.solve(Kii, K[np.ix_(i, b)])
+    m = min(n_modes, len(i))
+    T = np.zeros((n, m + len(b)))
+    if m:
+        Ks = 0.5 * (Kii + Kii.T)
+        _, Phi = sla.eigh(Ks, M[np.ix_(i, i)], subset_by_index=[0, m - 1])
+        T[np.ix_(i, np.arange(m))] = Phi
+    T[np.ix_(i, m + np.arange(len(b)))] = Psi
+    T[b, m + np.arange(len(b))] = 1.0
+
+    def p(A):
+        return T.T @ A @ T
+
+    return ReducedModel(p(M), p(K), p(structure.C), np.stack([p(g) for g in structure.G]),
+                        len(b), T)
+
+
+def _reduced_model(problem) -> ReducedModel:
+    red = getattr(problem, "_reduced", None)
+    if red is None:
+        red = craig_bampton_reduction(problem.structure, problem.layout.nl_dofs)
+        problem._reduced = red
+    return red
+
+
+def _product(P: np.ndarray) -> np.ndarray:
+    """P[N−1] @ ... @ P[0] by pairwise (tree) reduction."""
+    while len(P) > 1:
+        if len(P) % 2:
+            P = np.concatenate([P, np.eye(P.shape[1])[None]], axis=0)
+        P = P[1::2] @ P[0::2]
+    return P[0]
+
+
+def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.ndarray | None:
+    """Monodromy matrix of the reduced linearised model over one period."""
+    T = sol.period()
+    if T is None:
+        return None
+    red = _reduced_model(problem)
+    hs = sol.hset
+    if n_steps is None:
+        from rotor_twin.solvers.harmonic_balance.results import commensurate_or_ones
+
+        nmax = int(np.abs(hs.indices @ commensurate_or_ones(hs)).max())
+        n_steps = int(2 ** np.ceil(np.log2(max(256, 8 * nmax))))
+    h = T / n_steps
+    t = (np.arange(n_steps) + 0.5) * h
+    nu = sol.frequencies
+    E = np.exp(1j * np.outer(t, nu))
+    q = (E @ sol.Q_nl).real
+    qd = (E @ (1j * nu[:, None] * sol.Q_nl)).real
+    theta = np.outer(t, hs.base_ratios * sol.speed)
+    _, J, D = evaluate_faults(problem.layout, hs, q, qd, theta, sol.speed, True)
+    nr, nb = red.M.shape[0], red.n_boundary
+    spins = problem.structure.speed_ratios * sol.speed
+    Cg = red.C + np.tensordot(spins, red.G, axes=1)
+    Kt = np.broadcast_to(red.K, (n_steps, nr, nr)).copy()
+    Ct = np.broadcast_to(Cg, (n_steps, nr, nr)).copy()
+    Kt[:, nr - nb:, nr - nb:] += J
+    Ct[:, nr - nb:, nr - nb:] += D
+    Minv = np.linalg.inv(red.M)
+    A = np.zeros((n_steps, 2 * nr, 2 * nr))
+    A[:, :nr, nr:] = np.eye(nr)
+    A[:, nr:, :nr] = -Minv @ Kt
+    A[:, nr:, nr:] = -Minv @ Ct
+    eye = np.eye(2 * nr)
+    steps = np.linalg.solve(eye - 0.5 * h * A, eye + 0.5 * h * A)
+    return _product(steps)
+
+
+def classify(mult: np.ndarray, tol: float = UNIT_TOL) -> tuple[bool, str]:
+    """(stable, kind) from Floquet multipliers."""
+    mod = np.abs(mult)
+    out = mult[mod > 1.0 + tol]
+    if not out.size:
+        return True, "stable"
+    mu = out[np.argmax(np.abs(out))]
+    if abs(mu.imag) <= 1e-6 * abs(mu):
+        return False, "fold" if mu.real > 0 else "period_doubling"
+    return False, "neimark_sacker"
+
+
+def floquet_stability(problem, sol: PeriodicSolution, n_steps: int | None = None) -> Stability:
+    """Floquet multipliers and stability class of a converged solution."""
+    Phi = monodromy(problem, sol, n_steps)
+    if Phi is None:
+        return Stability(np.array([]), None, "unknown", float("nan"), float("nan"),
+                         method="none (quasi-periodic)")
+    mult = np.linalg.eigvals(Phi)
+    stable, kind = classify(mult)
+    return Stability(mult, stable, kind, float(np.abs(mult).max()), float(sol.period()))
