@@ -10,7 +10,9 @@ sampled along one period T. The variational equation
 is stepped over T with the Cayley (trapezoidal) map
 ``Φ_k = (I − hA_k/2)⁻¹ (I + hA_k/2)``, which maps the stable half-plane into
 the unit disc exactly; the monodromy matrix is the product of the Φ_k
-(tree-reduced). Multipliers μ outside the unit circle classify the loss of
+(tree-reduced). Since the faults change A_k only by a rank-n_N term, each Φ_k
+is the constant Φ_0 plus a rank-n_N correction (Woodbury identity), so a
+period costs one inverse and a few batched small products. Multipliers μ outside the unit circle classify the loss of
 stability: real μ > 1 fold (saddle-node), real μ < −1 period doubling, a
 complex pair Neimark–Sacker. Quasi-periodic (incommensurate) responses have
 no period: their stability is reported as unknown.
@@ -41,7 +43,7 @@ class ReducedModel:
     basis: np.ndarray  # (n, n_r) physical = basis @ reduced
 
 
-def craig_bampton_reduction(structure, boundary: np.ndarray, n_modes: int = 24
+def craig_bampton_reduction(structure, boundary: np.ndarray, n_modes: int = 16
                             ) -> ReducedModel:
     """Fixed-interface modes + constraint modes of ``structure`` at ``boundary``."""
     n = structure.n_dof
@@ -94,7 +96,7 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
         from rotor_twin.solvers.harmonic_balance.results import commensurate_or_ones
 
         nmax = int(np.abs(hs.indices @ commensurate_or_ones(hs)).max())
-        n_steps = int(2 ** np.ceil(np.log2(max(256, 8 * nmax))))
+        n_steps = int(2 ** np.ceil(np.log2(max(128, 8 * nmax))))
     h = T / n_steps
     t = (np.arange(n_steps) + 0.5) * h
     nu = sol.frequencies
@@ -106,17 +108,30 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
     nr, nb = red.M.shape[0], red.n_boundary
     spins = problem.structure.speed_ratios * sol.speed
     Cg = red.C + np.tensordot(spins, red.G, axes=1)
-    Kt = np.broadcast_to(red.K, (n_steps, nr, nr)).copy()
-    Ct = np.broadcast_to(Cg, (n_steps, nr, nr)).copy()
-    Kt[:, nr - nb:, nr - nb:] += J
-    Ct[:, nr - nb:, nr - nb:] += D
     Minv = np.linalg.inv(red.M)
-    A = np.zeros((n_steps, 2 * nr, 2 * nr))
-    A[:, :nr, nr:] = np.eye(nr)
-    A[:, nr:, :nr] = -Minv @ Kt
-    A[:, nr:, nr:] = -Minv @ Ct
-    eye = np.eye(2 * nr)
-    steps = np.linalg.solve(eye - 0.5 * h * A, eye + 0.5 * h * A)
+    s = 2 * nr
+    A0 = np.zeros((s, s))
+    A0[:nr, nr:] = np.eye(nr)
+    A0[nr:, :nr] = -Minv @ red.K
+    A0[nr:, nr:] = -Minv @ Cg
+    eye = np.eye(s)
+    N0inv = np.linalg.inv(eye - 0.5 * h * A0)
+    Phi0 = N0inv @ (eye + 0.5 * h * A0)
+    if nb == 0:
+        return np.linalg.matrix_power(Phi0, n_steps)
+    # the faults change A only through U W_k Vᵀ (rank nb): Woodbury per step
+    U = np.zeros((s, nb))
+    U[nr:] = Minv[:, nr - nb:]
+    sel = np.r_[nr - nb + np.arange(nb), s - nb + np.arange(nb)]
+    W = -np.concatenate([J, D], axis=2)  # (N, nb, 2nb)
+    a = N0inv @ U  # (s, nb)
+    c = a[sel]  # Vᵀ a, (2nb, nb)
+    bP = Phi0[sel]  # Vᵀ Φ0, (2nb, s)
+    T = np.zeros((n_steps, nb, s))
+    T[:, :, sel] = W
+    Sk = np.linalg.inv(np.eye(nb)[None] - 0.5 * h * (W @ c))
+    G = 0.5 * h * (T + Sk @ (W @ bP + 0.5 * h * (W @ c) @ T))
+    steps = Phi0[None] + a[None] @ G
     return _product(steps)
 
 

@@ -1,0 +1,125 @@
+"""High-level harmonic-balance entry points for the CLI and the ROS nodes."""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+
+import numpy as np
+
+from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure
+from rotor_twin.solvers.harmonic_balance.continuation import (
+    ContinuationOptions,
+    continue_branch,
+)
+from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet, for_model
+from rotor_twin.solvers.harmonic_balance.results import Branch, PeriodicSolution
+from rotor_twin.solvers.harmonic_balance.solve import HarmonicBalanceProblem
+
+_PROBLEMS: OrderedDict[tuple, HarmonicBalanceProblem] = OrderedDict()
+_SOLUTIONS: OrderedDict[tuple, PeriodicSolution] = OrderedDict()
+
+
+def resolve_faults(model, faults: Sequence | None, overrides: dict | None = None):
+    """(model without replaced bearings, active fault objects). ``faults``: names
+    from the rotor file (switched on), fault objects, or None (the file's
+    faults marked active)."""
+    from rotor_twin.faults import build_faults
+
+    if faults is None:
+        objs = [f for f in build_faults(model, None) if f.active]
+    else:
+        names = [f for f in faults if isinstance(f, str)]
+        objs = [f for f in faults if not isinstance(f, str)]
+        if names:
+            ov = {n: {"active": True, **(overrides or {}).get(n, {})} for n in names}
+            objs = list(build_faults(model, names, overrides=ov)) + objs
+    objs = [f for f in objs if getattr(f, "active", True)]
+    replaced = sorted({r for f in objs for r in ([f.replaces_bearing]
+                                                  if isinstance(f.replaces_bearing, str)
+                                                  else list(f.replaces_bearing or []))})
+    if replaced:
+        model = model.without_bearings(replaced)
+    return model, objs
+
+
+def problem_for(model, faults: list, hset: HarmonicSet) -> HarmonicBalanceProblem:
+    """A (cached) harmonic-balance problem for a model, fault objects and set."""
+    key = (id(model), tuple((f.kind_code, f.params.tobytes(), tuple(f.dofs), f.rotor)
+                            for f in faults), hset._key)
+    prob = _PROBLEMS.get(key)
+    if prob is None:
+        prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model), faults, hset)
+        prob.model = model
+        _PROBLEMS[key] = prob
+        if len(_PROBLEMS) > 16:
+            _PROBLEMS.popitem(last=False)
+    return prob
+
+
+def steady_state(model, speed: float, faults: Sequence | None = None, harmonics: int = 3,
+                 subharmonic: int = 1, hset: HarmonicSet | None = None,
+                 stability: bool = True, use_cache: bool = True) -> PeriodicSolution:
+    """Steady state at reference speed ``speed`` (rad/s).
+
+    ``faults``: fault names (switched on) or objects; None = the file's active
+    faults. ``harmonics``: H per base frequency (box limit for several
+    rotor speeds). Solutions are cached per speed and warm-start neighbours.
+    Raises ``ConvergenceError`` (speed, residual) when Newton fails.
+    """
+    model2, objs = resolve_faults(model, faults)
+    if not objs:
+        raise ValueError("steady_state needs at least one active fault; the linear "
+                         "response is model-level (unbalance response)")
+    hs = hset or for_model(model2.speed_ratios, harmonics, subharmonic)
+    prob = problem_for(model2 if model2 is not model else model, objs, hs)
+    pkey = (id(prob), round(float(speed), 9))
+    if use_cache and pkey in _SOLUTIONS:
+        return _SOLUTIONS[pkey]
+    near = [s for (pid, w), s in _SOLUTIONS.items() if pid == id(prob)]
+    z0 = None
+    if near:
+        best = min(near, key=lambda s: abs(s.speed - speed))
+        if abs(best.speed - speed) <= 0.02 * max(speed, 1.0):
+            z0 = best.z
+    from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError
+
+    try:
+        sol = prob.solve(speed, z0=z0, stability=stability)
+    except ConvergenceError:
+        if z0 is None:
+            raise
+        sol = prob.solve(speed, stability=stability)
+    sol.extra["model"] = model2
+    if use_cache:
+        _SOLUTIONS[pkey] = sol
+        if len(_SOLUTIONS) > 256:
+            _SOLUTIONS.popitem(last=False)
+    return sol
+
+
+def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = None, *,
+          node: str | int | None = None, harmonics: int = 3, hset: HarmonicSet | None = None,
+          overrides: dict | None = None, options: ContinuationOptions | None = None,
+          progress: bool = False, label: str = "") -> Branch:
+    """Amplitude–speed branch by pseudo-arclength continuation (through folds)."""
+    model2, objs = resolve_faults(model, faults, overrides)
+    if not objs:
+        raise ValueError("sweep needs at least one active fault")
+    hs = hset or for_model(model2.speed_ratios, harmonics)
+    prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model2), objs, hs)
+    if node is None:
+        node_i = int(objs[0].dofs[0]) // 4
+    else:
+        node_i = model2.node_index(node)
+    lab = model2.node_labels[node_i]
+    opt = options or ContinuationOptions()
+    if opt.amplitude_scale <= 0:
+        speeds = np.linspace(min(speed_from, speed_to), max(speed_from, speed_to), 41)
+        amp = max(float(np.abs(prob.cache.get(w).Q_lin_nl).max()) for w in speeds[1:])
+        opt = ContinuationOptions(**{**opt.__dict__, "amplitude_scale": amp})
+    br = continue_branch(prob, speed_from, speed_to, lambda s: s.max_radius(node_i),
+                         options=opt, progress=progress, label=label or f"node {lab}")
+    br.node_label = lab
+    br.extra_model = model2
+    return br
