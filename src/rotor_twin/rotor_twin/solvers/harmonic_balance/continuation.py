@@ -12,6 +12,7 @@ through the three neighbouring points.
 
 from __future__ import annotations
 
+import itertools
 import sys
 import time
 from collections.abc import Callable
@@ -69,7 +70,7 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
     t_start = time.perf_counter()
     sign = 1.0 if speed_to >= speed_from else -1.0
     w_s = abs(speed_to - speed_from) or 1.0
-    lo, hi = sorted((speed_from, speed_to))
+    lo = min(speed_from, speed_to)
     bar = _progress(progress, label, speed_from, speed_to)
 
     sol = problem.solve(speed_from, z0=z0, options=nopt, stability=opt.stability)
@@ -206,7 +207,7 @@ def _folds(points: list[BranchPoint], tangents: list[np.ndarray]) -> list[dict]:
 
 def _bifurcations(points: list[BranchPoint]) -> list[dict]:
     out = []
-    for a, b in zip(points[:-1], points[1:]):
+    for a, b in itertools.pairwise(points):
         if a.stable is None or b.stable is None or a.stable == b.stable:
             continue
         kind = b.kind if a.stable else a.kind

@@ -1,0 +1,96 @@
+"""AFT forces and the analytic (Toeplitz/Hankel) HB Jacobian against finite differences."""
+
+import numpy as np
+import pytest
+from nonlinearities import CubicSpring
+from rotor_twin.solvers.harmonic_balance.aft import AFT, FaultLayout, aliasing_error
+from rotor_twin.solvers.harmonic_balance.api import problem_for, resolve_faults
+from rotor_twin.solvers.harmonic_balance.condensation import condense
+from rotor_twin.solvers.harmonic_balance.harmonics import box, single_frequency
+
+
+def _fd_jacobian(p, z, w, h):
+    J = np.zeros((len(z), len(z)))
+    for i in range(len(z)):
+        e = np.zeros(len(z))
+        e[i] = h
+        J[:, i] = (p.residual(z + e, w, False)[0] - p.residual(z - e, w, False)[0]) / (2 * h)
+    return J
+
+
+def test_cubic_force_amplitudes_exact():
+    """q = a cos θ: the cubic gives (3/4) a³ at 1× and (1/4) a³ at 3× exactly."""
+    hs = single_frequency(3)
+    aft = AFT(hs)
+    Q = np.zeros((4, 1), complex)
+    Q[1, 0] = 2.0
+    q = aft.to_time(Q)
+    f, _, _ = CubicSpring(0, 1.0).evaluate(q, q, None, None)
+    F = aft.to_freq(f)
+    assert F[1, 0] == pytest.approx(0.75 * 8) and F[3, 0] == pytest.approx(0.25 * 8)
+
+
+@pytest.mark.parametrize("case,fault,hset,speed", [
+    ("two_span", "rub", single_frequency(3), 450.0),
+    ("dual_rotor", "partial_rub", box((2, 2), (1.0, 1.4)), 100.0),
+])
+def test_hb_jacobian_matches_finite_differences(request, case, fault, hset, speed):
+    model = request.getfixturevalue(case)
+    over = {fault: {"friction_velocity_scale_m_per_s": 0.5, "contact_damping_n_s_per_m": 2e3}}
+    _, objs = resolve_faults(model, [fault], over)
+    p = problem_for(model, objs, hset)
+    lin = p.cache.get(speed)
+    rng = np.random.default_rng(1)
+    Q = lin.Q_lin_nl * 1.1
+    Q[1:] += 3e-6 * (rng.normal(size=Q[1:].shape) + 1j * rng.normal(size=Q[1:].shape))
+    z = p.pack(Q)
+    _, J, _ = p.residual(z, speed)
+    Jfd = _fd_jacobian(p, z, speed, 1e-11)
+    assert np.abs(J - Jfd).max() <= 1e-5 * np.abs(J).max()
+
+
+def test_speed_derivative_of_condensed_stiffness(two_span):
+    _, objs = resolve_faults(two_span, ["rub"])
+    nl = FaultLayout.from_faults(objs).nl_dofs
+    from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure
+
+    st = LinearStructure.from_rotor_model(two_span)
+    hs = single_frequency(3)
+    a = condense(st, nl, hs, 450.0, derivative=True)
+    h = 1e-3
+    ap, am = condense(st, nl, hs, 450.0 + h), condense(st, nl, hs, 450.0 - h)
+    assert np.abs((ap.Zc - am.Zc) / (2 * h) - a.dZc).max() < 1e-6 * np.abs(a.dZc).max()
+    dq = (ap.Q_lin_nl - am.Q_lin_nl) / (2 * h)
+    assert np.abs(dq - a.dQ_lin_nl).max() < 1e-6 * np.abs(a.dQ_lin_nl).max()
+
+
+def test_residual_speed_derivative(two_span):
+    _, objs = resolve_faults(two_span, ["rub"])
+    p = problem_for(two_span, objs, single_frequency(3))
+    sol = p.solve(450.0, stability=False)
+    h = 1e-3
+    fd = (p.residual(sol.z, 450.0 + h, False)[0] - p.residual(sol.z, 450.0 - h, False)[0]) / (2 * h)
+    an = p.residual_dspeed(sol.z, 450.0)
+    assert np.abs(an - fd).max() < 1e-5 * np.abs(an).max()
+
+
+def test_aliasing_check_is_small_with_the_sampling_rule(two_span, dual_rotor):
+    _, objs = resolve_faults(dual_rotor, ["partial_rub"],
+                             {"partial_rub": {"contact_stiffness_n_per_m": 1e6}})
+    p = problem_for(dual_rotor, objs, box((3, 3), (1.0, 1.4)))
+    sol = p.solve(100.0, stability=False)
+    err = aliasing_error(p.layout, p.hset, sol.Q_nl, 100.0)
+    # the arc switch makes the force discontinuous: aliasing ~ 1/N, a few per cent
+    assert 0 < err < 0.05
+    from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
+
+    def grid(n):
+        return HarmonicSet(p.hset.base_ratios, p.hset.indices, p.hset.rotor_index, (n, n))
+
+    assert aliasing_error(p.layout, grid(8), sol.Q_nl, 100.0) > 2 * err
+    assert aliasing_error(p.layout, grid(128), sol.Q_nl, 100.0) < err / 2
+    # the smooth full annular rub on a circular orbit: no aliasing at all
+    _, rub = resolve_faults(two_span, ["rub"])
+    p2 = problem_for(two_span, rub, single_frequency(3))
+    s2 = p2.solve(450.0, stability=False)
+    assert aliasing_error(p2.layout, p2.hset, s2.Q_nl, 450.0) < 1e-10
