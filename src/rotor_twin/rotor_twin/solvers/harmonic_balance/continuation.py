@@ -105,9 +105,13 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                 last = exc
                 ds *= 0.5
         if not ok:
-            failures.append({"speed": last.speed, "residual": last.residual,
-                             "message": str(last)})
-            break
+            corner = _through_corner(problem, y, t, points, z_s, w_s, rws, fscale, opt)
+            if corner is None:
+                failures.append({"speed": last.speed, "residual": last.residual,
+                                 "message": str(last)})
+                break
+            yc, its, sol_c, t = corner
+            ds = opt.ds
         z, w = yc[:-1] * z_s, yc[-1] * w_s
         if opt.stability:
             from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
@@ -134,6 +138,29 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
     folds = _folds(points, tangents)
     return Branch(points=points, folds=folds, failures=failures, node_label=label,
                   bifurcations=_bifurcations(points), time_s=time.perf_counter() - t_start)
+
+
+def _through_corner(problem, y, t, points, z_s, w_s, rws, scale, opt):
+    """Non-smooth turning point (e.g. a contact branch meeting the no-contact
+    branch at grazing): the branch continues with the speed direction
+    reversed. Try the tangent with its Ω component flipped; accept a point
+    that moves away from the previous one."""
+    if len(points) < 2:
+        return None
+    t_ref = t.copy()
+    t_ref[-1] = -t_ref[-1]
+    t_ref /= np.linalg.norm(t_ref)
+    prev = points[-2].solution
+    y_prev = np.r_[prev.z / z_s, prev.speed / w_s]
+    d0 = np.linalg.norm(y - y_prev)
+    for ds in (10 * opt.ds_min, 100 * opt.ds_min, 0.1 * opt.ds_max):
+        try:
+            yc, its, sol = _correct(problem, y + ds * t_ref, t_ref, z_s, w_s, rws, scale, opt)
+        except ConvergenceError:
+            continue
+        if np.linalg.norm(yc - y_prev) > d0 and np.linalg.norm(yc - y) > 0.5 * ds:
+            return yc, its, sol, t_ref
+    return None
 
 
 def _correct(problem, yp, t, z_s, w_s, rws, scale, opt):
