@@ -18,3 +18,17 @@ class CubicSpring:
         g = self.params[0]
         f = g * q**3
         return f, (3 * g * q**2)[:, :, None], np.zeros(q.shape + (1,))
+
+
+class BreakingCubicSpring(CubicSpring):
+    """A cubic spring whose force model fails (NaN) beyond |q| = limit: a stand-in
+    for a force law leaving its range, to exercise failure handling."""
+
+    def __init__(self, dof: int, gamma: float, limit: float):
+        super().__init__(dof, gamma)
+        self.limit = limit
+
+    def evaluate(self, q, qd, theta, speed):
+        f, J, D = super().evaluate(q, qd, theta, speed)
+        bad = np.abs(q) > self.limit
+        return np.where(bad, np.nan, f), J, D

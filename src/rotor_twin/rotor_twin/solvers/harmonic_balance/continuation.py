@@ -112,7 +112,17 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                 break
             yc, its, sol_c, t = corner
             ds = opt.ds
-        z, w = yc[:-1] * z_s, yc[-1] * w_s
+        z_new, w_new = yc[:-1] * z_s, yc[-1] * w_s
+        if (w_new - speed_to) * sign > 0 and (w - speed_to) * sign < 0:
+            # land on the end speed exactly (interpolated start, Newton at fixed speed)
+            frac = (speed_to - w) / (w_new - w)
+            try:
+                sol_c = problem.solve(speed_to, z0=z + frac * (z_new - z), options=nopt,
+                                      stability=False)
+                z_new, w_new = sol_c.z, float(speed_to)
+            except ConvergenceError:
+                pass
+        z, w = z_new, w_new
         if opt.stability:
             from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
 
@@ -172,6 +182,8 @@ def _correct(problem, yp, t, z_s, w_s, rws, scale, opt):
             raise ConvergenceError(w, res, it, "speed left the positive range")
         lin = problem.cache.get(w)
         r, J, F = problem.residual(z, w, True, lin)
+        if not np.all(np.isfinite(r)):
+            raise ConvergenceError(w, res, it, "fault forces not finite here")
         res = np.abs(r).max() / max(scale, problem.force_scale(lin, F))
         g = t @ (y - yp)
         if res < opt.tol and abs(g) < 1e-9:

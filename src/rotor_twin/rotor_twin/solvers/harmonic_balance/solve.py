@@ -197,6 +197,8 @@ class HarmonicBalanceProblem:
                 if not opt.line_search or float(rn @ rn) <= (1 - 1e-4 * lam) * n0 or lam < 1e-6:
                     break
                 lam *= 0.5
+            if not np.all(np.isfinite(rn)):
+                raise ConvergenceError(speed, res, it, "fault forces not finite")
             z, r, J, F = zn, rn, Jn, Fn
             res = np.abs(r).max() / scale
             step = np.abs(lam * dz).max() / max(np.abs(z).max(), 1e-300)

@@ -1,0 +1,96 @@
+"""``rotor-twin steady``: harmonic-balance steady state at one speed."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from rotor_twin.cli.common import (
+    add_case_argument,
+    add_speed_arguments,
+    load_case,
+    parse_nodes,
+    speed_from_args,
+    write_json,
+)
+from rotor_twin.cli.main import UserError
+
+
+def add_hb_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--harmonics", type=int, default=3, metavar="H",
+                   help="harmonics per base frequency (box limit R for several rotor "
+                        "speeds; default 3)")
+    p.add_argument("--subharmonic", type=int, default=1, metavar="S",
+                   help="base frequency Ω/S for sub-harmonic solutions (default 1)")
+    p.add_argument("--sum-limit", type=int, default=None, metavar="S",
+                   help="multi-frequency: keep only Σ|l_i| <= S (diamond)")
+    p.add_argument("--fault", action="append", metavar="NAME",
+                   help="fault from the rotor file to switch on (repeatable; default: all)")
+
+
+def harmonic_set_from_args(args, model):
+    from rotor_twin.solvers.harmonic_balance.harmonics import for_model
+
+    if args.harmonics < 1 or args.harmonics > 64:
+        raise UserError(f"--harmonics must be 1..64, got {args.harmonics}")
+    if args.subharmonic < 1 or args.subharmonic > 8:
+        raise UserError(f"--subharmonic must be 1..8, got {args.subharmonic}")
+    try:
+        return for_model(model.speed_ratios, args.harmonics, args.subharmonic,
+                         sum_limit=args.sum_limit)
+    except ValueError as exc:
+        raise UserError(str(exc)) from None
+
+
+def fault_names_from_args(args, model) -> list[str]:
+    names = args.fault or [s.name for s in model.fault_specs]
+    known = [s.name for s in model.fault_specs]
+    for n in names:
+        if n not in known:
+            raise UserError(f"no fault named {n!r} in {model.source} "
+                            f"(faults: {', '.join(known) or 'none'})")
+    if not names:
+        raise UserError(f"{model.source} declares no faults; harmonic balance needs one")
+    return names
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("steady", help="steady state by harmonic balance",
+                              description="Periodic (or quasi-periodic) steady state by "
+                              "harmonic balance on the fault DOFs, with Floquet stability.")
+    add_case_argument(p)
+    add_speed_arguments(p, required=True)
+    add_hb_arguments(p)
+    p.add_argument("--nodes", default=None, help="comma-separated nodes to report "
+                   "(default: the probe nodes)")
+    p.add_argument("--json", default=None, metavar="OUT", help="write JSON here "
+                   "(default: stdout)")
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    from rotor_twin.solvers.harmonic_balance.api import steady_state
+    from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError
+
+    model = load_case(args.case)
+    speed = speed_from_args(args, model)
+    hset = harmonic_set_from_args(args, model)
+    names = fault_names_from_args(args, model)
+    nodes = parse_nodes(args.nodes, model)
+    try:
+        sol = steady_state(model, speed, names, hset=hset)
+    except ConvergenceError as exc:
+        print(f"rotor-twin steady: {exc}", file=sys.stderr)
+        write_json({"speed": speed, "converged": False, "residual": exc.residual,
+                    "iterations": exc.iterations}, args.json)
+        return 1
+    out = sol.to_dict(sol.extra.get("model", model), nodes)
+    out["faults"] = names
+    write_json(out, args.json)
+    if args.json not in (None, "-"):
+        st = "stable" if sol.stable else ("unstable" if sol.stable is False else "unknown")
+        print(f"steady state at {speed:g} rad/s: {sol.iterations} Newton iterations, "
+              f"{sol.solve_time_s * 1e3:.1f} ms, {st}; " + ", ".join(
+                  f"node {n}: max radius {out['nodes'][n]['max_radius'] * 1e6:.2f} µm"
+                  for n in nodes), file=sys.stderr)
+    return 0
