@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from pathlib import Path
 
 import matplotlib
@@ -21,7 +22,11 @@ def plot_branches(branches: list, path: str | Path | None = None, *, title: str 
         w, a, st = br.speeds, br.amplitudes * 1e6, br.stable_mask
         label = (f"kc = {br.contact_stiffness:.3g} N/m" if br.contact_stiffness
                  else f"node {br.node_label}")
-        _segments(ax, w, a, st, color, label)
+        cuts = [0] + list(np.flatnonzero(br.gap_mask)) + [len(w)]
+        for i0, i1 in itertools.pairwise(cuts):  # unconverged gaps are not bridged
+            _segments(ax, w[i0:i1], a[i0:i1], st[i0:i1], color, label if i0 == 0 else None)
+        for f in br.failures:
+            ax.axvline(f["speed"], color=color, lw=0.5, ls=":", alpha=0.6)
         for f in br.folds:
             ax.plot(f["speed"], f["amplitude"] * 1e6, "v" if f["kind"] == "jump_down" else "^",
                     color=color, ms=7)
@@ -29,6 +34,8 @@ def plot_branches(branches: list, path: str | Path | None = None, *, title: str 
         ax.axhline(clearance_m * 1e6, color="grey", lw=0.8, ls=":", label="clearance")
     ax.plot([], [], "k-", label="stable")
     ax.plot([], [], "k--", label="unstable")
+    if any(b.failures for b in branches):
+        ax.plot([], [], "k:", lw=0.5, label="unconverged (gap)")
     ax.set_xlabel("speed Ω (rad/s)")
     ax.set_ylabel("orbit radius (µm, 0-peak)")
     node = branches[0].node_label if branches else ""

@@ -1,2 +1,39 @@
 """Harmonic balance on the fault DOFs: receptance condensation, AFT, Newton,
-continuation and Floquet stability (docs/harmonic-balance.md)."""
+continuation and Floquet stability (docs/harmonic-balance.md).
+
+High-level entry points: :func:`steady_state`, :func:`sweep`,
+:func:`periodic_state`; errors: :class:`ConvergenceError`.
+"""
+
+from rotor_twin.solvers.harmonic_balance.api import resolve_faults, steady_state, sweep
+from rotor_twin.solvers.harmonic_balance.harmonics import (
+    HarmonicSet,
+    box,
+    collapse_to_one_frequency,
+    for_model,
+    single_frequency,
+)
+from rotor_twin.solvers.harmonic_balance.results import (
+    Branch,
+    PeriodicSolution,
+    Stability,
+    periodic_state,
+)
+from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError, HarmonicBalanceProblem
+
+__all__ = [
+    "Branch",
+    "ConvergenceError",
+    "HarmonicBalanceProblem",
+    "HarmonicSet",
+    "PeriodicSolution",
+    "Stability",
+    "box",
+    "collapse_to_one_frequency",
+    "for_model",
+    "periodic_state",
+    "resolve_faults",
+    "single_frequency",
+    "steady_state",
+    "sweep",
+]

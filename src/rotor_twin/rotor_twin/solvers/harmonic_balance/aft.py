@@ -57,6 +57,8 @@ class AFT:
         s = idx[:, None, :] + idx[None, :, :]
         self.diff = np.ravel_multi_index(tuple(np.moveaxis(d % self.grid, -1, 0)), self.grid)
         self.sum = np.ravel_multi_index(tuple(np.moveaxis(s % self.grid, -1, 0)), self.grid)
+        flat = np.stack(np.unravel_index(np.arange(self.n_samples), self.grid), axis=1)
+        self.negidx = np.ravel_multi_index(tuple((-flat % self.grid).T), self.grid)
         self.c = np.where(np.arange(len(idx)) == 0, 1.0, 2.0)
         axes = [2 * np.pi * np.arange(g) / g for g in self.grid]
         mesh = np.meshgrid(*axes, indexing="ij")
@@ -94,10 +96,16 @@ class AFT:
     def jacobian_blocks(self, J: np.ndarray, D: np.ndarray, nu: np.ndarray
                         ) -> tuple[np.ndarray, np.ndarray]:
         """Blocks (A, B), each (n_h, n_h, a, b), with δF_k = Σ_l A_kl δQ_l + B_kl conj(δQ_l)."""
-        Jh = self.spectrum(J)
-        Dh = self.spectrum(D)
         inu = (1j * nu)[None, :, None, None]
         ck = 0.5 * self.c[:, None, None, None]
+        if not D.any():  # no velocity dependence: one real field
+            Jh = self.spectrum(J)
+            return ck * Jh[self.diff], ck * Jh[self.sum]
+        # both real fields in one complex FFT: C = Ĵ + i D̂, C(−k) = conj(Ĵ) + i conj(D̂)
+        Cf = self.spectrum(J + 1j * D)
+        Cn = np.conj(Cf[self.negidx])
+        Jh = 0.5 * (Cf + Cn)
+        Dh = -0.5j * (Cf - Cn)
         A = ck * (Jh[self.diff] + inu * Dh[self.diff])
         B = ck * (Jh[self.sum] - inu * Dh[self.sum])
         return A, B

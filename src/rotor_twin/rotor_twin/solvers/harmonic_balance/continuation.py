@@ -31,7 +31,7 @@ from rotor_twin.solvers.harmonic_balance.solve import (
 @dataclass
 class ContinuationOptions:
     ds: float = 0.01  # initial step (scaled arclength)
-    ds_min: float = 1e-5
+    ds_min: float = 1e-4
     ds_max: float = 0.1
     max_points: int = 2000
     target_iterations: int = 5
@@ -39,6 +39,8 @@ class ContinuationOptions:
     tol: float = 1e-8
     stability: bool = True
     amplitude_scale: float = 0.0  # typical |z| (m) for scaling; default |z| at the start
+    skip_gaps: bool = True  # after a failure, restart further on (the gap is reported)
+    gap_step: float = 0.005  # restart trials at k·gap_step·|to − from|, k = 1..8
 
 
 def _tangent(J: np.ndarray, r_w: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
@@ -107,9 +109,29 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
         if not ok:
             corner = _through_corner(problem, y, t, points, z_s, w_s, rws, fscale, opt)
             if corner is None:
-                failures.append({"speed": last.speed, "residual": last.residual,
-                                 "message": str(last)})
-                break
+                failure = {"speed": last.speed, "residual": last.residual,
+                           "message": str(last)}
+                failures.append(failure)
+                restart = _skip_gap(problem, w, sign, w_s, nopt, opt) if opt.skip_gaps else None
+                if restart is None:
+                    break
+                failure["restarted_at"] = restart.speed
+                z, w = restart.z.copy(), restart.speed
+                if opt.stability:
+                    from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
+                    restart.stability = floquet_stability(problem, restart)
+                points.append(_point(restart, output))
+                points[-1].gap_before = True
+                _, Js, rws, fscale = scaled_jac(z, w)
+                t = _tangent(Js, rws, None)
+                if t[-1] * sign < 0:
+                    t = -t
+                tangents.append(t)
+                ds = opt.ds
+                if (sign > 0 and w >= speed_to) or (sign < 0 and w <= speed_to):
+                    break
+                continue
             yc, its, sol_c, t = corner
             ds = opt.ds
         z_new, w_new = yc[:-1] * z_s, yc[-1] * w_s
@@ -148,6 +170,20 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
     folds = _folds(points, tangents)
     return Branch(points=points, folds=folds, failures=failures, node_label=label,
                   bifurcations=_bifurcations(points), time_s=time.perf_counter() - t_start)
+
+
+def _skip_gap(problem, w, sign, w_s, nopt, opt):
+    """Restart past a region where the corrector fails: cold solves at speeds
+    further along; the first that converges restarts the branch."""
+    for k in range(1, 9):
+        w_try = w + sign * k * opt.gap_step * w_s
+        if w_try <= 0:
+            return None
+        try:
+            return problem.solve(w_try, options=nopt, stability=False)
+        except ConvergenceError:
+            continue
+    return None
 
 
 def _through_corner(problem, y, t, points, z_s, w_s, rws, scale, opt):

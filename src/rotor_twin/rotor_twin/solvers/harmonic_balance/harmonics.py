@@ -13,6 +13,7 @@ Only one of ``l`` and ``−l`` is kept (the half-plane rule ``l·ω ≥ 0``; tie
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass, field
 from fractions import Fraction
@@ -162,6 +163,12 @@ def box(limits: tuple[int, ...] | list[int], base_ratios, *, rotor_index=None,
 def commensurate_base(ratios, max_denominator: int = 12) -> tuple[float, np.ndarray]:
     """Common base ``b`` with ``ratios = b · m`` (integers m), if the ratios are
     rational with small denominators (1 : 1.4 -> b = 0.2, m = (5, 7))."""
+    b, m = _commensurate(tuple(float(r) for r in np.atleast_1d(ratios)), max_denominator)
+    return b, np.array(m)
+
+
+@functools.lru_cache(maxsize=256)
+def _commensurate(ratios: tuple, max_denominator: int) -> tuple[float, tuple]:
     fr = [Fraction(float(r)).limit_denominator(max_denominator) for r in ratios]
     for f, r in zip(fr, ratios):
         if abs(float(f) - r) > 1e-9 * max(1.0, abs(r)):
@@ -170,7 +177,7 @@ def commensurate_base(ratios, max_denominator: int = 12) -> tuple[float, np.ndar
     den = int(np.lcm.reduce([f.denominator for f in fr]))
     nums = [int(f * den) for f in fr]
     g = int(np.gcd.reduce(nums))
-    return g / den, np.array([n // g for n in nums])
+    return g / den, tuple(n // g for n in nums)
 
 
 def collapse_to_one_frequency(hset: HarmonicSet, max_denominator: int = 12,

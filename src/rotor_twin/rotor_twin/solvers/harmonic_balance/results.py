@@ -142,6 +142,7 @@ class BranchPoint:
     stable: bool | None
     kind: str
     amplitude: float  # max radius at the output node (m)
+    gap_before: bool = False  # the branch restarted here after unconverged speeds
 
 
 @dataclass
@@ -168,13 +169,19 @@ class Branch:
     def stable_mask(self) -> np.ndarray:
         return np.array([bool(p.stable) for p in self.points if p.converged])
 
+    @property
+    def gap_mask(self) -> np.ndarray:
+        """True where a point starts a new piece (after unconverged speeds)."""
+        return np.array([p.gap_before for p in self.points if p.converged])
+
     def to_dict(self) -> dict:
         return {
             "node": self.node_label,
             "contact_stiffness": self.contact_stiffness,
             "points": [{"speed": p.speed, "amplitude_m": p.amplitude, "stable": p.stable,
                         "stability_kind": p.kind, "converged": p.converged,
-                        "residual": p.residual} for p in self.points if p.converged],
+                        "residual": p.residual, "gap_before": p.gap_before}
+                       for p in self.points if p.converged],
             "folds": self.folds,
             "bifurcations": self.bifurcations,
             "unconverged": self.failures,

@@ -70,18 +70,16 @@ class HarmonicBalanceProblem:
     def _real_jacobian(self, A: np.ndarray, B: np.ndarray) -> np.ndarray:
         """Real Jacobian of (Re R, Im R) w.r.t. (Re Q, Im Q) from complex blocks
         δR = A δQ + B conj(δQ); A, B (n_h, n_h, m, m)."""
-        S, Df = A + B, A - B
         n = self.n_h * self.m
-
-        def flat(X):
-            return X.transpose(0, 2, 1, 3).reshape(n, n)
-
+        S = (A + B).transpose(0, 2, 1, 3).reshape(n, n)
+        Df = (A - B).transpose(0, 2, 1, 3).reshape(n, n)
         J = np.empty((2 * n, 2 * n))
-        J[:n, :n] = flat(S.real)
-        J[:n, n:] = flat(-Df.imag)
-        J[n:, :n] = flat(S.imag)
-        J[n:, n:] = flat(Df.real)
-        return J[np.ix_(self.keep, self.keep)]
+        J[:n, :n] = S.real
+        J[:n, n:] = -Df.imag
+        J[n:, :n] = S.imag
+        J[n:, n:] = Df.real
+        k = self.keep
+        return J[k][:, k]
 
     # --- force evaluation -----------------------------------------------------
     def nonlinear_forces(self, Q: np.ndarray, speed: float, jacobian: bool = True):
@@ -193,10 +191,12 @@ class HarmonicBalanceProblem:
             lam, n0 = 1.0, float(r @ r)
             while True:
                 zn = z + lam * dz
-                rn, Jn, Fn = self.residual(zn, speed, True, lin)
+                rn, Jn, Fn = self.residual(zn, speed, lam == 1.0, lin)
                 if not opt.line_search or float(rn @ rn) <= (1 - 1e-4 * lam) * n0 or lam < 1e-6:
                     break
                 lam *= 0.5
+            if Jn is None:
+                rn, Jn, Fn = self.residual(zn, speed, True, lin)
             if not np.all(np.isfinite(rn)):
                 raise ConvergenceError(speed, res, it, "fault forces not finite")
             z, r, J, F = zn, rn, Jn, Fn

@@ -96,7 +96,7 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
         from rotor_twin.solvers.harmonic_balance.results import commensurate_or_ones
 
         nmax = int(np.abs(hs.indices @ commensurate_or_ones(hs)).max())
-        n_steps = int(2 ** np.ceil(np.log2(max(128, 8 * nmax))))
+        n_steps = int(2 ** np.ceil(np.log2(max(128, 4 * nmax))))
     h = T / n_steps
     t = (np.arange(n_steps) + 0.5) * h
     nu = sol.frequencies

@@ -1,0 +1,186 @@
+"""Harmonic balance against Newmark (the paper's Tables 2 and 5, in kind).
+
+Run:  MPLBACKEND=Agg PYTHONPATH=src/rotor_twin python benchmarks/bench_harmonic_balance.py
+Prints, side by side: HB steady state per speed point, Newmark (full and CMS
+5/10/20 modes) to steady state, their accuracy against full Newmark, the time
+per continuation point and full sweeps of the two-span rotor. Wall times on
+this (shared, 2-core) machine; the ratios are what compare with the paper.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+from rotor_twin.model.assembly import load_model
+from rotor_twin.solvers.harmonic_balance.api import problem_for, resolve_faults, sweep
+from rotor_twin.solvers.harmonic_balance.harmonics import (
+    box,
+    collapse_to_one_frequency,
+    single_frequency,
+)
+
+ROOT = Path(__file__).resolve().parents[1]
+warnings.filterwarnings("ignore", message="time step")
+
+
+def best_of(fn, n=5):
+    out, t = None, []
+    for _ in range(n):
+        t0 = time.perf_counter()
+        out = fn()
+        t.append(time.perf_counter() - t0)
+    return out, min(t)
+
+
+def hb_point_time(model, objs, hset, speed, n=5):
+    """Cold steady state at a new speed each time: condensation + Newton (+ stability)."""
+    prob = problem_for(model, objs, hset)
+    prob.solve(speed * 0.999)  # compile / warm caches of the problem (not of the speed)
+    times, times_nostab, sol = [], [], None
+    for k in range(n):
+        w = speed * (1 + 1e-7 * (k + 1))
+        t0 = time.perf_counter()
+        sol = prob.solve(w, stability=False)
+        times_nostab.append(time.perf_counter() - t0)
+        from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
+        sol.stability = floquet_stability(prob, sol)
+        times.append(time.perf_counter() - t0)
+    return sol, min(times_nostab), min(times)
+
+
+def newmark_runs(model, objs, speed, duration, steps_per_rev, out_node, period):
+    from rotor_twin.solvers.time_response import simulate
+
+    rows = {}
+    for n_modes in (None, 20, 10, 5):
+        simulate(model, speed, 2 * period, faults=objs, nodes=[out_node], n_modes=n_modes,
+                 steps_per_rev=steps_per_rev)  # compile
+        r, t = best_of(lambda nm=n_modes: simulate(model, speed, duration, faults=objs,
+                                                   nodes=[out_node], n_modes=nm,
+                                                   steps_per_rev=steps_per_rev), n=2)
+        sel = r.t > r.t[-1] - period + 1e-12
+        rows[n_modes] = (t, r, sel)
+    return rows
+
+
+def lines(r, sel, col, freqs):
+    tw, x = r.t[sel], r.outputs[sel, col]
+    return np.array([(2 if f > 0 else 1) * np.mean(x * np.exp(-1j * f * tw)) for f in freqs])
+
+
+def table_two_span():
+    m = load_model(ROOT / "config" / "two_span.yaml")
+    _, objs = resolve_faults(m, ["rub"])
+    w, i24 = 450.0, m.node_index(24)
+    print("\n=== Table 2 in kind: two-span rotor, full annular rub at node 24, 450 rad/s, "
+          "kc = 1e9 N/m ===")
+    T = 2 * np.pi / w
+    nm = newmark_runs(m, objs, w, 0.4, 200, "24", 4 * T)
+    _, r_full, s_full = nm[None]
+    ref = np.hypot(r_full.outputs[s_full, 0], r_full.outputs[s_full, 1]).max()
+    print(f"{'method':34s} {'time (s)':>10s} {'radius (µm)':>12s} {'err vs full NM':>15s}")
+    for n_modes in (5, 10, 20, None):
+        t, r, sel = nm[n_modes]
+        rad = np.hypot(r.outputs[sel, 0], r.outputs[sel, 1]).max()
+        name = "Newmark full (120 DOF)" if n_modes is None else f"Newmark CMS {n_modes} modes"
+        print(f"{name + ', 0.4 s (29 rev)':34s} {t:10.3f} {rad * 1e6:12.3f} "
+              f"{abs(rad / ref - 1) * 100:14.3f}%")
+    hb = {}
+    for H in (1, 3, 5):
+        sol, tn, ts = hb_point_time(m, objs, single_frequency(H), w)
+        rad = sol.max_radius(i24)
+        hb[H] = ts
+        print(f"{f'HB H={H} (no stability / with)':34s} {tn:10.4f} {rad * 1e6:12.3f} "
+              f"{abs(rad / ref - 1) * 100:14.3f}%   with Floquet: {ts:.4f} s, "
+              f"{sol.stability.kind}")
+    print(f"paper: CMS 5/10/20 = 14.08/16.11/19.76 s, IHB 0.29 s (ratio CMS-10/IHB = "
+          f"{16.11 / 0.29:.0f}); here CMS-10/HB(H=3, with stability) = "
+          f"{nm[10][0] / hb[3]:.0f}")
+
+
+def table_dual_rotor():
+    m = load_model(ROOT / "config" / "dual_rotor.yaml")
+    over = {"partial_rub": {"contact_stiffness_n_per_m": 1e6}}
+    _, objs = resolve_faults(m, ["partial_rub"], over)
+    w = 100.0
+    print("\n=== Table 5 in kind: dual rotor, partial rub at node 12 (0–90°), ω1 = 100 rad/s, "
+          "ω2 = 1.4 ω1 ===")
+    print("(kc = 1e6 N/m: with the case file's assumed 1e9 N/m there is no bounded periodic "
+          "response at this speed; Newmark diverges as well)")
+    T = 2 * np.pi * 5 / w
+    nm = newmark_runs(m, objs, w, 2.0, 200, "4", 2 * T)
+    _, r_full, s_full = nm[None]
+    h25 = box((3, 3), (1.0, 1.4))
+    f = h25.frequencies(w)
+    ref = lines(r_full, s_full, 0, f)
+    lead = np.argsort(-np.abs(ref))[:2]
+    print(f"{'method':40s} {'time (s)':>10s} {'lines ω2, ω1 at node 4 (µm)':>34s} "
+          f"{'max err':>8s}")
+    for n_modes in (5, 10, 20, None):
+        t, r, sel = nm[n_modes]
+        L = lines(r, sel, 0, f)
+        err = np.max(np.abs(np.abs(L[lead]) / np.abs(ref[lead]) - 1))
+        name = "Newmark full (56 DOF)" if n_modes is None else f"Newmark CMS {n_modes} modes"
+        print(f"{name + ', 2 s (6 common periods)':40s} {t:10.3f} "
+              f"{' '.join(f'{abs(v) * 1e6:9.3f}' for v in L[lead]):>34s} {err * 100:7.2f}%")
+    i4 = m.node_index(4)
+    out = {}
+    for name, hs in (("HB 2-D torus, 25 terms (R=3)", h25),
+                     ("HB 1-D base ω1/5, 25 terms", collapse_to_one_frequency(h25)),
+                     ("HB 2-D torus, 61 terms (R=5)", box((5, 5), (1.0, 1.4)))):
+        sol, tn, ts = hb_point_time(m, objs, hs, w)
+        X = sol.harmonics([4 * i4])[:, 0]
+        if hs.n_base == 1:
+            idx = [hs.position([int(k)]) for k in h25.indices[lead] @ np.array([5, 7])]
+        else:
+            idx = [hs.position(h25.indices[k]) for k in lead]
+        err = np.max(np.abs(np.abs(X[idx]) / np.abs(ref[lead]) - 1))
+        out[name] = ts
+        print(f"{name:40s} {ts:10.4f} {' '.join(f'{abs(v) * 1e6:9.3f}' for v in X[idx]):>34s} "
+              f"{err * 100:7.2f}%   (no stability {tn:.4f} s, {sol.stability.kind})")
+    t10 = nm[10][0]
+    print(f"paper: CMS 5/10/20 = 6.49/8.85/10.48 s, IHB(25) 34.7 s (HB 3.9x SLOWER than "
+          f"CMS-10); here CMS-10 / HB(25 terms) = {t10 / out['HB 2-D torus, 25 terms (R=3)']:.0f}x "
+          f"(HB faster)")
+
+
+def sweeps():
+    m = load_model(ROOT / "config" / "two_span.yaml")
+    print("\n=== Sweeps of the two-span rotor (rub at node 24, kc = 1e9 N/m, H = 3) ===")
+    sweep(m, 400.0, 450.0, ["rub"], node=24, harmonics=3)  # warm
+    for a, b in ((10.0, 1000.0), (300.0, 800.0)):
+        t0 = time.perf_counter()
+        br = sweep(m, a, b, ["rub"], node=24, harmonics=3)
+        t = time.perf_counter() - t0
+        n = len(br.points)
+        folds = ", ".join(f"{f['kind']} {f['speed']:.1f}" for f in br.folds)
+        print(f"arc-length {a:g}–{b:g} rad/s: {n} points in {t:.2f} s "
+              f"({t / n * 1e3:.1f} ms/point incl. Floquet); folds: {folds}; "
+              f"unconverged: {len(br.failures)}")
+    # 200 fixed speeds with warm starts (an up-sweep; it jumps at the fold)
+    _, objs = resolve_faults(m, ["rub"])
+    prob = problem_for(m, objs, single_frequency(3))
+    speeds = np.linspace(5.0, 1000.0, 200)
+    t0 = time.perf_counter()
+    z = None
+    from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError
+
+    for w in speeds:
+        try:
+            s = prob.solve(w, z0=z)
+        except ConvergenceError:  # the jump at the fold: restart from the linear guess
+            s = prob.solve(w)
+        z = s.z
+    t = time.perf_counter() - t0
+    print(f"200-point up-sweep 5–1000 rad/s (fixed speeds, warm start, with Floquet): "
+          f"{t:.2f} s ({t / 200 * 1e3:.1f} ms/point); goal < 2 s")
+
+
+if __name__ == "__main__":
+    table_two_span()
+    table_dual_rotor()
+    sweeps()
