@@ -80,7 +80,11 @@ faults:
     clearance_m: 2.0e-4
     arc_start_deg: 0.0
     arc_end_deg: 90.0
-    contact_stiffness_n_per_m: 1.0e9   # ASSUMPTION: not given; as case A
+    # ASSUMPTION: not given. Case A's 1e9 N/m, against these 7e6 N/m bearings and a linear
+    # orbit of ~380 um at node 12 (omega1 = 100 rad/s) in a 200 um clearance, gives no
+    # bounded periodic response (harmonic balance does not converge, Newmark grows to mm:
+    # dry-friction whirl); 1e6 N/m gives the bounded partial-rub response of Fig. 4.
+    contact_stiffness_n_per_m: 1.0e6
     friction: 0.15                     # ASSUMPTION: not given; as case A
     radius_m: 0.100                    # ASSUMPTION: outer radius of the outer rotor at node 12
     active: false

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import fd_jacobians
+from jacobian_check import fd_jacobians
 from rotor_twin.faults import build_faults, fault_eval
 
 

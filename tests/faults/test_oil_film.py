@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-from conftest import fd_jacobians
+from jacobian_check import fd_jacobians
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from rotor_twin.faults import build_faults, make_fault

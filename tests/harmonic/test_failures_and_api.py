@@ -1,6 +1,7 @@
 """Failure reporting, sub-harmonic sets, the high-level API and the CLI."""
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -14,6 +15,8 @@ from rotor_twin.solvers.harmonic_balance.solve import (
     HarmonicBalanceProblem,
     NewtonOptions,
 )
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_convergence_error_carries_speed_and_residual(two_span):
@@ -73,7 +76,6 @@ def _cli(argv):
 
 
 def test_cli_steady_json(tmp_path, capsys):
-    from conftest import ROOT
 
     out = tmp_path / "s.json"
     rc = _cli(["steady", str(ROOT / "config" / "two_span.yaml"), "--speed", "450",
@@ -88,7 +90,6 @@ def test_cli_steady_json(tmp_path, capsys):
 
 
 def test_cli_user_errors(capsys):
-    from conftest import ROOT
 
     case = str(ROOT / "config" / "two_span.yaml")
     assert _cli(["steady", case, "--speed", "450", "--fault", "nope"]) == 2
@@ -99,7 +100,6 @@ def test_cli_user_errors(capsys):
 
 
 def test_cli_sweep_json_and_plots(tmp_path):
-    from conftest import ROOT
 
     out, png, wf = tmp_path / "b.json", tmp_path / "b.png", tmp_path / "w.png"
     rc = _cli(["sweep", str(ROOT / "config" / "two_span.yaml"), "--from", "520", "--to",

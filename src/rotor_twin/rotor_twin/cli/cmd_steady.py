@@ -43,8 +43,14 @@ def harmonic_set_from_args(args, model):
 
 
 def fault_names_from_args(args, model) -> list[str]:
-    names = args.fault or [s.name for s in model.fault_specs]
     known = [s.name for s in model.fault_specs]
+    names = args.fault or [s.name for s in model.fault_specs if s.active]
+    if not names and known:
+        # No fault switched on in the file: take the first declared one (the paper's
+        # cases declare their rub first) and say so.
+        names = known[:1]
+        print(f"note: using fault {names[0]!r} (the first declared in {model.source}; "
+              "choose with --fault)", file=sys.stderr)
     for n in names:
         if n not in known:
             raise UserError(f"no fault named {n!r} in {model.source} "
