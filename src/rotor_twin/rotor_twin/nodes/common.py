@@ -1,0 +1,151 @@
+"""ROS plumbing shared by the twin's nodes: topic names, QoS, stamps, diagnostics, spinning."""
+
+from __future__ import annotations
+
+import array
+import os
+import sys
+from collections.abc import Callable, Mapping
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
+
+# ---------------------------------------------------------------- names
+PROBES_TOPIC = "/rotor/probes"
+PREDICTION_TOPIC = "/rotor/prediction"
+SPEED_COMMAND_TOPIC = "/rotor/speed_command"
+FAULT_REPORTS_TOPIC = "/rotor/fault_reports"
+DIAGNOSTICS_TOPIC = "/diagnostics"
+CLOCK_TOPIC = "/clock"
+SET_SPEED_SERVICE = "/rotor/set_speed"
+SET_FAULT_SERVICE = "/rotor/set_fault"
+TWIN_TOPICS = (PROBES_TOPIC, PREDICTION_TOPIC, SPEED_COMMAND_TOPIC, FAULT_REPORTS_TOPIC,
+               DIAGNOSTICS_TOPIC)
+
+# ---------------------------------------------------------------- QoS
+#: Probe blocks: reliable publisher (REP-2003 driver side), deep enough for a recorder burst.
+PROBES_PUB_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
+                            history=HistoryPolicy.KEEP_LAST)
+#: Consumers that may drop blocks (the comparator) subscribe with sensor-data QoS.
+PROBES_SUB_QOS = qos_profile_sensor_data
+#: Latched state (speed command, current prediction): reliable + transient_local.
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Events (fault reports, diagnostics).
+EVENTS_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
+CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+
+
+# ---------------------------------------------------------------- conversions
+def stamp(t_s: float) -> Time:
+    """builtin_interfaces/Time of a simulated time in seconds (>= 0)."""
+    ns = int(round(t_s * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def stamp_s(t: Time) -> float:
+    return t.sec + 1e-9 * t.nanosec
+
+
+def doubles(x: np.ndarray) -> array.array:
+    """A float64 ``array.array`` (what rclpy stores for ``float64[]``), copied fast."""
+    out = array.array("d")
+    out.frombytes(np.ascontiguousarray(x, dtype=np.float64).tobytes())
+    return out
+
+
+def key_values(d: Mapping[str, object]) -> list[KeyValue]:
+    return [KeyValue(key=str(k), value=_fmt(v)) for k, v in d.items()]
+
+
+def _fmt(v: object) -> str:
+    if isinstance(v, float):
+        return f"{v:.6g}"
+    return str(v)
+
+
+LEVELS = {"OK": DiagnosticStatus.OK, "WARN": DiagnosticStatus.WARN,
+          "ERROR": DiagnosticStatus.ERROR, "STALE": DiagnosticStatus.STALE}
+
+
+def diagnostic_status(name: str, level: str, message: str, values: Mapping[str, object],
+                      hardware_id: str) -> DiagnosticStatus:
+    """A DiagnosticStatus with a REP-107 name (``"node: subcomponent"``)."""
+    return DiagnosticStatus(level=LEVELS[level], name=name, message=message,
+                            hardware_id=hardware_id, values=key_values(values))
+
+
+def diagnostic_array(node: Node, statuses: list[DiagnosticStatus]) -> DiagnosticArray:
+    msg = DiagnosticArray(status=statuses)
+    msg.header.stamp = node.get_clock().now().to_msg()
+    return msg
+
+
+def declare(node: Node, params: Mapping[str, object]) -> dict[str, object]:
+    """Declare every parameter up front; return their (possibly overridden) values."""
+    for name, default in params.items():
+        node.declare_parameter(name, default)
+    return {name: node.get_parameter(name).value for name in params}
+
+
+# ---------------------------------------------------------------- files
+def resolve_config(path: str, default: str) -> Path:
+    """A config file path: as given (absolute or relative to the working directory), else
+    in the repository's or the installed ``share/rotor_twin/config``."""
+    name = path or default
+    p = Path(name).expanduser()
+    if p.is_file():
+        return p
+    here = Path(__file__).resolve()
+    candidates = [here.parents[3] / "config" / p.name,
+                  Path(sys.prefix) / "share" / "rotor_twin" / "config" / p.name]
+    for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
+        if prefix:
+            candidates.append(Path(prefix) / "share" / "rotor_twin" / "config" / p.name)
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise FileNotFoundError(f"config file {name!r} not found (looked in the working directory, "
+                            f"{candidates[0].parent} and share/rotor_twin/config)")
+
+
+# ---------------------------------------------------------------- spinning
+def run_node(factory: Callable[[], Node], args: list[str] | None = None,
+             threads: int = 1) -> int:
+    """Create the node, spin it until Ctrl-C / SIGTERM / shutdown, clean up; exit status."""
+    rclpy.init(args=args)
+    node = None
+    status = 0
+    try:
+        node = factory()
+        if threads > 1:
+            executor = MultiThreadedExecutor(num_threads=threads)
+            executor.add_node(node)
+            executor.spin()
+        else:
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    except (ValueError, FileNotFoundError, KeyError) as exc:  # bad parameters / files
+        print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
+        status = 2
+    finally:
+        if node is not None:
+            close = getattr(node, "close", None)
+            if close is not None:
+                close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return status

@@ -1,0 +1,259 @@
+"""ROS-free core of the integrator node: speed commands, fault commands, block stepping.
+
+The integrator node only moves messages; what a command means (is it valid, how the speed
+ramps, which fault changes, what happens when the solver fails) is decided here, so it is
+tested without DDS. The time stepping itself is the library's block stepper
+(:mod:`rotor_twin.solvers.time_response`, Craig–Bampton + compiled Newmark kernel); while that
+module is not available a small modal Newmark stepper (linear, no faults) stands in.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotor_twin.model.assembly import RotorModel
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class CommandResult:
+    """Outcome of a speed or fault command: accepted, or refused with a reason."""
+
+    accepted: bool
+    reason: str = ""
+
+
+@dataclass
+class ProbeBlockData:
+    """One block of simulated probe samples (SI units)."""
+
+    sequence: int
+    t0_s: float
+    sample_rate_hz: float
+    probe_names: list[str]
+    probes: np.ndarray  # [n_probes, n] displacement (m)
+    speed_rad_s: np.ndarray  # [n] reference rotor spin speed
+    shaft_angle_rad: np.ndarray  # [n] reference rotor angle (unwrapped)
+    keyphasor_times: np.ndarray  # once-per-rev marks inside the block (s)
+    contact: np.ndarray | None = None  # [n] any fault contact, when the stepper reports it
+
+
+def check_speed_command(target_rad_s: float, ramp_rad_s2: float, max_rad_s: float) -> str:
+    """Why a speed command is refused ('' when it is valid)."""
+    if not math.isfinite(target_rad_s):
+        return f"target speed must be a finite number, got {target_rad_s}"
+    if target_rad_s < 0.0:
+        return f"target speed must be >= 0 rad/s, got {target_rad_s:g}"
+    if target_rad_s > max_rad_s:
+        return (f"target speed {target_rad_s:g} rad/s is above the rotor file's maximum "
+                f"speed.max_rad_s = {max_rad_s:g} rad/s")
+    if not math.isfinite(ramp_rad_s2) or ramp_rad_s2 < 0.0:
+        return f"ramp must be a finite number >= 0 rad/s^2 (0 = default), got {ramp_rad_s2}"
+    return ""
+
+
+class SpeedRamp:
+    """Reference spin speed moving toward a setpoint at a constant rate (rad/s, rad/s²)."""
+
+    def __init__(self, speed_rad_s: float, ramp_rad_s2: float) -> None:
+        self.speed = float(speed_rad_s)
+        self.target = float(speed_rad_s)
+        self.ramp = float(ramp_rad_s2)
+
+    def command(self, target_rad_s: float, ramp_rad_s2: float) -> None:
+        self.target = float(target_rad_s)
+        self.ramp = float(ramp_rad_s2)
+
+    def advance(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Speeds at the next ``n`` samples (the first is the current speed), their
+        accelerations, and the speed at the sample after them (the new current speed)."""
+        k = np.arange(n + 1) * dt
+        gap = self.target - self.speed
+        if gap == 0.0:
+            s = np.full(n + 1, self.speed)
+        else:
+            s = self.speed + np.sign(gap) * np.minimum(self.ramp * k, abs(gap))
+        accel = np.diff(s) / dt
+        self.speed = float(s[-1])
+        return s[:-1], accel, float(s[-1])
+
+
+def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np.ndarray:
+    """Times at which the unwrapped shaft angle crosses a multiple of 2π (linear interp.)."""
+    a = np.concatenate(([angle_before], angle))
+    dt = t[1] - t[0] if len(t) > 1 else 0.0
+    tt = np.concatenate(([t[0] - dt], t))
+    rev = np.floor(a / TWO_PI)
+    idx = np.nonzero(rev[1:] > rev[:-1])[0]
+    mark = (rev[idx] + 1.0) * TWO_PI
+    frac = (mark - a[idx]) / (a[idx + 1] - a[idx])
+    return tt[idx] + frac * (tt[idx + 1] - tt[idx])
+
+
+class _ModalNewmarkStepper:
+    """Stand-in block stepper: linear, ``n_modes`` undamped modes, Newmark average
+    acceleration with speed-dependent gyroscopics (held constant over a block)."""
+
+    def __init__(self, model: RotorModel, n_modes: int, dt: float) -> None:
+        import scipy.linalg as sla
+
+        w2, phi = sla.eigh(model.K, model.M, subset_by_index=[0, n_modes - 1])
+        self.model, self.phi, self.w2, self.dt = model, phi, w2, dt
+        self.C = phi.T @ model.C @ phi
+        self.G = np.stack([phi.T @ g @ phi for g in model.G])
+        self.P = model.probe_matrix() @ phi
+        self.faults: dict[str, object] = {}
+        self.reset()
+
+    def reset(self) -> None:
+        n = len(self.w2)
+        self.q, self.qd, self.qdd = np.zeros(n), np.zeros(n), np.zeros(n)
+
+    def step_block(self, theta: np.ndarray, speed: np.ndarray, accel: np.ndarray) -> np.ndarray:
+        m, h = self.model, self.dt
+        ratios = m.speed_ratios
+        Ceff = self.C + np.tensordot(ratios * speed.mean(), self.G, axes=1)
+        K = np.diag(self.w2)
+        S = np.eye(len(self.w2)) + 0.5 * h * Ceff + 0.25 * h * h * K
+        Sinv = np.linalg.inv(S)
+        out = np.empty((self.P.shape[0], len(speed)))
+        q, qd, qdd = self.q, self.qd, self.qdd
+        for k in range(len(speed)):
+            f = self.phi.T @ m.unbalance_force(ratios * theta[k], ratios * speed[k],
+                                               ratios * accel[k])
+            qp = q + h * qd + 0.25 * h * h * qdd
+            qdp = qd + 0.5 * h * qdd
+            qdd = Sinv @ (f - Ceff @ qdp - K @ qp)
+            q, qd = qp + 0.25 * h * h * qdd, qdp + 0.5 * h * qdd
+            out[:, k] = self.P @ q
+        self.q, self.qd, self.qdd = q, qd, qdd
+        return out
+
+
+class TwinSimulation:
+    """The running twin: a rotor model stepped block by block at a fixed sample rate.
+
+    Commands (:meth:`command_speed`, :meth:`command_fault`) are validated and either
+    applied between blocks or refused with a reason, leaving everything as it was.
+    :meth:`step_block` never raises for a solver failure: the state is reset, the failure
+    is kept in :attr:`last_failure` and counted, and the next block starts from rest.
+    """
+
+    def __init__(
+        self,
+        model: RotorModel,
+        *,
+        n_modes: int = 20,
+        sample_rate_hz: float = 10_000.0,
+        initial_speed_rad_s: float | None = None,
+        default_ramp_rad_s2: float = 50.0,
+        faults_active: Iterable[str] = (),
+    ) -> None:
+        if sample_rate_hz <= 0 or not math.isfinite(sample_rate_hz):
+            raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
+        if default_ramp_rad_s2 <= 0 or not math.isfinite(default_ramp_rad_s2):
+            raise ValueError(f"default_ramp_rad_s2 must be positive, got {default_ramp_rad_s2}")
+        speed0 = model.default_speed_rad_s if initial_speed_rad_s is None else initial_speed_rad_s
+        reason = check_speed_command(speed0, 0.0, model.max_speed_rad_s)
+        if reason:
+            raise ValueError(f"initial_speed_rad_s: {reason}")
+        self.model = model
+        self.max_speed_rad_s = float(model.max_speed_rad_s)
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.dt = 1.0 / self.sample_rate_hz
+        self.default_ramp_rad_s2 = float(default_ramp_rad_s2)
+        self.probe_names = [p.name for p in model.probes]
+        self.ramp = SpeedRamp(speed0, self.default_ramp_rad_s2)
+        self.theta = 0.0
+        self.samples_done = 0
+        self.sequence = 0
+        self.failures = 0
+        self.last_failure = ""
+        self.last_failure_time_s = -math.inf
+        self.stepper = _ModalNewmarkStepper(model, n_modes, self.dt)
+        self.fault_kinds = {f.name: f.kind for f in model.fault_specs}
+        self.active_faults: set[str] = set()
+        for name in faults_active:
+            res = self.command_fault(name, "", "inject", {})
+            if not res.accepted:
+                raise ValueError(f"faults_active: {res.reason}")
+
+    # ------------------------------------------------------------------ state
+    @property
+    def time_s(self) -> float:
+        """Simulated time of the next sample (s)."""
+        return self.samples_done * self.dt
+
+    @property
+    def speed_rad_s(self) -> float:
+        return self.ramp.speed
+
+    @property
+    def target_rad_s(self) -> float:
+        return self.ramp.target
+
+    # ------------------------------------------------------------------ commands
+    def command_speed(self, target_rad_s: float, ramp_rad_s2: float = 0.0) -> CommandResult:
+        """Ramp the reference speed to ``target_rad_s`` (``ramp_rad_s2`` 0 = default)."""
+        reason = check_speed_command(target_rad_s, ramp_rad_s2, self.max_speed_rad_s)
+        if reason:
+            return CommandResult(False, reason)
+        self.ramp.command(target_rad_s, ramp_rad_s2 or self.default_ramp_rad_s2)
+        return CommandResult(True)
+
+    def command_fault(self, name: str, kind: str, action: str,
+                      parameters: Mapping[str, str]) -> CommandResult:
+        """Inject, change or clear a fault by name (rotor-file fault, or a new one)."""
+        if action not in ("inject", "change", "clear"):
+            return CommandResult(False, f"action must be inject, change or clear, got {action!r}")
+        if not name:
+            return CommandResult(False, "fault name is empty")
+        return CommandResult(False, "fault commands need rotor_twin.faults, which is not "
+                             "available in this build")
+
+    # ------------------------------------------------------------------ stepping
+    def step_block(self, n: int) -> ProbeBlockData | None:
+        """Advance ``n`` samples; the block, or None after a solver failure (state reset)."""
+        t0 = self.time_s
+        t = t0 + np.arange(n) * self.dt
+        theta_before = self.theta - self.ramp.speed * self.dt
+        speed, accel, speed_next = self.ramp.advance(n, self.dt)
+        s = np.concatenate((speed, [speed_next]))
+        theta_all = self.theta + np.concatenate(([0.0], np.cumsum(0.5 * (s[1:] + s[:-1])))) \
+            * self.dt
+        theta, theta_next = theta_all[:-1], float(theta_all[-1])
+        try:
+            with np.errstate(all="raise"):
+                probes = self.stepper.step_block(theta, speed, accel)
+            if not np.all(np.isfinite(probes)):
+                raise FloatingPointError("non-finite probe displacement")
+        except (FloatingPointError, np.linalg.LinAlgError, ArithmeticError, ValueError) as exc:
+            self.failures += 1
+            self.last_failure_time_s = t0
+            self.last_failure = (f"solver failure at t = {t0:.4f} s "
+                                 f"({type(exc).__name__}: {exc}); state reset to rest")
+            self.stepper.reset()
+            self._advance(n, theta_next)
+            return None
+        block = ProbeBlockData(
+            sequence=self.sequence,
+            t0_s=t0,
+            sample_rate_hz=self.sample_rate_hz,
+            probe_names=self.probe_names,
+            probes=probes,
+            speed_rad_s=speed,
+            shaft_angle_rad=theta,
+            keyphasor_times=keyphasor_times(t, theta, theta_before),
+        )
+        self.sequence += 1
+        self._advance(n, theta_next)
+        return block
+
+    def _advance(self, n: int, theta_next: float) -> None:
+        self.samples_done += n
+        self.theta = theta_next
