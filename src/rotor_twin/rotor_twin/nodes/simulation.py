@@ -83,6 +83,19 @@ class SpeedRamp:
         return s[:-1], accel, float(s[-1])
 
 
+def parse_value(text: str) -> object:
+    """A parameter value given as text: YAML scalar (number, bool, string)."""
+    import yaml
+
+    try:
+        v = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"cannot read parameter value {text!r}: {exc}") from None
+    if isinstance(v, (dict, list)):
+        raise ValueError(f"parameter value {text!r} must be a single number, bool or word")
+    return v
+
+
 def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np.ndarray:
     """Times at which the unwrapped shaft angle crosses a multiple of 2π (linear interp.)."""
     a = np.concatenate(([angle_before], angle))
@@ -107,8 +120,14 @@ class _ModalNewmarkStepper:
         self.C = phi.T @ model.C @ phi
         self.G = np.stack([phi.T @ g @ phi for g in model.G])
         self.P = model.probe_matrix() @ phi
-        self.faults: dict[str, object] = {}
+        self.faults: list = []
         self.reset()
+
+    def set_faults(self, faults: list) -> None:
+        if any(f.active for f in faults):
+            raise ValueError("the stand-in modal stepper has no fault forces (needs "
+                             "rotor_twin.solvers.time_response)")
+        self.faults = faults
 
     def reset(self) -> None:
         n = len(self.w2)
@@ -177,6 +196,7 @@ class TwinSimulation:
         self.last_failure_time_s = -math.inf
         self.stepper = _ModalNewmarkStepper(model, n_modes, self.dt)
         self.fault_kinds = {f.name: f.kind for f in model.fault_specs}
+        self.faults: dict = {}  # name -> rotor_twin.faults Fault
         self.active_faults: set[str] = set()
         for name in faults_active:
             res = self.command_fault(name, "", "inject", {})
@@ -208,13 +228,54 @@ class TwinSimulation:
 
     def command_fault(self, name: str, kind: str, action: str,
                       parameters: Mapping[str, str]) -> CommandResult:
-        """Inject, change or clear a fault by name (rotor-file fault, or a new one)."""
+        """Inject, change or clear a fault by name: one from the rotor file, or a new one
+        (``kind`` + ``parameters``). Parameter values are YAML scalars given as text;
+        the fault library validates them and its message is the refusal reason."""
         if action not in ("inject", "change", "clear"):
             return CommandResult(False, f"action must be inject, change or clear, got {action!r}")
         if not name:
             return CommandResult(False, "fault name is empty")
-        return CommandResult(False, "fault commands need rotor_twin.faults, which is not "
-                             "available in this build")
+        try:
+            values = {str(k): parse_value(v) for k, v in parameters.items()}
+        except ValueError as exc:
+            return CommandResult(False, str(exc))
+        try:
+            from rotor_twin.faults import registry
+        except ImportError:
+            return CommandResult(False, "fault commands need rotor_twin.faults, which is not "
+                                 "available in this build")
+        known = name in self.faults or name in self.fault_kinds
+        if action != "inject" and not known:
+            return CommandResult(False, f"no fault named {name!r} (rotor file faults: "
+                                 f"{', '.join(self.fault_kinds) or 'none'}; injected: "
+                                 f"{', '.join(sorted(self.faults)) or 'none'})")
+        try:
+            if action == "clear":
+                if name in self.faults:
+                    self.faults[name].set_params(active=False)
+            elif name in self.faults:
+                if kind and kind != self.faults[name].kind:
+                    return CommandResult(False, f"fault {name!r} is a {self.faults[name].kind}"
+                                         f", not a {kind}; choose another name")
+                self.faults[name].set_params(**values, **({"active": True}
+                                                          if action == "inject" else {}))
+            elif name in self.fault_kinds:
+                if kind and kind != self.fault_kinds[name]:
+                    return CommandResult(False, f"fault {name!r} is a {self.fault_kinds[name]}"
+                                         f" in the rotor file, not a {kind}")
+                over = {**values, "active": action == "inject"}
+                self.faults[name] = registry.build_faults(self.model, [name], {name: over})[0]
+            else:
+                if not kind:
+                    return CommandResult(False, f"fault {name!r} is not in the rotor file: "
+                                         "give its kind and parameters")
+                self.faults[name] = registry.make_fault(self.model, name, kind,
+                                                        {**values, "active": True})
+            self.stepper.set_faults(list(self.faults.values()))
+        except Exception as exc:  # the library's validation message is the reason
+            return CommandResult(False, str(exc))
+        self.active_faults = {n for n, f in self.faults.items() if f.active}
+        return CommandResult(True)
 
     # ------------------------------------------------------------------ stepping
     def step_block(self, n: int) -> ProbeBlockData | None:
