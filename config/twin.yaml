@@ -28,7 +28,9 @@ comparator:
 
 recorder:
   ros__parameters:
-    use_sim_time: true
+    # wall clock: its discovery timer must run before the integrator starts /clock; log_time
+    # is then the receive time (wall), the messages' own stamps are simulated time
+    use_sim_time: false
     topics: [/rotor/probes, /rotor/prediction, /rotor/speed_command, /rotor/fault_reports,
              /diagnostics]
     compression: zstd

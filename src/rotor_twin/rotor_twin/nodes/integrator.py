@@ -35,6 +35,7 @@ PARAMETERS = {
     "default_ramp_rad_s2": 50.0,
     "faults_active": [""],  # names of rotor-file faults active from the start
     "max_real_time_factor": 0.0,  # fast mode cap; 0 = none
+    "wait_for_subscribers": 0,  # hold simulated time at 0 until /rotor/probes has this many
 }
 FAST_SLICE_S = 0.02  # fast mode: wall time stepped per timer callback, then services run
 
@@ -64,6 +65,7 @@ class Integrator(Node):
         self.block_size = int(p["block_size"])
         self.block_s = self.block_size / self.sim.sample_rate_hz
         self.max_rtf = float(p["max_real_time_factor"])
+        self.wait_for = int(p["wait_for_subscribers"])
         self.hardware_id = f"rotor_twin:{model.name}"
 
         self.probe_pub = self.create_publisher(ProbeBlock, common.PROBES_TOPIC,
@@ -103,6 +105,15 @@ class Integrator(Node):
     # ------------------------------------------------------------------ stepping
     def on_step(self) -> None:
         wall = time.monotonic()
+        if self.wait_for:  # start only when the consumers (recorder, comparator) listen
+            if wall - self.wall_start < 0.05:
+                return
+            self.wall_start = wall
+            if self.probe_pub.get_subscription_count() < self.wait_for:
+                return
+            self.get_logger().info(f"{self.wait_for} subscriber(s) on /rotor/probes: starting")
+            self.wait_for = 0
+            self.window = (wall, self.sim.time_s)
         if self.mode == "realtime":
             due = (wall - self.wall_start) - (self.sim.time_s - self.sim_start)
             n_due = int(due / self.block_s) + 1 if due >= 0 else 0

@@ -1,0 +1,63 @@
+"""``rotor-twin launch``: start the twin's node set, optionally run a scenario, summarise."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from rotor_twin.cli.main import UserError
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser(
+        "launch",
+        help="start the ROS 2 node set (integrator, steady_state, comparator, recorder)",
+        description="Start the twin's nodes as separate processes with a params file, run a "
+        "scripted scenario (or for --duration seconds of simulated time, or until Ctrl-C), "
+        "stop everything cleanly and print a summary read back from the recorded MCAP bag.",
+    )
+    p.add_argument("config", nargs="?", default="twin.yaml",
+                   help="ROS 2 params file for the nodes (default: config/twin.yaml)")
+    p.add_argument("--duration", type=float, metavar="S",
+                   help="stop after S seconds of simulated time (without --scenario)")
+    p.add_argument("--scenario", metavar="FILE",
+                   help="scenario YAML, or 'default' for config/scenario_default.yaml")
+    p.add_argument("--mode", choices=("realtime", "fast"),
+                   help="integrator mode (default: the scenario's, else the params file's)")
+    p.add_argument("--output", metavar="DIR",
+                   help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from rotor_twin.nodes.common import resolve_config
+    from rotor_twin.nodes.scenario import ScenarioError, load_scenario
+
+    try:
+        config = resolve_config(args.config, "twin.yaml")
+    except FileNotFoundError as exc:
+        raise UserError(str(exc)) from None
+    if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
+        raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
+    scenario = None
+    if args.scenario:
+        name = "scenario_default.yaml" if args.scenario == "default" else args.scenario
+        try:
+            scenario = load_scenario(resolve_config(name, name))
+        except (FileNotFoundError, ScenarioError) as exc:
+            raise UserError(str(exc)) from None
+        if args.duration is not None:
+            raise UserError("give either --scenario or --duration, not both")
+
+    from rotor_twin.nodes.launch import LaunchError, launch
+
+    try:
+        result = launch(config, output_dir=Path(args.output) if args.output else None,
+                        duration_s=args.duration, scenario=scenario, mode=args.mode,
+                        progress=lambda s: print(f"rotor-twin launch: {s}", flush=True))
+    except LaunchError as exc:
+        raise UserError(str(exc)) from None
+    print(result.summary())
+    refused = [s for s in result.steps if not s[2]]
+    return 1 if refused else 0

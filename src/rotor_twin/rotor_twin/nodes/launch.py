@@ -1,0 +1,377 @@
+"""Bring-up of the twin's node set (there is no ros2 launch in the wheels).
+
+:func:`launch` starts integrator, steady_state, comparator and recorder as separate
+processes (their console scripts, ``--ros-args --params-file <config>``), each in its own
+process group with its log in ``<output>/logs``. SIGINT/SIGTERM to the launcher stop the
+set in order: first the producers, then the recorder, so the bag is closed complete.
+A client node in the launcher process (``twin_launcher``, on simulated time) waits until
+the recorder listens to every twin topic, then runs a :class:`~rotor_twin.nodes.scenario.Scenario`
+(speed and fault service calls at simulated times) or simply runs for ``duration_s``.
+The result is read back from the bag with :mod:`rotor_twin.io.bag_reader`.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+from rotor_twin.nodes.scenario import Scenario
+
+NODES = (  # (node name, console script, module)
+    ("integrator", "rotor-twin-integrator", "rotor_twin.nodes.integrator"),
+    ("steady_state", "rotor-twin-steady-state", "rotor_twin.nodes.steady_state"),
+    ("comparator", "rotor-twin-comparator", "rotor_twin.nodes.comparator"),
+    ("recorder", "rotor-twin-recorder", "rotor_twin.nodes.recorder"),
+)
+STARTUP_TIMEOUT_S = 90.0
+STEP_TIMEOUT_S = 120.0  # wall time allowed for simulated time to reach one step
+
+
+class LaunchError(RuntimeError):
+    """The node set could not be started or died; the message says which node and why."""
+
+
+@dataclass
+class FaultFlag:
+    kind: str
+    active: bool
+    confidence: float
+    onset_s: float
+    stamp_s: float
+
+
+@dataclass
+class LaunchResult:
+    """What a run did: service calls, predictions seen, faults flagged, the bag read back."""
+
+    bag_dir: Path
+    mcap_files: list[Path] = field(default_factory=list)
+    topic_counts: dict[str, int] = field(default_factory=dict)
+    truncated: bool = False
+    predictions: list[tuple[float, float]] = field(default_factory=list)  # (speed, solve s)
+    fault_flags: list[FaultFlag] = field(default_factory=list)
+    steps: list[tuple[float, str, bool, str]] = field(default_factory=list)
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    interrupted: bool = False
+
+    def summary(self) -> str:
+        lines = [f"twin run: {self.sim_time_s:.2f} s simulated in {self.wall_time_s:.1f} s wall"
+                 + (" (interrupted)" if self.interrupted else "")]
+        if self.steps:
+            lines.append("scenario steps:")
+            for t, what, ok, reason in self.steps:
+                lines.append(f"  t = {t:7.3f} s  {what}: "
+                             + ("accepted" if ok else f"REFUSED ({reason})"))
+        lines.append(f"predictions: {len(self.predictions)}")
+        for speed, solve in self.predictions:
+            lines.append(f"  {speed:9.3f} rad/s  (solve {1e3 * solve:.1f} ms)")
+        lines.append(f"fault reports: {len(self.fault_flags)}")
+        for f in self.fault_flags:
+            lines.append(f"  t = {f.stamp_s:7.3f} s  {f.kind:10s} "
+                         f"{'RAISED' if f.active else 'cleared'}  onset {f.onset_s:.3f} s, "
+                         f"confidence {f.confidence:.2f}")
+        lines.append("recorded topics (read back from the bag):")
+        for topic, n in sorted(self.topic_counts.items()):
+            lines.append(f"  {topic:28s} {n:8d} messages")
+        for p in self.mcap_files:
+            lines.append(f"MCAP: {p}" + ("  (truncated)" if self.truncated else ""))
+        return "\n".join(lines)
+
+
+def child_env() -> dict[str, str]:
+    """The node processes' environment: loopback DDS, message packages findable."""
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+    if sys.prefix not in prefixes:
+        prefixes.append(sys.prefix)
+    env["AMENT_PREFIX_PATH"] = os.pathsep.join(prefixes)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+def node_command(script: str, module: str) -> list[str]:
+    """The node's console script next to this interpreter, else ``python -m module``."""
+    exe = Path(sys.executable).parent / script
+    if exe.is_file() and os.access(exe, os.X_OK):
+        return [str(exe)]
+    found = shutil.which(script)
+    if found and Path(found).parent == Path(sys.executable).parent:
+        return [found]
+    return [sys.executable, "-m", module]
+
+
+class NodeProcess:
+    """One node running as a child process in its own process group."""
+
+    def __init__(self, name: str, cmd: list[str], log_path: Path, env: dict[str, str]):
+        self.name, self.cmd, self.log_path = name, cmd, log_path
+        self.log = open(log_path, "wb")  # noqa: SIM115 (closed in wait)
+        self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=env,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def signal(self, sig: int) -> None:
+        if self.alive():
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+
+    def stop(self, timeout_s: float) -> int:
+        """SIGINT, then SIGTERM, then SIGKILL; the exit status."""
+        for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 5.0),
+                          (signal.SIGKILL, 5.0)):
+            self.signal(sig)
+            try:
+                rc = self.proc.wait(timeout=wait)
+                break
+            except subprocess.TimeoutExpired:
+                continue
+        else:
+            rc = self.proc.wait()
+        self.log.close()
+        return rc
+
+    def tail(self, n: int = 15) -> str:
+        try:
+            lines = self.log_path.read_text(errors="replace").splitlines()[-n:]
+        except OSError:
+            return ""
+        return "\n".join("    " + s for s in lines)
+
+
+class _Monitor:
+    """The launcher's client node: simulated clock, predictions, fault reports, services."""
+
+    def __init__(self) -> None:
+        import rclpy
+        from rclpy.context import Context
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.parameter import Parameter
+
+        from rotor_twin.nodes import common
+        from rotor_twin_msgs.msg import FaultReport, SteadyStatePrediction
+        from rotor_twin_msgs.srv import SetFault, SetSpeed
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        self.node = rclpy.create_node("twin_launcher", context=self.ctx, parameter_overrides=[
+            Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        self.lock = threading.Lock()
+        self.predictions: list[tuple[float, float]] = []
+        self.flags: list[FaultFlag] = []
+        self.node.create_subscription(SteadyStatePrediction, common.PREDICTION_TOPIC,
+                                      self._on_prediction, common.LATCHED_QOS)
+        self.node.create_subscription(FaultReport, common.FAULT_REPORTS_TOPIC, self._on_report,
+                                      common.EVENTS_QOS)
+        self.set_speed = self.node.create_client(SetSpeed, common.SET_SPEED_SERVICE)
+        self.set_fault = self.node.create_client(SetFault, common.SET_FAULT_SERVICE)
+        self.SetSpeed, self.SetFault = SetSpeed, SetFault
+        self.executor = SingleThreadedExecutor(context=self.ctx)
+        self.executor.add_node(self.node)
+        self.thread = threading.Thread(target=self._spin, daemon=True, name="launcher-spin")
+        self.thread.start()
+
+    def _spin(self) -> None:
+        from rclpy.executors import ExternalShutdownException
+
+        try:
+            self.executor.spin()
+        except ExternalShutdownException:
+            pass
+
+    def _on_prediction(self, msg) -> None:
+        with self.lock:
+            speed = msg.speeds_rad_s[0] if len(msg.speeds_rad_s) else float("nan")
+            self.predictions.append((float(speed), float(msg.solve_time_s)))
+
+    def _on_report(self, msg) -> None:
+        from rotor_twin.nodes.common import stamp_s
+
+        with self.lock:
+            self.flags.append(FaultFlag(msg.kind, bool(msg.active), float(msg.confidence),
+                                        stamp_s(msg.onset), stamp_s(msg.header.stamp)))
+
+    def sim_time_s(self) -> float:
+        return self.node.get_clock().now().nanoseconds * 1e-9
+
+    def recorder_listening(self, topics: tuple[str, ...]) -> bool:
+        for t in topics:
+            subs = self.node.get_subscriptions_info_by_topic(t)
+            if not any(s.node_name == "recorder" for s in subs):
+                return False
+        return True
+
+    def call(self, client, request, timeout_s: float = 30.0):
+        if not client.wait_for_service(timeout_sec=timeout_s):
+            raise LaunchError(f"service {client.srv_name} not available")
+        future = client.call_async(request)
+        done = threading.Event()
+        future.add_done_callback(lambda _f: done.set())
+        if not done.wait(timeout_s):
+            raise LaunchError(f"service {client.srv_name} did not answer in {timeout_s:g} s")
+        return future.result()
+
+    def close(self) -> None:
+        import rclpy
+
+        self.executor.shutdown(timeout_sec=2.0)
+        self.thread.join(timeout=5.0)
+        self.node.destroy_node()
+        rclpy.try_shutdown(context=self.ctx)
+
+
+def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | None = None,
+           scenario: Scenario | None = None, mode: str | None = None,
+           progress=print) -> LaunchResult:
+    """Run the node set until the scenario ends, ``duration_s`` of simulated time has
+    passed, or SIGINT/SIGTERM; stop it cleanly and return what happened."""
+    from rotor_twin.nodes import common
+
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
+    out = Path(output_dir or Path("runs") / f"twin_{stamp}")
+    (out / "logs").mkdir(parents=True, exist_ok=True)
+    bag_dir = out / "bag"
+    result = LaunchResult(bag_dir=bag_dir)
+    mode = mode or (scenario.mode if scenario else None)
+    overrides = {"integrator": {"wait_for_subscribers": 2}, "recorder": {"bag_dir": str(bag_dir)}}
+    if mode:
+        overrides["integrator"]["mode"] = mode
+    if scenario:
+        overrides["integrator"]["max_real_time_factor"] = scenario.max_real_time_factor
+        if scenario.initial_speed_rad_s is not None:
+            overrides["integrator"]["initial_speed_rad_s"] = scenario.initial_speed_rad_s
+
+    stop = threading.Event()
+    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT,
+                                                                     signal.SIGTERM)}
+    env = child_env()
+    procs: list[NodeProcess] = []
+    monitor: _Monitor | None = None
+    t_wall = time.monotonic()
+    try:
+        for name, script, module in NODES:
+            cmd = node_command(script, module) + ["--ros-args", "--params-file", str(config)]
+            for k, v in overrides.get(name, {}).items():
+                cmd += ["-p", f"{k}:={_param_text(v)}"]
+            procs.append(NodeProcess(name, cmd, out / "logs" / f"{name}.log", env))
+        progress(f"started {', '.join(p.name for p in procs)} (logs: {out / 'logs'})")
+        monitor = _Monitor()
+
+        def check() -> None:
+            for p in procs:
+                if not p.alive():
+                    raise LaunchError(f"node {p.name} exited with status {p.proc.returncode}:"
+                                      f"\n{p.tail()}")
+
+        deadline = time.monotonic() + STARTUP_TIMEOUT_S
+        while not (monitor.recorder_listening(common.TWIN_TOPICS)
+                   and monitor.set_speed.service_is_ready()):
+            check()
+            if stop.is_set():
+                break
+            if time.monotonic() > deadline:
+                raise LaunchError(f"the node set did not come up within {STARTUP_TIMEOUT_S:g} s")
+            time.sleep(0.05)
+        progress("node set up; recorder listening" + (f"; running scenario {scenario.name!r}"
+                                                      if scenario else ""))
+
+        def wait_sim(t_s: float) -> bool:
+            limit = time.monotonic() + STEP_TIMEOUT_S
+            while monitor.sim_time_s() < t_s:
+                check()
+                if stop.is_set():
+                    return False
+                if time.monotonic() > limit:
+                    raise LaunchError(f"simulated time did not reach {t_s:g} s "
+                                      f"(at {monitor.sim_time_s():.3f} s)")
+                time.sleep(0.005)
+            return True
+
+        if scenario:
+            for step in scenario.steps:
+                if not wait_sim(step.at_s):
+                    break
+                ok, reason = _execute(monitor, step)
+                now = monitor.sim_time_s()
+                result.steps.append((now, step.describe(), ok, reason))
+                progress(f"t = {now:7.3f} s  {step.describe()}"
+                         + ("" if ok else f": refused ({reason})"))
+                if step.action == "stop":
+                    break
+        elif duration_s is not None:
+            wait_sim(duration_s)
+        else:
+            while not stop.is_set():
+                check()
+                time.sleep(0.1)
+        result.interrupted = stop.is_set()
+        result.sim_time_s = monitor.sim_time_s()
+    finally:
+        # producers first, then the recorder (it drains what is still in flight)
+        for p in procs[:3]:
+            p.signal(signal.SIGINT)
+        for p in procs[:3]:
+            p.stop(timeout_s=10.0)
+        for p in procs[3:]:
+            p.stop(timeout_s=20.0)
+        if monitor is not None:
+            with monitor.lock:
+                result.predictions = list(monitor.predictions)
+                result.fault_flags = list(monitor.flags)
+            monitor.close()
+        for s, h in previous.items():
+            signal.signal(s, h)
+    result.wall_time_s = time.monotonic() - t_wall
+    _read_back(result)
+    return result
+
+
+def _param_text(v: object) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        return repr(v)
+    return str(v)
+
+
+def _execute(monitor: _Monitor, step) -> tuple[bool, str]:
+    from diagnostic_msgs.msg import KeyValue
+
+    if step.action == "stop":
+        return True, ""
+    if step.action == "set_speed":
+        req = monitor.SetSpeed.Request(target_rad_s=step.args["target_rad_s"],
+                                       ramp_rad_s2=step.args["ramp_rad_s2"])
+        res = monitor.call(monitor.set_speed, req)
+    else:
+        req = monitor.SetFault.Request(
+            name=step.args["name"], kind=step.args["kind"], action=step.args["action"],
+            parameters=[KeyValue(key=k, value=v) for k, v in step.args["parameters"].items()])
+        res = monitor.call(monitor.set_fault, req)
+    return bool(res.accepted), str(res.reason)
+
+
+def _read_back(result: LaunchResult) -> None:
+    from rotor_twin.io.bag_reader import BagError, open_bag
+
+    try:
+        with open_bag(result.bag_dir) as bag:
+            result.mcap_files = bag.files
+            result.truncated = bag.truncated
+            result.topic_counts = {t: s.message_count for t, s in bag.topics().items()}
+    except BagError as exc:
+        result.topic_counts = {}
+        print(f"rotor-twin launch: warning: cannot read the bag back: {exc}", file=sys.stderr)
