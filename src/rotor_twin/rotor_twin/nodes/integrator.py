@@ -100,7 +100,7 @@ class Integrator(Node):
         self.get_logger().info(
             f"{model.name} from {self.rotor_path}: {len(self.sim.probe_names)} probes at "
             f"{self.sim.sample_rate_hz:g} Hz, blocks of {self.block_size}, mode {self.mode}, "
-            f"speed {self.sim.speed_rad_s:g} rad/s")
+            f"speed {self.sim.speed_rad_s:g} rad/s; stepper: {self.sim.stepper.note}")
 
     # ------------------------------------------------------------------ stepping
     def on_step(self) -> None:
@@ -213,7 +213,8 @@ class Integrator(Node):
         solver = common.diagnostic_status(
             "integrator: solver", "ERROR" if failed else "OK",
             self.sim.last_failure if failed else "stepping",
-            {"failures": self.sim.failures, "last_failure": self.sim.last_failure,
+            {"stepper": self.sim.stepper.note, "failures": self.sim.failures,
+             "last_failure": self.sim.last_failure,
              "active_faults": ",".join(sorted(self.sim.active_faults))},
             self.hardware_id)
         self.diag_pub.publish(common.diagnostic_array(self, [pacing, solver]))

@@ -112,6 +112,8 @@ class _ModalNewmarkStepper:
     """Stand-in block stepper: linear, ``n_modes`` undamped modes, Newmark average
     acceleration with speed-dependent gyroscopics (held constant over a block)."""
 
+    note = "linear modal stand-in without faults (rotor_twin.solvers.stepper not available)"
+
     def __init__(self, model: RotorModel, n_modes: int, dt: float) -> None:
         import scipy.linalg as sla
 
@@ -133,25 +135,104 @@ class _ModalNewmarkStepper:
         n = len(self.w2)
         self.q, self.qd, self.qdd = np.zeros(n), np.zeros(n), np.zeros(n)
 
-    def step_block(self, theta: np.ndarray, speed: np.ndarray, accel: np.ndarray) -> np.ndarray:
+    def advance(self, w: np.ndarray, theta0: float, speed0: float):
+        """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""
         m, h = self.model, self.dt
         ratios = m.speed_ratios
-        Ceff = self.C + np.tensordot(ratios * speed.mean(), self.G, axes=1)
+        prev = np.concatenate(([speed0], w[:-1]))
+        theta = theta0 + np.cumsum(0.5 * (prev + w)) * h
+        accel = (w - prev) / h
+        Ceff = self.C + np.tensordot(ratios * w.mean(), self.G, axes=1)
         K = np.diag(self.w2)
-        S = np.eye(len(self.w2)) + 0.5 * h * Ceff + 0.25 * h * h * K
-        Sinv = np.linalg.inv(S)
-        out = np.empty((self.P.shape[0], len(speed)))
+        Sinv = np.linalg.inv(np.eye(len(self.w2)) + 0.5 * h * Ceff + 0.25 * h * h * K)
+        out = np.empty((self.P.shape[0], len(w)))
         q, qd, qdd = self.q, self.qd, self.qdd
-        for k in range(len(speed)):
-            f = self.phi.T @ m.unbalance_force(ratios * theta[k], ratios * speed[k],
-                                               ratios * accel[k])
+        for k in range(len(w)):
+            f = self.phi.T @ m.unbalance_force(ratios * theta[k], ratios * w[k], ratios * accel[k])
             qp = q + h * qd + 0.25 * h * h * qdd
             qdp = qd + 0.5 * h * qdd
             qdd = Sinv @ (f - Ceff @ qdp - K @ qp)
             q, qd = qp + 0.25 * h * h * qdd, qdp + 0.5 * h * qdd
             out[:, k] = self.P @ q
         self.q, self.qd, self.qdd = q, qd, qdd
-        return out
+        return theta, out, None
+
+
+class _CraigBamptonStepper:
+    """The library's block stepper: Craig–Bampton reduction (fault DOFs kept physical) and
+    the compiled Newmark kernel with interface Newton on the fault forces."""
+
+    note = "Craig-Bampton + compiled Newmark kernel (rotor_twin.solvers.stepper)"
+
+    def __init__(self, model: RotorModel, n_modes: int, dt: float, speed: float,
+                 interface_dofs: np.ndarray) -> None:
+        self.model, self.n_modes, self.dt = model, int(n_modes), dt
+        self.P = model.probe_matrix()
+        self.names = [p.name for p in model.probes]
+        self.faults: list = []
+        self.speed, self.theta = float(speed), 0.0
+        self._reduce(np.asarray(interface_dofs, dtype=int))
+        self.reset()
+
+    def _reduce(self, dofs: np.ndarray) -> None:
+        from rotor_twin.reduction.craig_bampton import craig_bampton
+
+        self.interface = np.unique(dofs)
+        self.reduced = craig_bampton(self.model, self.interface, self.n_modes)
+
+    def _integrator(self, u0=None, ud0=None):
+        from rotor_twin.solvers.stepper import NewmarkIntegrator
+
+        return NewmarkIntegrator(self.reduced, self.dt, speed=self.speed, faults=self.faults,
+                                 output_matrix=self.P, output_names=self.names,
+                                 theta0=self.theta, u0=u0, ud0=ud0)
+
+    def reset(self) -> None:
+        self.integ = self._integrator()
+
+    def set_faults(self, faults: list) -> None:
+        dofs = np.unique(np.concatenate([np.asarray(f.dofs, int) for f in faults] or [[]]))
+        self.faults = list(faults)
+        self.speed, self.theta = self.integ.omega, self.integ.theta
+        if np.setdiff1d(dofs, self.interface).size:  # new location: new reduction, from rest
+            self._reduce(np.union1d(self.interface, dofs).astype(int))
+            self.reset()
+        else:
+            self.integ = self._integrator(self.integ.q, self.integ.qd)
+
+    def advance(self, w: np.ndarray, theta0: float, speed0: float):
+        self.integ.omega, self.integ.theta = float(speed0), float(theta0)
+        b = self.integ.step_block(len(w), speed=w)
+        self.speed, self.theta = self.integ.omega, self.integ.theta
+        return b.theta[:, 0] / self.model.speed_ratios[0], b.outputs.T, \
+            b.contact.any(axis=1) if b.contact.size else None
+
+
+def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float):
+    """The library stepper when available, else the linear stand-in."""
+    try:
+        import rotor_twin.solvers.stepper  # noqa: F401
+    except ImportError:
+        return _ModalNewmarkStepper(model, n_modes, dt)
+    dofs: list[int] = []
+    try:
+        from rotor_twin.faults import registry
+
+        for f in registry.build_faults(model):
+            dofs.extend(int(d) for d in f.dofs)
+    except Exception:  # noqa: BLE001 (faults of unknown kinds: no interface for them)
+        pass
+    cb = _CraigBamptonStepper(model, n_modes, dt, speed, np.array(dofs, dtype=int))
+    try:  # dry run (compiles the kernel): a broken library build falls back, with a note
+        cb.advance(np.full(2, speed), 0.0, speed)
+        cb.reset()
+    except Exception as exc:  # noqa: BLE001
+        stand_in = _ModalNewmarkStepper(model, n_modes, dt)
+        stand_in.note = (f"library stepper unusable ({type(exc).__name__}: "
+                         f"{str(exc).splitlines()[0]}); linear modal stand-in without faults")
+        return stand_in
+    cb.theta = 0.0
+    return cb
 
 
 class TwinSimulation:
@@ -194,7 +275,7 @@ class TwinSimulation:
         self.failures = 0
         self.last_failure = ""
         self.last_failure_time_s = -math.inf
-        self.stepper = _ModalNewmarkStepper(model, n_modes, self.dt)
+        self.stepper = make_stepper(model, n_modes, self.dt, speed0)
         self.fault_kinds = {f.name: f.kind for f in model.fault_specs}
         self.faults: dict = {}  # name -> rotor_twin.faults Fault
         self.active_faults: set[str] = set()
@@ -280,39 +361,38 @@ class TwinSimulation:
     # ------------------------------------------------------------------ stepping
     def step_block(self, n: int) -> ProbeBlockData | None:
         """Advance ``n`` samples; the block, or None after a solver failure (state reset)."""
-        t0 = self.time_s
-        t = t0 + np.arange(n) * self.dt
-        theta_before = self.theta - self.ramp.speed * self.dt
-        speed, accel, speed_next = self.ramp.advance(n, self.dt)
-        s = np.concatenate((speed, [speed_next]))
-        theta_all = self.theta + np.concatenate(([0.0], np.cumsum(0.5 * (s[1:] + s[:-1])))) \
-            * self.dt
-        theta, theta_next = theta_all[:-1], float(theta_all[-1])
+        t = self.time_s + np.arange(1, n + 1) * self.dt  # samples at the step ends
+        speed0, theta0 = self.ramp.speed, self.theta
+        s, _, s_next = self.ramp.advance(n, self.dt)
+        w = np.concatenate((s[1:], [s_next]))
         try:
             with np.errstate(all="raise"):
-                probes = self.stepper.step_block(theta, speed, accel)
+                theta, probes, contact = self.stepper.advance(w, theta0, speed0)
             if not np.all(np.isfinite(probes)):
                 raise FloatingPointError("non-finite probe displacement")
-        except (FloatingPointError, np.linalg.LinAlgError, ArithmeticError, ValueError) as exc:
+        except Exception as exc:  # noqa: BLE001 (any solver failure: report, reset, go on)
             self.failures += 1
-            self.last_failure_time_s = t0
-            self.last_failure = (f"solver failure at t = {t0:.4f} s "
+            self.last_failure_time_s = float(t[0])
+            self.last_failure = (f"solver failure at t = {t[0]:.4f} s "
                                  f"({type(exc).__name__}: {exc}); state reset to rest")
+            theta = theta0 + np.cumsum(0.5 * (np.concatenate(([speed0], w[:-1])) + w)) * self.dt
+            self.stepper.speed, self.stepper.theta = float(w[-1]), float(theta[-1])
             self.stepper.reset()
-            self._advance(n, theta_next)
+            self._advance(n, float(theta[-1]))
             return None
         block = ProbeBlockData(
             sequence=self.sequence,
-            t0_s=t0,
+            t0_s=float(t[0]),
             sample_rate_hz=self.sample_rate_hz,
             probe_names=self.probe_names,
             probes=probes,
-            speed_rad_s=speed,
+            speed_rad_s=w,
             shaft_angle_rad=theta,
-            keyphasor_times=keyphasor_times(t, theta, theta_before),
+            keyphasor_times=keyphasor_times(t, theta, theta0),
+            contact=contact,
         )
         self.sequence += 1
-        self._advance(n, theta_next)
+        self._advance(n, float(theta[-1]))
         return block
 
     def _advance(self, n: int, theta_next: float) -> None:
