@@ -1,0 +1,96 @@
+"""ROS-free cores of the nodes: command checks, speed ramp, keyphasor, healthy prediction."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from rotor_twin.model.assembly import load_model
+from rotor_twin.nodes.prediction import SteadyStatePredictor
+from rotor_twin.nodes.scenario import ScenarioError, load_scenario
+from rotor_twin.nodes.simulation import SpeedRamp, TwinSimulation, keyphasor_times
+
+ROOT = Path(__file__).resolve().parents[2]
+TWO_SPAN = ROOT / "config" / "two_span.yaml"
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(TWO_SPAN)
+
+
+@pytest.mark.parametrize("target, ramp, words", [
+    (float("nan"), 0.0, "finite"), (float("inf"), 0.0, "finite"), (-1.0, 0.0, ">= 0"),
+    (1000.5, 0.0, "maximum"), (100.0, -5.0, "ramp"), (100.0, float("nan"), "ramp")])
+def test_invalid_speed_commands_are_refused_and_change_nothing(model, target, ramp, words):
+    sim = TwinSimulation(model, initial_speed_rad_s=300.0)
+    sim.step_block(10)
+    before = (sim.speed_rad_s, sim.target_rad_s, sim.ramp.ramp)
+    res = sim.command_speed(target, ramp)
+    assert not res.accepted and words in res.reason
+    assert (sim.speed_rad_s, sim.target_rad_s, sim.ramp.ramp) == before
+
+
+def test_speed_follows_the_commanded_ramp(model):
+    sim = TwinSimulation(model, initial_speed_rad_s=300.0, sample_rate_hz=5000.0)
+    assert sim.command_speed(310.0, 40.0).accepted
+    blocks = [sim.step_block(100) for _ in range(20)]  # 0.4 s: 300 -> 310 at 40 rad/s^2 = 0.25 s
+    t = np.concatenate([b.t0_s + np.arange(100) / 5000.0 for b in blocks])
+    w = np.concatenate([b.speed_rad_s for b in blocks])
+    ramping = (w > 300.0 + 1e-9) & (w < 310.0 - 1e-9)
+    slope = np.polyfit(t[ramping], w[ramping], 1)[0]
+    assert slope == pytest.approx(40.0, rel=1e-6)
+    assert w[-1] == 310.0 and np.all(np.diff(w) >= 0)
+    # the angle is the integral of the speed
+    th = np.concatenate([b.shaft_angle_rad for b in blocks])
+    assert np.allclose(np.diff(th), 0.5 * (w[1:] + w[:-1]) / 5000.0, rtol=1e-12)
+
+
+def test_ramp_down_and_default_ramp():
+    r = SpeedRamp(100.0, 20.0)
+    r.command(99.0, 20.0)
+    s, _, nxt = r.advance(10, 0.01)
+    assert s[0] == 100.0 and s[5] == pytest.approx(99.0) and nxt == 99.0
+
+
+def test_keyphasor_marks_at_whole_revolutions():
+    w = 37.0
+    t = np.arange(1, 2001) * 1e-3
+    th = w * t
+    kp = keyphasor_times(t, th, 0.0 - 1e-15)
+    expect = 2 * math.pi * np.arange(0, 12) / w
+    expect = expect[(expect >= 0) & (expect <= t[-1])]
+    assert np.allclose(kp, expect[-len(kp):], atol=1e-12)
+
+
+def test_prediction_matches_the_published_unbalance_response(model):
+    # brief: unbalance response at node 24 at 450 rad/s = 1.1638e-4 m (equal to ROSS)
+    pred = SteadyStatePredictor(model).predict(450.0)
+    i = pred.probe_names.index("n24_x")
+    assert abs(pred.amplitudes[i, 0]) == pytest.approx(1.1638e-4, rel=2e-3)
+    assert pred.converged and pred.stable
+    again = SteadyStatePredictor.predict(SteadyStatePredictor(model), 450.0)
+    assert not again.cached
+    p = SteadyStatePredictor(model)
+    p.predict(450.0)
+    assert p.predict(450.0).cached
+
+
+def test_unknown_fault_is_refused_with_a_reason(model):
+    sim = TwinSimulation(model)
+    res = sim.command_fault("nosuch", "", "clear", {})
+    assert not res.accepted and "nosuch" in res.reason
+    res = sim.command_fault("rub", "", "explode", {})
+    assert not res.accepted and "inject, change or clear" in res.reason
+
+
+def test_default_scenario_loads_and_bad_ones_are_named(tmp_path):
+    sc = load_scenario(ROOT / "config" / "scenario_default.yaml")
+    assert sc.mode == "fast" and sc.steps[-1].action == "stop"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("steps:\n  - {at_s: 2.0, stop: true}\n  - {at_s: 1.0, stop: true}\n")
+    with pytest.raises(ScenarioError, match=r"steps\[1\]\.at_s"):
+        load_scenario(bad)
