@@ -7,7 +7,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from rotor_twin.model.assembly import load_model
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.nodes.scenario import ScenarioError, load_scenario

@@ -319,6 +319,18 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
                 time.sleep(0.1)
         result.interrupted = stop.is_set()
         result.sim_time_s = monitor.sim_time_s()
+        # let in-flight predictions for the commanded speeds arrive before stopping
+        wanted = {round(s.args["target_rad_s"], 6) for s, r in zip(
+            [s for s in (scenario.steps if scenario else []) if s.action != "stop"],
+            [r for r in result.steps if r[1] != "stop"], strict=False)
+            if s.action == "set_speed" and r[2]}
+        deadline = time.monotonic() + 30.0
+        while not stop.is_set() and time.monotonic() < deadline:
+            with monitor.lock:
+                have = {round(p[0], 6) for p in monitor.predictions}
+            if wanted <= have:
+                break
+            time.sleep(0.05)
     finally:
         # producers first, then the recorder (it drains what is still in flight)
         for p in procs[:3]:
