@@ -60,7 +60,7 @@ def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path):
     ros_node.create_subscription(ProbeBlock, common.PROBES_TOPIC, blocks.append,
                                  common.PROBES_SUB_QOS)
     ros_node.create_subscription(SteadyStatePrediction, common.PREDICTION_TOPIC, preds.append,
-                                 common.LATCHED_QOS)
+                                 common.LATCHED_SUB_QOS)
     ros_node.create_subscription(Float64, common.SPEED_COMMAND_TOPIC,
                                  lambda m: commands.append(m.data), common.LATCHED_QOS)
     integ = _node("integrator", tmp_path / "integrator.log", "mode:=fast",

@@ -173,7 +173,7 @@ class _Monitor:
         self.predictions: list[tuple[float, float]] = []
         self.flags: list[FaultFlag] = []
         self.node.create_subscription(SteadyStatePrediction, common.PREDICTION_TOPIC,
-                                      self._on_prediction, common.LATCHED_QOS)
+                                      self._on_prediction, common.LATCHED_SUB_QOS)
         self.node.create_subscription(FaultReport, common.FAULT_REPORTS_TOPIC, self._on_report,
                                       common.EVENTS_QOS)
         self.set_speed = self.node.create_client(SetSpeed, common.SET_SPEED_SERVICE)

@@ -47,7 +47,7 @@ class SteadyState(Node):
         self.diag_pub = self.create_publisher(common.DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                               common.EVENTS_QOS)
         self.create_subscription(Float64, common.SPEED_COMMAND_TOPIC, self.on_speed_command,
-                                 common.LATCHED_QOS)
+                                 common.LATCHED_SUB_QOS)
         self.create_service(Trigger, "~/predict", self.on_predict,
                             callback_group=MutuallyExclusiveCallbackGroup())
 
