@@ -165,3 +165,36 @@ def test_sync_change_without_fault_signature():
     comp = Comparator()
     _, updates = run_comparator(t, s, theta, comp, predict=None)
     assert _active_kinds(updates) == set()
+
+
+@pytest.mark.parametrize("speeds", [[(0, 450.0)], [(0, 420.0), (2.0, 450.0)]])
+def test_orbit_over_clearance_matching_prediction_is_not_a_rub(speeds):
+    # the healthy model has no seal: a healthy orbit larger than the clearance, 1× equal to
+    # the prediction and no rub harmonics, is not a rub (the former false flag)
+    t, _w, theta, s = _record(5.0, speeds)
+    r_healthy = float(np.abs(healthy_1x(450.0)))
+    comp = Comparator()
+    feats, updates = run_comparator(t, s, theta, comp, clearance_m=0.7 * r_healthy)
+    late = [f for f in feats if f.t_start_s > 3.0]
+    assert late and min(f.contact_fraction for f in late) > 0.9  # really over the clearance
+    assert _active_kinds(updates) == set()
+    assert comp.last_scores["rub"] < 0.1
+    assert "not a rub" in comp.last_evidence["rub"]["rub_rule"]
+
+
+def test_orbit_over_clearance_with_1x_departure_is_a_rub():
+    # the same plane and clearance; now the contact holds the orbit at 0.9 of the healthy
+    # radius and shifts its phase by 20°: contact plus a departure from the prediction
+    r_healthy = float(np.abs(healthy_1x(450.0)))
+    t, _w, theta, s = _record(5.0, [(0, 450.0)],
+                              lambda t, w, th, z: 0.8 * z * np.exp(0.35j), 2.0)
+    comp = Comparator()
+    _, updates = run_comparator(t, s, theta, comp, clearance_m=0.7 * r_healthy)
+    assert _active_kinds(updates) == {"rub"}
+    t_flag, flag = _first_onset(updates, "rub")
+    assert t_flag - 2.0 < 2.0
+    assert "1x_deviation" in flag.evidence and "contact_fraction" in flag.evidence
+    # below the clearance the same 1× change is not a rub but a 1× change
+    comp = Comparator()
+    _, updates = run_comparator(t, s, theta, comp, clearance_m=2.0 * r_healthy)
+    assert _active_kinds(updates) == {"sync_change"}

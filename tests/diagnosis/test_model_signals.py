@@ -56,6 +56,16 @@ def test_healthy_450_matches_prediction_and_raises_nothing(model):
 
 
 @pytest.mark.filterwarnings("ignore::UserWarning")
+def test_healthy_450_over_the_seal_clearance_is_not_a_rub(model):
+    # the healthy orbit at node 24 (116 µm) exceeds the 80 µm seal clearance, but it is
+    # what the healthy model predicts and has no rub harmonics: no rub flag
+    feats, kinds, comp, pred = run(model, 450.0, 2.0, None, clearance_m=8e-5)
+    assert pred.major_m > 8e-5 and feats[-1].contact_fraction > 0.9
+    assert kinds == set()
+    assert comp.last_scores["rub"] < 0.1
+
+
+@pytest.mark.filterwarnings("ignore::UserWarning")
 def test_rub_450_flagged_as_rub(model):
     # the 80 µm clearance at node 24 is known to the comparator at that plane
     feats, kinds, comp, pred = run(model, 450.0, 2.0, ["rub"], clearance_m=8e-5)

@@ -43,7 +43,8 @@ class ComparatorConfig:
     ratio_2x: tuple[float, float] = (0.03, 0.12)
     ratio_3x: tuple[float, float] = (0.02, 0.08)
     high_harmonics: tuple[float, float] = (0.01, 0.05)  # orders 4..10 over 1×
-    contact_fraction: tuple[float, float] = (0.05, 0.30)
+    contact_fraction: tuple[float, float] = (0.05, 0.30)  # orbit at/over the clearance
+    rub_departure_weight: float = 0.95  # 1× departure as rub evidence, given contact
     flat_fraction: tuple[float, float] = (0.05, 0.20)  # dwell at max radius beyond 1×'s
     dominance_2x_over_3x: tuple[float, float] = (1.5, 3.0)
     subsync_ratio: tuple[float, float] = (0.05, 0.20)
@@ -248,12 +249,23 @@ class Comparator:
                 return {name: f"{value:.4g} > {lohi[0]:g} (full at {lohi[1]:g})"}
             return {}
 
-        # --- rub: contact at the clearance, sharp-contact harmonics, rub sub-harmonics
+        # --- rub. Reaching the clearance is necessary, not sufficient: the healthy model
+        # has no seal, so an orbit over the clearance that matches the healthy prediction
+        # says only that the prediction would touch the seal. A rub needs, on top, what
+        # the contact does to the motion: a 1× departure from the healthy prediction
+        # (amplitude and/or phase), rub harmonics (3×, 4-10×, 2× with 3×, ½×/⅓× locked)
+        # or a truncated (flattened) orbit. Without a known clearance only those effects
+        # count (docs/diagnosis.md, "Rub rule").
         s_lock = s_sub * float(locked_half)
         s_3r = s3 * (1.0 - s_dom)  # 3× comparable to 2×
-        rub_sign = max(s_contact, s_flat, s_hi, s_3r, s_lock)
-        rub = _noisy_or(0.85 * s_contact, 0.8 * s_flat, 0.6 * s_hi, 0.5 * s_3r, 0.4 * s_lock,
-                        0.5 * s_dev * rub_sign, 0.3 * s_back * rub_sign)
+        s_2r = s2 * s3  # 2× together with 3× (a crack's 2× comes without 3×)
+        effect = _noisy_or(0.8 * s_flat, 0.6 * s_hi, 0.5 * s_3r, 0.4 * s_lock, 0.4 * s_2r)
+        if np.isfinite(contact):  # clearance known at this plane
+            rub = s_contact * _noisy_or(cfg.rub_departure_weight * s_dev,
+                                        0.3 * s_back, effect)
+        else:
+            rub_sign = max(s_flat, s_hi, s_3r, s_lock)
+            rub = _noisy_or(effect, 0.5 * s_dev * rub_sign, 0.3 * s_back * rub_sign)
         ev_rub = dict(ev_common)
         ev_rub |= crossed("contact_fraction", contact, cfg.contact_fraction)
         ev_rub |= crossed("orbit_flat_fraction", f.flat_fraction, cfg.flat_fraction)
@@ -264,6 +276,9 @@ class Comparator:
             ev_rub["subsync_locked_order"] = f"{o:+.3f} (1/2 or 1/3 of running speed)"
         if f.max_radius_m > 0 and np.isfinite(contact):
             ev_rub["orbit_max_radius"] = _um(f.max_radius_m)
+            if s_contact > 0 and rub < cfg.raise_confidence:
+                ev_rub["rub_rule"] = ("orbit at the clearance but it matches the healthy "
+                                      "prediction and shows no rub harmonics: not a rub")
 
         # --- breathing crack: 2× dominant over 3×, no contact, inner loops, 2× resonance
         near_half = any(abs(f.speed_rad_s - 0.5 * wc) <= cfg.half_critical_tolerance * 0.5 * wc

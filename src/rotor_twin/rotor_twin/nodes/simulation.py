@@ -3,8 +3,8 @@
 The integrator node only moves messages; what a command means (is it valid, how the speed
 ramps, which fault changes, what happens when the solver fails) is decided here, so it is
 tested without DDS. The time stepping itself is the library's block stepper
-(:mod:`rotor_twin.solvers.time_response`, Craig–Bampton + compiled Newmark kernel); while that
-module is not available a small modal Newmark stepper (linear, no faults) stands in.
+(:class:`rotor_twin.solvers.stepper.NewmarkIntegrator`: Craig–Bampton reduction + compiled
+Newmark kernel with the fault forces).
 """
 
 from __future__ import annotations
@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rotor_twin.faults import registry
 from rotor_twin.model.assembly import RotorModel
 
 TWO_PI = 2.0 * math.pi
@@ -108,99 +109,73 @@ def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np
     return tt[idx] + frac * (tt[idx + 1] - tt[idx])
 
 
-class _ModalNewmarkStepper:
-    """Stand-in block stepper: linear, ``n_modes`` undamped modes, Newmark average
-    acceleration with speed-dependent gyroscopics (held constant over a block)."""
+class CraigBamptonStepper:
+    """The library's block stepper: Craig–Bampton reduction (the active faults' DOFs kept
+    physical) and the compiled Newmark kernel with interface Newton on the fault forces.
 
-    note = "linear modal stand-in without faults (rotor_twin.solvers.stepper not available)"
+    Only the DOFs of *active* faults are interface DOFs: the kernel's Newton loop then
+    works on exactly the coordinates that carry a force (a healthy run has none). When the
+    active set changes its DOFs, or a fault replacing a bearing (oil film) is switched, the
+    model is reduced again and the motion carried over by the mass-weighted projection
+    ``u = Mr⁻¹ Ψᵀ M q`` of the physical displacement and velocity, so an injection does not
+    restart the rotor from rest.
+    """
 
-    def __init__(self, model: RotorModel, n_modes: int, dt: float) -> None:
-        import scipy.linalg as sla
-
-        w2, phi = sla.eigh(model.K, model.M, subset_by_index=[0, n_modes - 1])
-        self.model, self.phi, self.w2, self.dt = model, phi, w2, dt
-        self.C = phi.T @ model.C @ phi
-        self.G = np.stack([phi.T @ g @ phi for g in model.G])
-        self.P = model.probe_matrix() @ phi
-        self.faults: list = []
-        self.reset()
-
-    def set_faults(self, faults: list) -> None:
-        if any(f.active for f in faults):
-            raise ValueError("the stand-in modal stepper has no fault forces (needs "
-                             "rotor_twin.solvers.time_response)")
-        self.faults = faults
-
-    def reset(self) -> None:
-        n = len(self.w2)
-        self.q, self.qd, self.qdd = np.zeros(n), np.zeros(n), np.zeros(n)
-
-    def advance(self, w: np.ndarray, theta0: float, speed0: float):
-        """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""
-        m, h = self.model, self.dt
-        ratios = m.speed_ratios
-        prev = np.concatenate(([speed0], w[:-1]))
-        theta = theta0 + np.cumsum(0.5 * (prev + w)) * h
-        accel = (w - prev) / h
-        Ceff = self.C + np.tensordot(ratios * w.mean(), self.G, axes=1)
-        K = np.diag(self.w2)
-        Sinv = np.linalg.inv(np.eye(len(self.w2)) + 0.5 * h * Ceff + 0.25 * h * h * K)
-        out = np.empty((self.P.shape[0], len(w)))
-        q, qd, qdd = self.q, self.qd, self.qdd
-        for k in range(len(w)):
-            f = self.phi.T @ m.unbalance_force(ratios * theta[k], ratios * w[k], ratios * accel[k])
-            qp = q + h * qd + 0.25 * h * h * qdd
-            qdp = qd + 0.5 * h * qdd
-            qdd = Sinv @ (f - Ceff @ qdp - K @ qp)
-            q, qd = qp + 0.25 * h * h * qdd, qdp + 0.5 * h * qdd
-            out[:, k] = self.P @ q
-        self.q, self.qd, self.qdd = q, qd, qdd
-        return theta, out, None
-
-
-class _CraigBamptonStepper:
-    """The library's block stepper: Craig–Bampton reduction (fault DOFs kept physical) and
-    the compiled Newmark kernel with interface Newton on the fault forces."""
-
-    note = "Craig-Bampton + compiled Newmark kernel (rotor_twin.solvers.stepper)"
-
-    def __init__(self, model: RotorModel, n_modes: int, dt: float, speed: float,
-                 interface_dofs: np.ndarray) -> None:
+    def __init__(self, model: RotorModel, n_modes: int, dt: float, speed: float) -> None:
         self.model, self.n_modes, self.dt = model, int(n_modes), dt
         self.P = model.probe_matrix()
         self.names = [p.name for p in model.probes]
         self.faults: list = []
         self.speed, self.theta = float(speed), 0.0
-        self._reduce(np.asarray(interface_dofs, dtype=int))
+        self._key: tuple | None = None
+        self._reductions: dict[tuple, tuple] = {}
+        self._reduce((), ())
         self.reset()
 
-    def _reduce(self, dofs: np.ndarray) -> None:
+    @property
+    def note(self) -> str:
+        return (f"Craig-Bampton ({self.n_modes} modes + {self.reduced.interface_dofs.size} "
+                f"interface DOFs) + compiled Newmark kernel")
+
+    def _reduce(self, dofs: tuple, replaced: tuple) -> None:
         from rotor_twin.reduction.craig_bampton import craig_bampton
 
-        self.interface = np.unique(dofs)
-        self.reduced = craig_bampton(self.model, self.interface, self.n_modes)
+        key = (dofs, replaced)
+        if key not in self._reductions:
+            m = self.model.without_bearings(list(replaced)) if replaced else self.model
+            rm = craig_bampton(m, np.array(dofs, dtype=int), self.n_modes)
+            Mphys = m.M
+            self._reductions[key] = (rm, np.linalg.solve(rm.Mr, rm.Psi.T @ Mphys))
+        self._key = key
+        self.reduced, self.projector = self._reductions[key]
+        self.interface = self.reduced.interface_dofs
 
     def _integrator(self, u0=None, ud0=None):
         from rotor_twin.solvers.stepper import NewmarkIntegrator
 
-        return NewmarkIntegrator(self.reduced, self.dt, speed=self.speed, faults=self.faults,
+        active = [f for f in self.faults if f.active]
+        return NewmarkIntegrator(self.reduced, self.dt, speed=self.speed, faults=active,
                                  output_matrix=self.P, output_names=self.names,
                                  theta0=self.theta, u0=u0, ud0=ud0)
 
     def reset(self) -> None:
+        """Back to rest (after a solver failure)."""
         self.integ = self._integrator()
 
     def set_faults(self, faults: list) -> None:
-        dofs = np.unique(np.concatenate([np.asarray(f.dofs, int) for f in faults] or [[]]))
-        self.faults = list(faults)
+        active = [f for f in faults if f.active]
+        dofs = tuple(np.unique(np.concatenate([np.asarray(f.dofs, int) for f in active]
+                                              or [np.zeros(0, int)])).tolist())
+        replaced = tuple(sorted({f.replaces_bearing for f in active if f.replaces_bearing}))
+        q, qd = self.integ.physical_state()
         self.speed, self.theta = self.integ.omega, self.integ.theta
-        if np.setdiff1d(dofs, self.interface).size:  # new location: new reduction, from rest
-            self._reduce(np.union1d(self.interface, dofs).astype(int))
-            self.reset()
-        else:
-            self.integ = self._integrator(self.integ.q, self.integ.qd)
+        self.faults = list(faults)
+        if (dofs, replaced) != self._key:
+            self._reduce(dofs, replaced)
+        self.integ = self._integrator(self.projector @ q, self.projector @ qd)
 
     def advance(self, w: np.ndarray, theta0: float, speed0: float):
+        """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""
         self.integ.omega, self.integ.theta = float(speed0), float(theta0)
         b = self.integ.step_block(len(w), speed=w)
         self.speed, self.theta = self.integ.omega, self.integ.theta
@@ -208,30 +183,13 @@ class _CraigBamptonStepper:
             b.contact.any(axis=1) if b.contact.size else None
 
 
-def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float):
-    """The library stepper when available, else the linear stand-in."""
-    try:
-        import rotor_twin.solvers.stepper  # noqa: F401
-    except ImportError:
-        return _ModalNewmarkStepper(model, n_modes, dt)
-    dofs: list[int] = []
-    try:
-        from rotor_twin.faults import registry
-
-        for f in registry.build_faults(model):
-            dofs.extend(int(d) for d in f.dofs)
-    except Exception:  # noqa: BLE001 (faults of unknown kinds: no interface for them)
-        pass
-    cb = _CraigBamptonStepper(model, n_modes, dt, speed, np.array(dofs, dtype=int))
-    try:  # dry run (compiles the kernel): a broken library build falls back, with a note
-        cb.advance(np.full(2, speed), 0.0, speed)
-        cb.reset()
-    except Exception as exc:  # noqa: BLE001
-        stand_in = _ModalNewmarkStepper(model, n_modes, dt)
-        stand_in.note = (f"library stepper unusable ({type(exc).__name__}: "
-                         f"{str(exc).splitlines()[0]}); linear modal stand-in without faults")
-        return stand_in
-    cb.theta = 0.0
+def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float) -> CraigBamptonStepper:
+    """The Craig–Bampton stepper, compiled and checked by a two-step dry run (a broken
+    library build fails here, at start-up, with the library's message)."""
+    cb = CraigBamptonStepper(model, n_modes, dt, speed)
+    cb.advance(np.full(2, speed), 0.0, speed)
+    cb.speed, cb.theta = float(speed), 0.0
+    cb.reset()
     return cb
 
 
@@ -320,11 +278,6 @@ class TwinSimulation:
             values = {str(k): parse_value(v) for k, v in parameters.items()}
         except ValueError as exc:
             return CommandResult(False, str(exc))
-        try:
-            from rotor_twin.faults import registry
-        except ImportError:
-            return CommandResult(False, "fault commands need rotor_twin.faults, which is not "
-                                 "available in this build")
         known = name in self.faults or name in self.fault_kinds
         if action != "inject" and not known:
             return CommandResult(False, f"no fault named {name!r} (rotor file faults: "
