@@ -28,9 +28,9 @@ comparator:
 
 recorder:
   ros__parameters:
-    # wall clock: its discovery timer must run before the integrator starts /clock; log_time
-    # is then the receive time (wall), the messages' own stamps are simulated time
-    use_sim_time: false
+    # simulated time: log_time = the simulated receive time (its topic discovery runs on a
+    # steady timer, so it subscribes before the integrator starts /clock)
+    use_sim_time: true
     topics: [/rotor/probes, /rotor/prediction, /rotor/speed_command, /rotor/fault_reports,
              /diagnostics]
     compression: zstd

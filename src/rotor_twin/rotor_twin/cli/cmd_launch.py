@@ -1,4 +1,6 @@
-"""``rotor-twin launch``: start the twin's node set, optionally run a scenario, summarise."""
+"""``rotor-twin launch``: start the twin's node set, optionally run a scenario, summarise.
+
+``rotor-twin demo`` (what ``./twin run`` calls) is ``launch --scenario default``."""
 
 from __future__ import annotations
 
@@ -28,6 +30,17 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--output", metavar="DIR",
                    help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
     p.set_defaults(func=run)
+
+    d = subparsers.add_parser(
+        "demo",
+        help="the twin's main job: the default scenario in fast mode (launch --scenario default)",
+        description="Run the default scenario (config/scenario_default.yaml) on the node set: "
+        "run-up, 450 rad/s, seal rub injected and cleared, 215 rad/s, breathing crack; print "
+        "the summary (topics and counts, predictions, faults flagged, the MCAP path).",
+    )
+    d.add_argument("--output", metavar="DIR",
+                   help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
+    d.set_defaults(func=run, config="twin.yaml", duration=None, scenario="default", mode=None)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -29,15 +29,20 @@ SPEED_COMMAND_TOPIC = "/rotor/speed_command"
 FAULT_REPORTS_TOPIC = "/rotor/fault_reports"
 DIAGNOSTICS_TOPIC = "/diagnostics"
 CLOCK_TOPIC = "/clock"
+#: Simulated time (s) the integrator may step up to (std_msgs/Float64, latched); a
+#: scenario runner uses it to hold the twin until it is ready and at each step's time.
+HOLD_UNTIL_TOPIC = "/rotor/hold_until"
 SET_SPEED_SERVICE = "/rotor/set_speed"
 SET_FAULT_SERVICE = "/rotor/set_fault"
 TWIN_TOPICS = (PROBES_TOPIC, PREDICTION_TOPIC, SPEED_COMMAND_TOPIC, FAULT_REPORTS_TOPIC,
                DIAGNOSTICS_TOPIC)
 
 # ---------------------------------------------------------------- QoS
-#: Probe blocks: reliable publisher (REP-2003 driver side), deep enough for a recorder burst.
+#: Probe blocks: reliable, keep all. In fast mode the integrator outruns its consumers for
+#: a while; with a fixed depth the writer would overwrite blocks a reader has not yet
+#: acknowledged (lost blocks, gaps in the bag). Keep-all queues them instead.
 PROBES_PUB_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                            history=HistoryPolicy.KEEP_LAST)
+                            history=HistoryPolicy.KEEP_ALL)
 #: Consumers that may drop blocks (the comparator) subscribe with sensor-data QoS.
 PROBES_SUB_QOS = qos_profile_sensor_data
 #: Latched state (speed command, current prediction): reliable + transient_local.

@@ -6,8 +6,11 @@ library's :class:`~rotor_twin.diagnosis.tracker.OrderTracker` (one measurement p
 probe pair at a node); each window's features go to a per-plane
 :class:`~rotor_twin.diagnosis.comparator.Comparator` with the predicted 1×. Publishes
 ``/diagnostics`` (one status per detector: "comparator: rub", "comparator: crack",
-"comparator: oil_whirl") when a flag changes and once per second of (simulated) time, and a
-``/rotor/fault_reports`` FaultReport whenever a flag is raised or cleared.
+"comparator: oil_whirl", plus "comparator: input" with the blocks taken) when a flag
+changes and once per second of wall time (a steady timer: it also reports while simulated
+time is held), and a ``/rotor/fault_reports`` FaultReport whenever a flag is raised or
+cleared, stamped with the simulated time of the window end that raised or cleared it (the
+data's time, not the moment a lagging comparator got to it).
 """
 
 from __future__ import annotations
@@ -15,6 +18,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -33,9 +37,10 @@ PARAMETERS = {
 }
 DETECTORS = ("rub", "crack", "oil_whirl")
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
-#: Probe blocks to the comparator: reliable (the integrator publishes reliably), deep.
+#: Probe blocks to the comparator: reliable, keep all (a lost block restarts the windows
+#: and the settling, so the comparator takes every block, late rather than never).
 PROBES_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
-                        history=HistoryPolicy.KEEP_LAST)
+                        history=HistoryPolicy.KEEP_ALL)
 
 
 def measurement_planes(model: RotorModel) -> list[PlaneSpec]:
@@ -95,9 +100,12 @@ class ComparatorNode(Node):
         self.n_revs, self.step_revs = int(p["n_revs"]), int(p["step_revs"])
         self.tracker = self.new_tracker()
         self.comparators = {pl.name: Comparator() for pl in self.planes}
-        self.prediction: SteadyStatePrediction | None = None
+        # predictions by speed: a comparator lagging behind (fast mode) compares each window
+        # with the prediction for the speed of that window, not the newest one
+        self.predictions: dict[float, SteadyStatePrediction] = {}
         self.active: dict[tuple[str, str], FaultFlag] = {}  # (kind, plane) -> raised flag
         self.last_sequence: int | None = None
+        self.blocks = 0
         self.gaps = 0
         self.windows = 0
         self.hardware_id = f"rotor_twin:{model.name}"
@@ -109,7 +117,8 @@ class ComparatorNode(Node):
         self.create_subscription(ProbeBlock, common.PROBES_TOPIC, self.on_block, PROBES_QOS)
         self.create_subscription(SteadyStatePrediction, common.PREDICTION_TOPIC,
                                  self.on_prediction, common.LATCHED_QOS)
-        self.create_timer(float(p["status_period_s"]), self.publish_diagnostics)
+        self.create_timer(float(p["status_period_s"]), self.publish_diagnostics,
+                          clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info("planes: " + ", ".join(pl.name for pl in self.planes))
 
     def new_tracker(self) -> OrderTracker:
@@ -117,7 +126,14 @@ class ComparatorNode(Node):
 
     # ------------------------------------------------------------------ inputs
     def on_prediction(self, msg: SteadyStatePrediction) -> None:
-        self.prediction = msg
+        if len(msg.speeds_rad_s):
+            self.predictions[round(float(msg.speeds_rad_s[0]), 6)] = msg
+
+    def prediction_for(self, speed: float) -> SteadyStatePrediction | None:
+        """The prediction nearest in speed (the Comparator ignores it beyond tolerance)."""
+        if not self.predictions:
+            return None
+        return self.predictions[min(self.predictions, key=lambda s: abs(s - speed))]
 
     def on_block(self, msg: ProbeBlock) -> None:
         n = int(msg.samples_per_probe)
@@ -125,6 +141,7 @@ class ComparatorNode(Node):
             self.gaps += 1  # lost or restarted blocks: windows must not span the gap
             self.tracker = self.new_tracker()
         self.last_sequence = msg.sequence
+        self.blocks += 1
         t = common.stamp_s(msg.header.stamp) + np.arange(n) / msg.sample_rate_hz
         samples = np.frombuffer(msg.data, dtype=np.float64).reshape(len(msg.probe_names), n)
         angle = np.frombuffer(msg.shaft_angle_rad, dtype=np.float64)
@@ -138,14 +155,16 @@ class ComparatorNode(Node):
         for f in features:
             self.windows += 1
             plane = next(pl for pl in self.planes if pl.name == f.plane)
-            pred = sync_prediction(self.prediction, plane) if self.prediction else None
+            msg_pred = self.prediction_for(f.speed_rad_s)
+            pred = sync_prediction(msg_pred, plane) if msg_pred is not None else None
             for flag in self.comparators[f.plane].update(f, pred):
-                changed |= self.track_flag(flag)
+                changed |= self.track_flag(flag, f.t_end_s)
         if changed:
             self.publish_diagnostics()
 
-    def track_flag(self, flag: FaultFlag) -> bool:
-        """Publish a FaultReport when a flag is raised or cleared; whether it changed."""
+    def track_flag(self, flag: FaultFlag, t_s: float) -> bool:
+        """Publish a FaultReport (stamped ``t_s``, simulated) when a flag is raised or
+        cleared; whether it changed."""
         key = (flag.kind, flag.plane)
         was = key in self.active
         if flag.active and not was:
@@ -158,7 +177,7 @@ class ComparatorNode(Node):
                              evidence=common.key_values({"plane": flag.plane, **flag.evidence}),
                              onset=common.stamp(max(flag.onset_time_s, 0.0)),
                              active=bool(flag.active))
-        report.header.stamp = self.get_clock().now().to_msg()
+        report.header.stamp = common.stamp(t_s)
         report.header.frame_id = flag.plane
         self.report_pub.publish(report)
         self.get_logger().info(f"{flag.kind} at {flag.plane} "
@@ -184,6 +203,12 @@ class ComparatorNode(Node):
                 level, message = "OK", f"no {kind} signature"
             statuses.append(common.diagnostic_status(f"comparator: {kind}", level, message,
                                                      values, self.hardware_id))
+        statuses.append(common.diagnostic_status(
+            "comparator: input", "WARN" if self.gaps else "OK",
+            f"{self.blocks} probe blocks taken, {self.gaps} gaps",
+            {"blocks": self.blocks, "last_sequence": -1 if self.last_sequence is None
+             else self.last_sequence, "gaps": self.gaps, "windows": self.windows},
+            self.hardware_id))
         self.diag_pub.publish(common.diagnostic_array(self, statuses))
 
 

@@ -4,7 +4,11 @@ Publishes ``/rotor/probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated 
 ``/clock`` (simulated time, so other nodes run with ``use_sim_time``), ``/rotor/speed_command``
 (std_msgs/Float64, transient_local, on every change) and ``/diagnostics`` at 1 Hz
 ("integrator: pacing", "integrator: solver"). Services ``~/set_speed`` and
-``/rotor/set_speed`` (SetSpeed), ``~/set_fault`` and ``/rotor/set_fault`` (SetFault).
+``/rotor/set_speed`` (SetSpeed), ``~/set_fault`` and ``/rotor/set_fault`` (SetFault). With ``wait_for_start`` the
+integrator holds simulated time at 0 until a ``/rotor/hold_until`` (std_msgs/Float64,
+latched) arrives, and never steps past the last value received: a scenario runner (the
+launcher) releases it once every node listens and holds it at each step's time, so steps
+act at exactly their simulated time.
 Mode ``realtime`` keeps pace with the wall clock; ``fast`` steps as fast as it can
 (optionally capped by ``max_real_time_factor``). All decisions are in
 :class:`rotor_twin.nodes.simulation.TwinSimulation`.
@@ -36,6 +40,7 @@ PARAMETERS = {
     "faults_active": [""],  # names of rotor-file faults active from the start
     "max_real_time_factor": 0.0,  # fast mode cap; 0 = none
     "wait_for_subscribers": 0,  # hold simulated time at 0 until /rotor/probes has this many
+    "wait_for_start": False,  # hold at 0 until /rotor/hold_until says how far to step
 }
 FAST_SLICE_S = 0.02  # fast mode: wall time stepped per timer callback, then services run
 
@@ -66,6 +71,8 @@ class Integrator(Node):
         self.block_s = self.block_size / self.sim.sample_rate_hz
         self.max_rtf = float(p["max_real_time_factor"])
         self.wait_for = int(p["wait_for_subscribers"])
+        self.hold_until = 0.0 if bool(p["wait_for_start"]) else math.inf
+        self.held = False
         self.hardware_id = f"rotor_twin:{model.name}"
 
         self.probe_pub = self.create_publisher(ProbeBlock, common.PROBES_TOPIC,
@@ -82,6 +89,8 @@ class Integrator(Node):
             self.create_service(SetFault, name, self.on_set_fault)
             for name in ("~/set_fault", common.SET_FAULT_SERVICE)
         ]
+        self.create_subscription(Float64, common.HOLD_UNTIL_TOPIC, self.on_hold_until,
+                                 common.LATCHED_SUB_QOS)
 
         # pacing bookkeeping (wall clock)
         self.wall_start = time.monotonic()
@@ -103,8 +112,23 @@ class Integrator(Node):
             f"speed {self.sim.speed_rad_s:g} rad/s; stepper: {self.sim.stepper.note}")
 
     # ------------------------------------------------------------------ stepping
+    def on_hold_until(self, msg: Float64) -> None:
+        self.hold_until = float(msg.data)
+
+    def may_step(self) -> bool:
+        """Whether the next block is allowed: simulated time is below the hold."""
+        return self.sim.time_s < self.hold_until - 0.5 * self.sim.dt
+
     def on_step(self) -> None:
         wall = time.monotonic()
+        if not self.may_step():
+            if not self.held:  # just reached the hold: report where it stands
+                self.held = True
+                self.publish_diagnostics()
+            # realtime: the wall clock does not run ahead of a held simulation
+            self.wall_start = wall - (self.sim.time_s - self.sim_start)
+            return
+        self.held = False
         if self.wait_for:  # start only when the consumers (recorder, comparator) listen
             if wall - self.wall_start < 0.05:
                 return
@@ -124,10 +148,12 @@ class Integrator(Node):
             elif n_due > 1:
                 self.overruns += 1
             for _ in range(n_due):
+                if not self.may_step():
+                    break
                 self.step_and_publish()
             return
         deadline = wall + FAST_SLICE_S
-        while time.monotonic() < deadline:
+        while time.monotonic() < deadline and self.may_step():
             if self.max_rtf > 0 and (self.sim.time_s - self.sim_start) > \
                     self.max_rtf * (time.monotonic() - self.wall_start):
                 return
@@ -205,6 +231,7 @@ class Integrator(Node):
             f"{self.mode}, real-time factor {self.rtf:.2f}",
             {"mode": self.mode, "real_time_factor": self.rtf, "overruns": self.overruns,
              "sim_time_s": sim_t, "blocks_published": self.blocks_published,
+             "held": self.held, "hold_until_s": self.hold_until,
              "block_step_ms": 1e3 * self.step_wall_s, "speed_rad_s": self.sim.speed_rad_s,
              "target_rad_s": self.sim.target_rad_s},
             self.hardware_id)

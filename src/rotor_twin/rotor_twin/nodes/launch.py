@@ -5,8 +5,12 @@ processes (their console scripts, ``--ros-args --params-file <config>``), each i
 process group with its log in ``<output>/logs``. SIGINT/SIGTERM to the launcher stop the
 set in order: first the producers, then the recorder, so the bag is closed complete.
 A client node in the launcher process (``twin_launcher``, on simulated time) waits until
-the recorder listens to every twin topic, then runs a :class:`~rotor_twin.nodes.scenario.Scenario`
-(speed and fault service calls at simulated times) or simply runs for ``duration_s``.
+the recorder listens to every twin topic, the comparator and steady_state nodes to their
+inputs and the integrator to ``/rotor/hold_until``; the integrator (``wait_for_start``)
+holds simulated time at 0 until then. It then runs a
+:class:`~rotor_twin.nodes.scenario.Scenario` — for each step it lets the integrator run
+up to the step's time (``/rotor/hold_until``), so the step's service call acts at exactly
+that simulated time — or simply runs for ``duration_s``.
 The result is read back from the bag with :mod:`rotor_twin.io.bag_reader`.
 """
 
@@ -33,6 +37,7 @@ NODES = (  # (node name, console script, module)
 )
 STARTUP_TIMEOUT_S = 90.0
 STEP_TIMEOUT_S = 120.0  # wall time allowed for simulated time to reach one step
+DRAIN_TIMEOUT_S = 60.0  # wall time allowed for the comparator to take the last blocks
 
 
 class LaunchError(RuntimeError):
@@ -46,6 +51,7 @@ class FaultFlag:
     confidence: float
     onset_s: float
     stamp_s: float
+    plane: str = ""
 
 
 @dataclass
@@ -59,6 +65,7 @@ class LaunchResult:
     predictions: list[tuple[float, float]] = field(default_factory=list)  # (speed, solve s)
     fault_flags: list[FaultFlag] = field(default_factory=list)
     steps: list[tuple[float, str, bool, str]] = field(default_factory=list)
+    integrator_blocks: int = -1  # ProbeBlocks the integrator says it published (-1: unknown)
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
     interrupted: bool = False
@@ -76,9 +83,11 @@ class LaunchResult:
             lines.append(f"  {speed:9.3f} rad/s  (solve {1e3 * solve:.1f} ms)")
         lines.append(f"fault reports: {len(self.fault_flags)}")
         for f in self.fault_flags:
-            lines.append(f"  t = {f.stamp_s:7.3f} s  {f.kind:10s} "
-                         f"{'RAISED' if f.active else 'cleared'}  onset {f.onset_s:.3f} s, "
+            lines.append(f"  t = {f.stamp_s:7.3f} s  {f.kind:11s} at {f.plane:8s} "
+                         f"{'RAISED ' if f.active else 'cleared'}  onset {f.onset_s:.3f} s, "
                          f"confidence {f.confidence:.2f}")
+        if self.integrator_blocks >= 0:
+            lines.append(f"integrator published {self.integrator_blocks} probe blocks")
         lines.append("recorded topics (read back from the bag):")
         for topic, n in sorted(self.topic_counts.items()):
             lines.append(f"  {topic:28s} {n:8d} messages")
@@ -161,6 +170,9 @@ class _Monitor:
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
 
+        from diagnostic_msgs.msg import DiagnosticArray
+        from std_msgs.msg import Float64
+
         from rotor_twin.nodes import common
         from rotor_twin_msgs.msg import FaultReport, SteadyStatePrediction
         from rotor_twin_msgs.srv import SetFault, SetSpeed
@@ -176,6 +188,13 @@ class _Monitor:
                                       self._on_prediction, common.LATCHED_SUB_QOS)
         self.node.create_subscription(FaultReport, common.FAULT_REPORTS_TOPIC, self._on_report,
                                       common.EVENTS_QOS)
+        self.integrator_status: dict[str, str] = {}
+        self.comparator_status: dict[str, str] = {}
+        self.node.create_subscription(DiagnosticArray, common.DIAGNOSTICS_TOPIC,
+                                      self._on_diagnostics, common.EVENTS_QOS)
+        self.Float64 = Float64
+        self.hold_pub = self.node.create_publisher(Float64, common.HOLD_UNTIL_TOPIC,
+                                                   common.LATCHED_QOS)
         self.set_speed = self.node.create_client(SetSpeed, common.SET_SPEED_SERVICE)
         self.set_fault = self.node.create_client(SetFault, common.SET_FAULT_SERVICE)
         self.SetSpeed, self.SetFault = SetSpeed, SetFault
@@ -202,7 +221,36 @@ class _Monitor:
 
         with self.lock:
             self.flags.append(FaultFlag(msg.kind, bool(msg.active), float(msg.confidence),
-                                        stamp_s(msg.onset), stamp_s(msg.header.stamp)))
+                                        stamp_s(msg.onset), stamp_s(msg.header.stamp),
+                                        msg.header.frame_id))
+
+    def _on_diagnostics(self, msg) -> None:
+        for st in msg.status:
+            if st.name == "integrator: pacing":
+                with self.lock:
+                    self.integrator_status = {kv.key: kv.value for kv in st.values}
+            elif st.name == "comparator: input":
+                with self.lock:
+                    self.comparator_status = {kv.key: kv.value for kv in st.values}
+
+    def hold_until(self, t_s: float) -> None:
+        """Let the integrator step up to simulated time ``t_s`` (s) and hold there."""
+        self.hold_pub.publish(self.Float64(data=float(t_s)))
+
+    def ready(self, topics: tuple[str, ...]) -> bool:
+        """Every node listens: recorder to the twin topics, comparator to the probes,
+        steady_state to the speed command, integrator to the hold; services up."""
+        from rotor_twin.nodes import common
+
+        def has(topic: str, node: str) -> bool:
+            return any(s.node_name == node
+                       for s in self.node.get_subscriptions_info_by_topic(topic))
+
+        return (self.recorder_listening(topics) and has(common.PROBES_TOPIC, "comparator")
+                and has(common.SPEED_COMMAND_TOPIC, "steady_state")
+                and has(common.HOLD_UNTIL_TOPIC, "integrator")
+                and self.set_speed.service_is_ready() and self.set_fault.service_is_ready()
+                and self.node.count_publishers(common.CLOCK_TOPIC) > 0)
 
     def sim_time_s(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
@@ -246,7 +294,8 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
     bag_dir = out / "bag"
     result = LaunchResult(bag_dir=bag_dir)
     mode = mode or (scenario.mode if scenario else None)
-    overrides = {"integrator": {"wait_for_subscribers": 2}, "recorder": {"bag_dir": str(bag_dir)}}
+    overrides = {"integrator": {"wait_for_subscribers": 2, "wait_for_start": True},
+                 "recorder": {"bag_dir": str(bag_dir)}}
     if mode:
         overrides["integrator"]["mode"] = mode
     if scenario:
@@ -277,8 +326,7 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
                                       f"\n{p.tail()}")
 
         deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while not (monitor.recorder_listening(common.TWIN_TOPICS)
-                   and monitor.set_speed.service_is_ready()):
+        while not monitor.ready(common.TWIN_TOPICS):
             check()
             if stop.is_set():
                 break
@@ -289,8 +337,9 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
                                                       if scenario else ""))
 
         def wait_sim(t_s: float) -> bool:
+            monitor.hold_until(t_s)
             limit = time.monotonic() + STEP_TIMEOUT_S
-            while monitor.sim_time_s() < t_s:
+            while monitor.sim_time_s() < t_s - 1e-6:
                 check()
                 if stop.is_set():
                     return False
@@ -314,6 +363,7 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
         elif duration_s is not None:
             wait_sim(duration_s)
         else:
+            monitor.hold_until(float("inf"))
             while not stop.is_set():
                 check()
                 time.sleep(0.1)
@@ -329,6 +379,27 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
             with monitor.lock:
                 have = {round(p[0], 6) for p in monitor.predictions}
             if wanted <= have:
+                break
+            time.sleep(0.05)
+        # the integrator is held at the end time: its count of published blocks is final
+        # once a pacing status from the hold has arrived
+        deadline = time.monotonic() + 5.0
+        while time.monotonic() < deadline:
+            with monitor.lock:
+                st = dict(monitor.integrator_status)
+            if st.get("held") == "True" and \
+                    float(st.get("sim_time_s", "nan")) >= result.sim_time_s - 1e-3:
+                result.integrator_blocks = int(st["blocks_published"])
+                break
+            time.sleep(0.05)
+        # the comparator takes every block (keep-all) and may lag in fast mode: let it
+        # finish the blocks published before stopping it
+        deadline = time.monotonic() + DRAIN_TIMEOUT_S
+        while result.integrator_blocks >= 0 and not stop.is_set() and \
+                time.monotonic() < deadline:
+            with monitor.lock:
+                taken = int(monitor.comparator_status.get("blocks", "-1"))
+            if taken >= result.integrator_blocks:
                 break
             time.sleep(0.05)
     finally:

@@ -2,7 +2,8 @@
 
 A thin rclpy shell over :class:`rotor_twin.io.bag_writer.BagWriter`. It subscribes
 with ``raw=True`` (CDR bytes are written as received, never decoded), keeps
-``log_time`` = receive time (with ``use_sim_time``: the node clock) and
+``log_time`` = receive time (with ``use_sim_time``: the node clock, i.e. the simulated
+receive time; discovery still runs on a steady timer) and
 ``publish_time`` = source time, adapts its QoS to what the publishers offer (as rosbag2
 does) and stores those offers in the bag. Status goes to ``/diagnostics`` at 1 Hz.
 SIGINT/SIGTERM stop it cleanly: messages already received by the middleware are
@@ -26,6 +27,7 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -112,8 +114,12 @@ class Recorder(Node):
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._own_topics = {"/diagnostics", "/rosout", "/parameter_events"}
         period = float(self.get_parameter("discovery_period_s").value)
-        self.create_timer(period, self._discover)
-        self.create_timer(1.0, self._publish_status)
+        # discovery and status run on a steady (wall) clock, never on the node clock: with
+        # use_sim_time a ROS-time timer would not fire before the first /clock, so the
+        # recorder would not subscribe to the topics whose publisher starts that clock
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(period, self._discover, clock=self._steady)
+        self.create_timer(1.0, self._publish_status, clock=self._steady)
         self._discover()
         self.get_logger().info(
             f"recording {'all topics' if not self._wanted else self._wanted} "
@@ -157,8 +163,10 @@ class Recorder(Node):
         latched = all(
             o.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers
         )
+        # reliable publishers: keep all (a burst larger than any fixed depth, e.g. a twin
+        # in fast mode, is queued, not overwritten); best effort: the last queue_depth
         return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
+            history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST,
             depth=self._depth,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,

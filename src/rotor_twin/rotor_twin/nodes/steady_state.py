@@ -52,7 +52,7 @@ class SteadyState(Node):
                             callback_group=MutuallyExclusiveCallbackGroup())
 
         self.cv = threading.Condition()
-        self.pending: tuple[float, float] | None = None  # (speed, wall time of the request)
+        self.pending: list[tuple[float, float]] = []  # (speed, wall time of the request)
         self.last_speed: float | None = None
         self.done = 0  # predictions published
         self.running = True
@@ -65,12 +65,15 @@ class SteadyState(Node):
         self.request(msg.data)
 
     def request(self, speed: float) -> int:
-        """Queue a solve (the latest request wins); the count the result will reach."""
+        """Queue a solve; the count the result will reach. Every commanded speed gets its
+        prediction, in order (a consumer lagging behind in fast mode still needs the one
+        for the speed its data is at); a speed already queued is not queued twice."""
         with self.cv:
             self.last_speed = speed
-            self.pending = (speed, time.monotonic())
+            if all(abs(s - speed) > 1e-6 for s, _ in self.pending):
+                self.pending.append((speed, time.monotonic()))
             self.cv.notify_all()
-            return self.done + 1
+            return self.done + len(self.pending)
 
     def on_predict(self, request: Trigger.Request, response: Trigger.Response):
         if self.last_speed is None:
@@ -90,11 +93,10 @@ class SteadyState(Node):
     def work(self) -> None:
         while True:
             with self.cv:
-                self.cv.wait_for(lambda: self.pending is not None or not self.running)
+                self.cv.wait_for(lambda: bool(self.pending) or not self.running)
                 if not self.running:
                     return
-                speed, t_request = self.pending
-                self.pending = None
+                speed, t_request = self.pending.pop(0)
             try:
                 pred = self.predictor.predict(speed)
                 level, message = ("OK" if pred.converged else "WARN"), pred.message
