@@ -104,7 +104,8 @@ def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path):
         _stop(steady)
 
 
-def test_launch_healthy_run_records_everything_and_flags_nothing(tmp_path):
+def test_launch_healthy_run_records_everything_and_flags_nothing(tmp_path,
+                                                                  recorder_domain):
     """rotor-twin launch machinery: scenario with speed changes over a healthy rotor."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import Stores, get_typestore
@@ -138,3 +139,20 @@ def test_launch_healthy_run_records_everything_and_flags_nothing(tmp_path):
     assert seqs == list(range(len(seqs))) and len(seqs) >= 590  # 6 s at 100 blocks/s
     assert counts["/rotor/prediction"] == len(res.predictions) == 3
     assert counts["/rotor/speed_command"] == 3
+    # every block the integrator published (its own count, from /diagnostics) is in the bag
+    assert res.integrator_blocks == len(seqs) == res.topic_counts["/rotor/probes"]
+
+    # the recorder runs on simulated time: log_time is the simulated receive time (the
+    # recorder's /clock when the block arrived), inside the run - not wall time (~1.8e9 s)
+    from rotor_twin.io.bag_reader import open_bag
+
+    with open_bag(res.bag_dir) as bag:
+        log_s: list[float] = []
+        lag: list[float] = []
+        for m in bag.messages(["/rotor/probes"]):
+            stamp = bag.decode(m).header.stamp
+            log_s.append(m.log_time_ns * 1e-9)
+            lag.append(log_s[-1] - (stamp.sec + stamp.nanosec * 1e-9))
+    assert 0.0 <= min(log_s) and max(log_s) <= res.sim_time_s + 1e-3
+    # a block is never logged before the clock reached (about) its first sample
+    assert min(lag) > -0.1

@@ -37,7 +37,8 @@ NODES = (  # (node name, console script, module)
 )
 STARTUP_TIMEOUT_S = 90.0
 STEP_TIMEOUT_S = 120.0  # wall time allowed for simulated time to reach one step
-DRAIN_TIMEOUT_S = 60.0  # wall time allowed for the comparator to take the last blocks
+DRAIN_TIMEOUT_S = 60.0
+PREDICTION_TIMEOUT_S = 60.0  # wall time a scenario waits for the new speed's prediction  # wall time allowed for the comparator to take the last blocks
 
 
 class LaunchError(RuntimeError):
@@ -190,6 +191,7 @@ class _Monitor:
                                       common.EVENTS_QOS)
         self.integrator_status: dict[str, str] = {}
         self.comparator_status: dict[str, str] = {}
+        self.recorder_status: dict[str, str] = {}
         self.node.create_subscription(DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                       self._on_diagnostics, common.EVENTS_QOS)
         self.Float64 = Float64
@@ -232,6 +234,9 @@ class _Monitor:
             elif st.name == "comparator: input":
                 with self.lock:
                     self.comparator_status = {kv.key: kv.value for kv in st.values}
+            elif st.name == "recorder: bag":
+                with self.lock:
+                    self.recorder_status = {kv.key: kv.value for kv in st.values}
 
     def hold_until(self, t_s: float) -> None:
         """Let the integrator step up to simulated time ``t_s`` (s) and hold there."""
@@ -239,7 +244,8 @@ class _Monitor:
 
     def ready(self, topics: tuple[str, ...]) -> bool:
         """Every node listens: recorder to the twin topics, comparator to the probes,
-        steady_state to the speed command, integrator to the hold; services up."""
+        steady_state to the speed command, integrator to the hold; services up; the
+        initial speed's prediction received."""
         from rotor_twin.nodes import common
 
         def has(topic: str, node: str) -> bool:
@@ -250,7 +256,13 @@ class _Monitor:
                 and has(common.SPEED_COMMAND_TOPIC, "steady_state")
                 and has(common.HOLD_UNTIL_TOPIC, "integrator")
                 and self.set_speed.service_is_ready() and self.set_fault.service_is_ready()
-                and self.node.count_publishers(common.CLOCK_TOPIC) > 0)
+                and self.node.count_publishers(common.CLOCK_TOPIC) > 0
+                and self.has_prediction())
+
+    def has_prediction(self) -> bool:
+        """The prediction for the initial speed has arrived (so none is missed later)."""
+        with self.lock:
+            return bool(self.predictions)
 
     def sim_time_s(self) -> float:
         return self.node.get_clock().now().nanoseconds * 1e-9
@@ -354,6 +366,11 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
                 if not wait_sim(step.at_s):
                     break
                 ok, reason = _execute(monitor, step)
+                if ok and step.action == "set_speed":
+                    # hold simulated time until the healthy prediction for the new speed
+                    # is out: in fast mode the comparator would otherwise reach the new
+                    # speed's windows before the prediction it compares them with
+                    _wait_prediction(monitor, step.args["target_rad_s"], check, stop)
                 now = monitor.sim_time_s()
                 result.steps.append((now, step.describe(), ok, reason))
                 progress(f"t = {now:7.3f} s  {step.describe()}"
@@ -402,6 +419,17 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
             if taken >= result.integrator_blocks:
                 break
             time.sleep(0.05)
+        # likewise the recorder (keep-all): every block and every fault report written
+        deadline = time.monotonic() + DRAIN_TIMEOUT_S
+        while result.integrator_blocks >= 0 and not stop.is_set() and \
+                time.monotonic() < deadline:
+            with monitor.lock:
+                st = dict(monitor.recorder_status)
+                n_reports = len(monitor.flags)
+            if int(st.get(f"count {common.PROBES_TOPIC}", "-1")) >= result.integrator_blocks \
+                    and int(st.get(f"count {common.FAULT_REPORTS_TOPIC}", "0")) >= n_reports:
+                break
+            time.sleep(0.05)
     finally:
         # producers first, then the recorder (it drains what is still in flight)
         for p in procs[:3]:
@@ -420,6 +448,16 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
     result.wall_time_s = time.monotonic() - t_wall
     _read_back(result)
     return result
+
+
+def _wait_prediction(monitor: _Monitor, speed: float, check, stop: threading.Event) -> None:
+    deadline = time.monotonic() + PREDICTION_TIMEOUT_S
+    while not stop.is_set() and time.monotonic() < deadline:
+        check()
+        with monitor.lock:
+            if any(abs(p[0] - speed) <= 1e-6 for p in monitor.predictions):
+                return
+        time.sleep(0.01)
 
 
 def _param_text(v: object) -> str:

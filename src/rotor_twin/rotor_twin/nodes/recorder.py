@@ -109,6 +109,7 @@ class Recorder(Node):
         self._reliability: dict[str, ReliabilityPolicy] = {}
         self._skipped: dict[str, str] = {}
         self._received = 0
+        self._counts: dict[str, int] = {}  # messages written per topic
         self._stopping = False
         self._hardware_id = socket.gethostname()
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
@@ -228,6 +229,7 @@ class Recorder(Node):
             log_time = int(info.get("received_timestamp") or time.time_ns())
         publish_time = int(info.get("source_timestamp") or log_time)
         self.writer.write(topic, data, log_time, publish_time)
+        self._counts[topic] = self._counts.get(topic, 0) + 1
         self._received += 1
 
     def _publish_status(self) -> None:
@@ -246,7 +248,7 @@ class Recorder(Node):
             KeyValue(key="bytes", value=str(self.writer.bytes_written)),
             KeyValue(key="file", value=str(self.writer.current_file)),
             KeyValue(key="topics", value=",".join(sorted(self._subs))),
-        ]
+        ] + [KeyValue(key=f"count {t}", value=str(n)) for t, n in sorted(self._counts.items())]
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]
