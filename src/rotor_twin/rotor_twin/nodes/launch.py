@@ -37,8 +37,8 @@ NODES = (  # (node name, console script, module)
 )
 STARTUP_TIMEOUT_S = 90.0
 STEP_TIMEOUT_S = 120.0  # wall time allowed for simulated time to reach one step
-DRAIN_TIMEOUT_S = 60.0
-PREDICTION_TIMEOUT_S = 60.0  # wall time a scenario waits for the new speed's prediction  # wall time allowed for the comparator to take the last blocks
+DRAIN_TIMEOUT_S = 60.0  # wall time allowed for comparator/recorder to take the last blocks
+PREDICTION_TIMEOUT_S = 60.0  # wall time a scenario waits for the new speed's prediction
 
 
 class LaunchError(RuntimeError):
@@ -167,11 +167,10 @@ class _Monitor:
 
     def __init__(self) -> None:
         import rclpy
+        from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
-
-        from diagnostic_msgs.msg import DiagnosticArray
         from std_msgs.msg import Float64
 
         from rotor_twin.nodes import common
