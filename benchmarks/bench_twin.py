@@ -22,11 +22,39 @@ def cpu_s(pid: int) -> float:
     return (int(f[11]) + int(f[12])) / os.sysconf("SC_CLK_TCK")
 
 
+def bench_stepper() -> None:
+    """The integrator's core without ROS: µs per 10 kHz step, healthy and with each fault
+    (Craig–Bampton 20 modes + the active faults' DOFs, compiled Newmark)."""
+    import numpy as np
+    from rotor_twin.model.assembly import load_model
+    from rotor_twin.nodes.simulation import TwinSimulation
+
+    model = load_model(ROOT / "config" / "two_span.yaml")
+    for speed, fault in ((450.0, None), (450.0, "rub"), (215.0, "crack")):
+        sim = TwinSimulation(model, n_modes=20, sample_rate_hz=10_000.0,
+                             initial_speed_rad_s=speed)
+        for _ in range(20):
+            sim.step_block(100)
+        if fault:
+            sim.command_fault(fault, "", "inject", {})
+        for _ in range(20):  # contact transient
+            sim.step_block(100)
+        t = time.perf_counter()
+        for _ in range(100):
+            b = sim.step_block(100)
+        us = (time.perf_counter() - t) / 1e4 * 1e6
+        r = float(np.hypot(b.probes[0], b.probes[1]).max())
+        print(f"stepper {speed:.0f} rad/s {fault or 'healthy':8s}: {us:5.2f} us/step "
+              f"= {1e6 / us / 1e4:5.1f}x real time at 10 kHz (orbit node 24 {r * 1e6:.1f} um; "
+              f"{sim.stepper.note})")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--mode", default="realtime", choices=("realtime", "fast"))
     a = ap.parse_args()
+    bench_stepper()
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
     from rotor_twin.nodes import common

@@ -69,7 +69,8 @@ def test_prediction_matches_the_published_unbalance_response(model):
     # brief: unbalance response at node 24 at 450 rad/s = 1.1638e-4 m (equal to ROSS)
     pred = SteadyStatePredictor(model).predict(450.0)
     i = pred.probe_names.index("n24_x")
-    assert abs(pred.amplitudes[i, 0]) == pytest.approx(1.1638e-4, rel=2e-3)
+    h1 = [list(v) for v in pred.harmonic_indices].index([1])
+    assert abs(pred.amplitudes[i, h1]) == pytest.approx(1.1638e-4, rel=2e-3)
     assert pred.converged and pred.stable
     again = SteadyStatePredictor.predict(SteadyStatePredictor(model), 450.0)
     assert not again.cached

@@ -6,10 +6,9 @@ Publishes ``/rotor/probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated 
 ("integrator: pacing", "integrator: solver"). Services ``~/set_speed`` and
 ``/rotor/set_speed`` (SetSpeed), ``~/set_fault`` and ``/rotor/set_fault`` (SetFault). With
 ``wait_for_start`` the integrator holds simulated time at 0 until a ``/rotor/hold_until``
-(std_msgs/Float64, latched) arrives, and never steps past the last value received: a scenario
-runner (the
-launcher) releases it once every node listens and holds it at each step's time, so steps
-act at exactly their simulated time.
+(std_msgs/Float64, latched) arrives, and never steps past the last value received: a
+scenario runner (the launcher) releases it once every node listens and holds it at each
+step's time, so steps act at exactly their simulated time.
 Mode ``realtime`` keeps pace with the wall clock; ``fast`` steps as fast as it can
 (optionally capped by ``max_real_time_factor``). All decisions are in
 :class:`rotor_twin.nodes.simulation.TwinSimulation`.

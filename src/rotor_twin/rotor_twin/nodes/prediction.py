@@ -1,10 +1,14 @@
 """ROS-free core of the steady-state node: healthy-model predictions per speed, cached.
 
 :class:`SteadyStatePredictor` answers "what should the probes read at this speed if the
-rotor is healthy?" with the library's harmonic balance
-(:func:`rotor_twin.solvers.harmonic_balance.steady_state`). While that solver is not
-available the healthy model is linear, so the exact periodic solution is the receptance
-response to each rotor's unbalance (one harmonic per rotor); that is used instead.
+rotor is healthy?". With model faults (nonlinear elements that belong to the healthy
+machine, e.g. an oil-film bearing; fault objects or rotor-file names) it is the library's
+harmonic balance (:func:`rotor_twin.solvers.harmonic_balance.api.steady_state`: harmonics
+0..n_harmonics, Floquet stability). Without any, the healthy model is linear and its exact
+periodic solution is the receptance response to each rotor's unbalance — what harmonic
+balance returns for it too (the API itself refuses a fault-free problem; the equality is
+tested with a seal that is never touched) — published with the same harmonics
+0..n_harmonics (zero but the 1× of each rotor) and linear (eigenvalue) stability.
 """
 
 from __future__ import annotations
@@ -39,7 +43,8 @@ class Prediction:
     cached: bool = False
 
 
-def linear_steady_state(model: RotorModel, speed_ref: float) -> Prediction:
+def linear_steady_state(model: RotorModel, speed_ref: float, n_harmonics: int = 1
+                        ) -> Prediction:
     """Exact periodic unbalance response of the linear (healthy) model: for each rotor j,
     ``(K - ω_j² M + i ω_j (C + Σ Ω G)) X_j = ω_j² U_j`` with ``ω_j = speed_ratio_j Ω``."""
     t = time.perf_counter()
@@ -58,13 +63,24 @@ def linear_steady_state(model: RotorModel, speed_ref: float) -> Prediction:
     orbit_x = np.real(X[4 * node] @ e)
     orbit_y = np.real(X[4 * node + 1] @ e)
     stable = linear_stability(model, speed_ref)
+    # harmonics k·(one rotor's order) for k = 0..n_harmonics of each rotor; only 1× is
+    # non-zero for the linear model
+    idx = [np.zeros(model.n_rotors, dtype=int)] if n_harmonics > 1 else []
+    amps = [np.zeros(P.shape[0], dtype=complex)] if n_harmonics > 1 else []
+    for k in range(1, max(n_harmonics, 1) + 1):
+        for j in range(model.n_rotors):
+            e_j = np.zeros(model.n_rotors, dtype=int)
+            e_j[j] = k
+            idx.append(e_j)
+            amps.append(P @ X[:, j] if k == 1 else np.zeros(P.shape[0], dtype=complex))
+    idx_a = np.array(idx, dtype=int)
     return Prediction(
         speed_ref_rad_s=float(speed_ref),
         speeds_rad_s=speeds,
-        harmonic_frequencies_rad_s=speeds.copy(),
-        harmonic_indices=np.eye(model.n_rotors, dtype=int),
+        harmonic_frequencies_rad_s=idx_a @ speeds,
+        harmonic_indices=idx_a,
         probe_names=[p.name for p in model.probes],
-        amplitudes=P @ X,
+        amplitudes=np.array(amps).T,
         orbit_x=orbit_x,
         orbit_y=orbit_y,
         stable=stable,
@@ -83,12 +99,46 @@ def linear_stability(model: RotorModel, speed_ref: float) -> bool:
     return bool(np.max(np.linalg.eigvals(A).real) < 0.0)
 
 
-class SteadyStatePredictor:
-    """Healthy-model steady state per reference speed, cached (speed rounded to 1e-6 rad/s)."""
+def harmonic_balance_steady_state(model: RotorModel, speed_ref: float, faults: list,
+                                  n_harmonics: int) -> Prediction:
+    """Periodic steady state with nonlinear model elements by harmonic balance."""
+    from rotor_twin.solvers.harmonic_balance.api import steady_state
 
-    def __init__(self, model: RotorModel, n_harmonics: int = 3) -> None:
+    t = time.perf_counter()
+    sol = steady_state(model, speed_ref, faults=faults, harmonics=n_harmonics)
+    H = sol.harmonics()  # [n_h, n_dof]
+    P = model.probe_matrix()
+    node = model.probes[0].node if model.probes else 0
+    tt = sol.sample_times(N_ORBIT)
+    q, _ = sol.time_response(tt[:N_ORBIT], [4 * node, 4 * node + 1])
+    return Prediction(
+        speed_ref_rad_s=float(speed_ref),
+        speeds_rad_s=model.speeds(speed_ref),
+        harmonic_frequencies_rad_s=np.asarray(sol.frequencies, float),
+        harmonic_indices=np.asarray(sol.hset.indices, dtype=int).reshape(len(H), -1),
+        probe_names=[p.name for p in model.probes],
+        amplitudes=P @ H.T,
+        orbit_x=q[:, 0],
+        orbit_y=q[:, 1],
+        stable=bool(sol.stable) if sol.stable is not None else True,
+        converged=bool(sol.converged),
+        solve_time_s=time.perf_counter() - t,
+        message=f"harmonic balance, {len(H)} harmonics, Floquet: "
+                f"{sol.stability.kind if sol.stability else 'not computed'}",
+    )
+
+
+class SteadyStatePredictor:
+    """Healthy-model steady state per reference speed, cached (speed rounded to 1e-6 rad/s).
+
+    ``faults``: nonlinear elements of the healthy machine (fault objects or rotor-file
+    names) solved by harmonic balance; none (default): the linear model."""
+
+    def __init__(self, model: RotorModel, n_harmonics: int = 3,
+                 faults: list | None = None) -> None:
         self.model = model
         self.n_harmonics = int(n_harmonics)
+        self.faults = list(faults or [])
         self.cache: dict[float, Prediction] = {}
         self.max_speed_rad_s = float(model.max_speed_rad_s)
 
@@ -104,4 +154,7 @@ class SteadyStatePredictor:
         return pred
 
     def _solve(self, speed_ref: float) -> Prediction:
-        return linear_steady_state(self.model, speed_ref)
+        if self.faults:
+            return harmonic_balance_steady_state(self.model, speed_ref, self.faults,
+                                                 self.n_harmonics)
+        return linear_steady_state(self.model, speed_ref, self.n_harmonics)

@@ -26,6 +26,7 @@ from rotor_twin_msgs.msg import HarmonicAmplitude, SteadyStatePrediction
 PARAMETERS = {
     "rotor_file": "two_span.yaml",
     "n_harmonics": 3,
+    "model_faults": [""],  # rotor-file faults that belong to the healthy machine (HB)
     "predict_timeout_s": 60.0,
 }
 
@@ -38,7 +39,8 @@ class SteadyState(Node):
         p = common.declare(self, PARAMETERS)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
         model = load_model(self.rotor_path)
-        self.predictor = SteadyStatePredictor(model, n_harmonics=int(p["n_harmonics"]))
+        self.predictor = SteadyStatePredictor(model, n_harmonics=int(p["n_harmonics"]),
+                                              faults=[f for f in p["model_faults"] if f])
         self.timeout_s = float(p["predict_timeout_s"])
         self.hardware_id = f"rotor_twin:{model.name}"
 

@@ -1,0 +1,56 @@
+"""Steady-state predictions: harmonic balance vs the linear receptance and vs Newmark."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from rotor_twin.faults import registry
+from rotor_twin.model.assembly import load_model
+from rotor_twin.nodes.prediction import SteadyStatePredictor
+from rotor_twin.nodes.simulation import TwinSimulation
+
+CONFIG = Path(__file__).resolve().parents[2] / "config" / "two_span.yaml"
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(CONFIG)
+
+
+def test_harmonic_balance_with_untouched_seal_equals_linear_prediction(model):
+    # a seal 10 mm away is never touched: the nonlinear problem is the healthy linear one
+    seal = registry.build_faults(model, ["rub"], {"rub": {"active": True,
+                                                          "clearance_m": 1e-2}})
+    hb = SteadyStatePredictor(model, n_harmonics=3, faults=seal).predict(450.0)
+    lin = SteadyStatePredictor(model, n_harmonics=3).predict(450.0)
+    assert hb.converged and hb.stable and lin.stable
+    k_hb = {int(i[0]): j for j, i in enumerate(hb.harmonic_indices)}
+    k_lin = {int(i[0]): j for j, i in enumerate(lin.harmonic_indices)}
+    assert set(k_hb) == set(k_lin) == {0, 1, 2, 3}
+    np.testing.assert_allclose(hb.amplitudes[:, k_hb[1]], lin.amplitudes[:, k_lin[1]],
+                               rtol=1e-6)
+    assert abs(lin.amplitudes[0, k_lin[1]]) == pytest.approx(1.1638e-4, rel=1e-3)  # ROSS
+    for k in (0, 2, 3):
+        assert np.abs(hb.amplitudes[:, k_hb[k]]).max() < 1e-12
+        assert np.abs(lin.amplitudes[:, k_lin[k]]).max() == 0.0
+
+
+def test_harmonic_balance_rub_matches_the_integrators_steady_orbit(model):
+    # rub at node 24 (80 µm, 1e9 N/m): HB's 1× against the Newmark (Craig–Bampton) orbit
+    rub = registry.build_faults(model, ["rub"], {"rub": {"active": True}})
+    hb = SteadyStatePredictor(model, n_harmonics=3, faults=rub).predict(450.0)
+    j1 = [int(i[0]) for i in hb.harmonic_indices].index(1)
+    sim = TwinSimulation(model, n_modes=20, initial_speed_rad_s=450.0, faults_active=["rub"])
+    for _ in range(40):
+        b = sim.step_block(100)
+    r_newmark = np.hypot(b.probes[0], b.probes[1]).max()
+    assert abs(hb.amplitudes[0, j1]) == pytest.approx(r_newmark, rel=0.02)
+    assert abs(hb.amplitudes[0, j1]) < 0.85 * 1.1638e-4  # the seal holds the orbit
+
+
+def test_prediction_cache_per_speed(model):
+    pred = SteadyStatePredictor(model)
+    a = pred.predict(300.0)
+    b = pred.predict(300.0)
+    assert not a.cached and b.cached
+    np.testing.assert_array_equal(a.amplitudes, b.amplitudes)
