@@ -12,6 +12,7 @@ through the three neighbouring points.
 
 from __future__ import annotations
 
+import itertools
 import sys
 import time
 from collections.abc import Callable
@@ -30,7 +31,7 @@ from rotor_twin.solvers.harmonic_balance.solve import (
 @dataclass
 class ContinuationOptions:
     ds: float = 0.01  # initial step (scaled arclength)
-    ds_min: float = 1e-5
+    ds_min: float = 1e-4
     ds_max: float = 0.1
     max_points: int = 2000
     target_iterations: int = 5
@@ -38,6 +39,8 @@ class ContinuationOptions:
     tol: float = 1e-8
     stability: bool = True
     amplitude_scale: float = 0.0  # typical |z| (m) for scaling; default |z| at the start
+    skip_gaps: bool = True  # after a failure, restart further on (the gap is reported)
+    gap_step: float = 0.005  # restart trials at k·gap_step·|to − from|, k = 1..8
 
 
 def _tangent(J: np.ndarray, r_w: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
@@ -69,7 +72,7 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
     t_start = time.perf_counter()
     sign = 1.0 if speed_to >= speed_from else -1.0
     w_s = abs(speed_to - speed_from) or 1.0
-    lo, hi = sorted((speed_from, speed_to))
+    lo = min(speed_from, speed_to)
     bar = _progress(progress, label, speed_from, speed_to)
 
     sol = problem.solve(speed_from, z0=z0, options=nopt, stability=opt.stability)
@@ -104,10 +107,44 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                 last = exc
                 ds *= 0.5
         if not ok:
-            failures.append({"speed": last.speed, "residual": last.residual,
-                             "message": str(last)})
-            break
-        z, w = yc[:-1] * z_s, yc[-1] * w_s
+            corner = _through_corner(problem, y, t, points, z_s, w_s, rws, fscale, opt)
+            if corner is None:
+                failure = {"speed": last.speed, "residual": last.residual,
+                           "message": str(last)}
+                failures.append(failure)
+                restart = _skip_gap(problem, w, sign, w_s, nopt, opt) if opt.skip_gaps else None
+                if restart is None:
+                    break
+                failure["restarted_at"] = restart.speed
+                z, w = restart.z.copy(), restart.speed
+                if opt.stability:
+                    from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
+                    restart.stability = floquet_stability(problem, restart)
+                points.append(_point(restart, output))
+                points[-1].gap_before = True
+                _, Js, rws, fscale = scaled_jac(z, w)
+                t = _tangent(Js, rws, None)
+                if t[-1] * sign < 0:
+                    t = -t
+                tangents.append(t)
+                ds = opt.ds
+                if (sign > 0 and w >= speed_to) or (sign < 0 and w <= speed_to):
+                    break
+                continue
+            yc, its, sol_c, t = corner
+            ds = opt.ds
+        z_new, w_new = yc[:-1] * z_s, yc[-1] * w_s
+        if (w_new - speed_to) * sign > 0 and (w - speed_to) * sign < 0:
+            # land on the end speed exactly (interpolated start, Newton at fixed speed)
+            frac = (speed_to - w) / (w_new - w)
+            try:
+                sol_c = problem.solve(speed_to, z0=z + frac * (z_new - z), options=nopt,
+                                      stability=False)
+                z_new, w_new = sol_c.z, float(speed_to)
+            except ConvergenceError:
+                pass
+        z, w = z_new, w_new
         if opt.stability:
             from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
 
@@ -135,6 +172,43 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                   bifurcations=_bifurcations(points), time_s=time.perf_counter() - t_start)
 
 
+def _skip_gap(problem, w, sign, w_s, nopt, opt):
+    """Restart past a region where the corrector fails: cold solves at speeds
+    further along; the first that converges restarts the branch."""
+    for k in range(1, 9):
+        w_try = w + sign * k * opt.gap_step * w_s
+        if w_try <= 0:
+            return None
+        try:
+            return problem.solve(w_try, options=nopt, stability=False)
+        except ConvergenceError:
+            continue
+    return None
+
+
+def _through_corner(problem, y, t, points, z_s, w_s, rws, scale, opt):
+    """Non-smooth turning point (e.g. a contact branch meeting the no-contact
+    branch at grazing): the branch continues with the speed direction
+    reversed. Try the tangent with its Ω component flipped; accept a point
+    that moves away from the previous one."""
+    if len(points) < 2:
+        return None
+    t_ref = t.copy()
+    t_ref[-1] = -t_ref[-1]
+    t_ref /= np.linalg.norm(t_ref)
+    prev = points[-2].solution
+    y_prev = np.r_[prev.z / z_s, prev.speed / w_s]
+    d0 = np.linalg.norm(y - y_prev)
+    for ds in (10 * opt.ds_min, 100 * opt.ds_min, 0.1 * opt.ds_max):
+        try:
+            yc, its, sol = _correct(problem, y + ds * t_ref, t_ref, z_s, w_s, rws, scale, opt)
+        except ConvergenceError:
+            continue
+        if np.linalg.norm(yc - y_prev) > d0 and np.linalg.norm(yc - y) > 0.5 * ds:
+            return yc, its, sol, t_ref
+    return None
+
+
 def _correct(problem, yp, t, z_s, w_s, rws, scale, opt):
     y = yp.copy()
     res = np.inf
@@ -144,6 +218,8 @@ def _correct(problem, yp, t, z_s, w_s, rws, scale, opt):
             raise ConvergenceError(w, res, it, "speed left the positive range")
         lin = problem.cache.get(w)
         r, J, F = problem.residual(z, w, True, lin)
+        if not np.all(np.isfinite(r)):
+            raise ConvergenceError(w, res, it, "fault forces not finite here")
         res = np.abs(r).max() / max(scale, problem.force_scale(lin, F))
         g = t @ (y - yp)
         if res < opt.tol and abs(g) < 1e-9:
@@ -206,7 +282,7 @@ def _folds(points: list[BranchPoint], tangents: list[np.ndarray]) -> list[dict]:
 
 def _bifurcations(points: list[BranchPoint]) -> list[dict]:
     out = []
-    for a, b in zip(points[:-1], points[1:]):
+    for a, b in itertools.pairwise(points):
         if a.stable is None or b.stable is None or a.stable == b.stable:
             continue
         kind = b.kind if a.stable else a.kind
