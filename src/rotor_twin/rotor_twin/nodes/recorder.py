@@ -2,7 +2,8 @@
 
 A thin rclpy shell over :class:`rotor_twin.io.bag_writer.BagWriter`. It subscribes
 with ``raw=True`` (CDR bytes are written as received, never decoded), keeps
-``log_time`` = receive time (with ``use_sim_time``: the node clock) and
+``log_time`` = receive time (with ``use_sim_time``: the node clock, i.e. the simulated
+receive time; discovery still runs on a steady timer) and
 ``publish_time`` = source time, adapts its QoS to what the publishers offer (as rosbag2
 does) and stores those offers in the bag. Status goes to ``/diagnostics`` at 1 Hz.
 SIGINT/SIGTERM stop it cleanly: messages already received by the middleware are
@@ -26,6 +27,7 @@ from typing import Any
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.clock import Clock, ClockType
 from rclpy.duration import Duration
 from rclpy.exceptions import ParameterUninitializedException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -107,13 +109,18 @@ class Recorder(Node):
         self._reliability: dict[str, ReliabilityPolicy] = {}
         self._skipped: dict[str, str] = {}
         self._received = 0
+        self._counts: dict[str, int] = {}  # messages written per topic
         self._stopping = False
         self._hardware_id = socket.gethostname()
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._own_topics = {"/diagnostics", "/rosout", "/parameter_events"}
         period = float(self.get_parameter("discovery_period_s").value)
-        self.create_timer(period, self._discover)
-        self.create_timer(1.0, self._publish_status)
+        # discovery and status run on a steady (wall) clock, never on the node clock: with
+        # use_sim_time a ROS-time timer would not fire before the first /clock, so the
+        # recorder would not subscribe to the topics whose publisher starts that clock
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(period, self._discover, clock=self._steady)
+        self.create_timer(1.0, self._publish_status, clock=self._steady)
         self._discover()
         self.get_logger().info(
             f"recording {'all topics' if not self._wanted else self._wanted} "
@@ -157,8 +164,10 @@ class Recorder(Node):
         latched = all(
             o.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for o in offers
         )
+        # reliable publishers: keep all (a burst larger than any fixed depth, e.g. a twin
+        # in fast mode, is queued, not overwritten); best effort: the last queue_depth
         return QoSProfile(
-            history=HistoryPolicy.KEEP_LAST,
+            history=HistoryPolicy.KEEP_ALL if reliable else HistoryPolicy.KEEP_LAST,
             depth=self._depth,
             reliability=ReliabilityPolicy.RELIABLE if reliable else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
@@ -220,6 +229,7 @@ class Recorder(Node):
             log_time = int(info.get("received_timestamp") or time.time_ns())
         publish_time = int(info.get("source_timestamp") or log_time)
         self.writer.write(topic, data, log_time, publish_time)
+        self._counts[topic] = self._counts.get(topic, 0) + 1
         self._received += 1
 
     def _publish_status(self) -> None:
@@ -238,7 +248,7 @@ class Recorder(Node):
             KeyValue(key="bytes", value=str(self.writer.bytes_written)),
             KeyValue(key="file", value=str(self.writer.current_file)),
             KeyValue(key="topics", value=",".join(sorted(self._subs))),
-        ]
+        ] + [KeyValue(key=f"count {t}", value=str(n)) for t, n in sorted(self._counts.items())]
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]

@@ -1,0 +1,353 @@
+"""ROS-free core of the integrator node: speed commands, fault commands, block stepping.
+
+The integrator node only moves messages; what a command means (is it valid, how the speed
+ramps, which fault changes, what happens when the solver fails) is decided here, so it is
+tested without DDS. The time stepping itself is the library's block stepper
+(:class:`rotor_twin.solvers.stepper.NewmarkIntegrator`: Craig–Bampton reduction + compiled
+Newmark kernel with the fault forces).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from rotor_twin.faults import registry
+from rotor_twin.model.assembly import RotorModel
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class CommandResult:
+    """Outcome of a speed or fault command: accepted, or refused with a reason."""
+
+    accepted: bool
+    reason: str = ""
+
+
+@dataclass
+class ProbeBlockData:
+    """One block of simulated probe samples (SI units)."""
+
+    sequence: int
+    t0_s: float
+    sample_rate_hz: float
+    probe_names: list[str]
+    probes: np.ndarray  # [n_probes, n] displacement (m)
+    speed_rad_s: np.ndarray  # [n] reference rotor spin speed
+    shaft_angle_rad: np.ndarray  # [n] reference rotor angle (unwrapped)
+    keyphasor_times: np.ndarray  # once-per-rev marks inside the block (s)
+    contact: np.ndarray | None = None  # [n] any fault contact, when the stepper reports it
+
+
+def check_speed_command(target_rad_s: float, ramp_rad_s2: float, max_rad_s: float) -> str:
+    """Why a speed command is refused ('' when it is valid)."""
+    if not math.isfinite(target_rad_s):
+        return f"target speed must be a finite number, got {target_rad_s}"
+    if target_rad_s < 0.0:
+        return f"target speed must be >= 0 rad/s, got {target_rad_s:g}"
+    if target_rad_s > max_rad_s:
+        return (f"target speed {target_rad_s:g} rad/s is above the rotor file's maximum "
+                f"speed.max_rad_s = {max_rad_s:g} rad/s")
+    if not math.isfinite(ramp_rad_s2) or ramp_rad_s2 < 0.0:
+        return f"ramp must be a finite number >= 0 rad/s^2 (0 = default), got {ramp_rad_s2}"
+    return ""
+
+
+class SpeedRamp:
+    """Reference spin speed moving toward a setpoint at a constant rate (rad/s, rad/s²)."""
+
+    def __init__(self, speed_rad_s: float, ramp_rad_s2: float) -> None:
+        self.speed = float(speed_rad_s)
+        self.target = float(speed_rad_s)
+        self.ramp = float(ramp_rad_s2)
+
+    def command(self, target_rad_s: float, ramp_rad_s2: float) -> None:
+        self.target = float(target_rad_s)
+        self.ramp = float(ramp_rad_s2)
+
+    def advance(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Speeds at the next ``n`` samples (the first is the current speed), their
+        accelerations, and the speed at the sample after them (the new current speed)."""
+        k = np.arange(n + 1) * dt
+        gap = self.target - self.speed
+        if gap == 0.0:
+            s = np.full(n + 1, self.speed)
+        else:
+            s = self.speed + np.sign(gap) * np.minimum(self.ramp * k, abs(gap))
+        accel = np.diff(s) / dt
+        self.speed = float(s[-1])
+        return s[:-1], accel, float(s[-1])
+
+
+def parse_value(text: str) -> object:
+    """A parameter value given as text: YAML scalar (number, bool, string)."""
+    import yaml
+
+    try:
+        v = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"cannot read parameter value {text!r}: {exc}") from None
+    if isinstance(v, (dict, list)):
+        raise ValueError(f"parameter value {text!r} must be a single number, bool or word")
+    return v
+
+
+def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np.ndarray:
+    """Times at which the unwrapped shaft angle crosses a multiple of 2π (linear interp.)."""
+    a = np.concatenate(([angle_before], angle))
+    dt = t[1] - t[0] if len(t) > 1 else 0.0
+    tt = np.concatenate(([t[0] - dt], t))
+    rev = np.floor(a / TWO_PI)
+    idx = np.nonzero(rev[1:] > rev[:-1])[0]
+    mark = (rev[idx] + 1.0) * TWO_PI
+    frac = (mark - a[idx]) / (a[idx + 1] - a[idx])
+    return tt[idx] + frac * (tt[idx + 1] - tt[idx])
+
+
+class CraigBamptonStepper:
+    """The library's block stepper: Craig–Bampton reduction (the active faults' DOFs kept
+    physical) and the compiled Newmark kernel with interface Newton on the fault forces.
+
+    Only the DOFs of *active* faults are interface DOFs: the kernel's Newton loop then
+    works on exactly the coordinates that carry a force (a healthy run has none). When the
+    active set changes its DOFs, or a fault replacing a bearing (oil film) is switched, the
+    model is reduced again and the motion carried over by the mass-weighted projection
+    ``u = Mr⁻¹ Ψᵀ M q`` of the physical displacement and velocity, so an injection does not
+    restart the rotor from rest.
+    """
+
+    def __init__(self, model: RotorModel, n_modes: int, dt: float, speed: float) -> None:
+        self.model, self.n_modes, self.dt = model, int(n_modes), dt
+        self.P = model.probe_matrix()
+        self.names = [p.name for p in model.probes]
+        self.faults: list = []
+        self.speed, self.theta = float(speed), 0.0
+        self._key: tuple | None = None
+        self._reductions: dict[tuple, tuple] = {}
+        self._reduce((), ())
+        self.reset()
+
+    @property
+    def note(self) -> str:
+        return (f"Craig-Bampton ({self.n_modes} modes + {self.reduced.interface_dofs.size} "
+                f"interface DOFs) + compiled Newmark kernel")
+
+    def _reduce(self, dofs: tuple, replaced: tuple) -> None:
+        from rotor_twin.reduction.craig_bampton import craig_bampton
+
+        key = (dofs, replaced)
+        if key not in self._reductions:
+            m = self.model.without_bearings(list(replaced)) if replaced else self.model
+            rm = craig_bampton(m, np.array(dofs, dtype=int), self.n_modes)
+            Mphys = m.M
+            self._reductions[key] = (rm, np.linalg.solve(rm.Mr, rm.Psi.T @ Mphys))
+        self._key = key
+        self.reduced, self.projector = self._reductions[key]
+        self.interface = self.reduced.interface_dofs
+
+    def _integrator(self, u0=None, ud0=None):
+        from rotor_twin.solvers.stepper import NewmarkIntegrator
+
+        active = [f for f in self.faults if f.active]
+        return NewmarkIntegrator(self.reduced, self.dt, speed=self.speed, faults=active,
+                                 output_matrix=self.P, output_names=self.names,
+                                 theta0=self.theta, u0=u0, ud0=ud0)
+
+    def reset(self) -> None:
+        """Back to rest (after a solver failure)."""
+        self.integ = self._integrator()
+
+    def set_faults(self, faults: list) -> None:
+        active = [f for f in faults if f.active]
+        dofs = tuple(np.unique(np.concatenate([np.asarray(f.dofs, int) for f in active]
+                                              or [np.zeros(0, int)])).tolist())
+        replaced = tuple(sorted({f.replaces_bearing for f in active if f.replaces_bearing}))
+        q, qd = self.integ.physical_state()
+        self.speed, self.theta = self.integ.omega, self.integ.theta
+        self.faults = list(faults)
+        if (dofs, replaced) != self._key:
+            self._reduce(dofs, replaced)
+        self.integ = self._integrator(self.projector @ q, self.projector @ qd)
+
+    def advance(self, w: np.ndarray, theta0: float, speed0: float):
+        """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""
+        self.integ.omega, self.integ.theta = float(speed0), float(theta0)
+        b = self.integ.step_block(len(w), speed=w)
+        self.speed, self.theta = self.integ.omega, self.integ.theta
+        return b.theta[:, 0] / self.model.speed_ratios[0], b.outputs.T, \
+            b.contact.any(axis=1) if b.contact.size else None
+
+
+def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float) -> CraigBamptonStepper:
+    """The Craig–Bampton stepper, compiled and checked by a two-step dry run (a broken
+    library build fails here, at start-up, with the library's message)."""
+    cb = CraigBamptonStepper(model, n_modes, dt, speed)
+    cb.advance(np.full(2, speed), 0.0, speed)
+    cb.speed, cb.theta = float(speed), 0.0
+    cb.reset()
+    return cb
+
+
+class TwinSimulation:
+    """The running twin: a rotor model stepped block by block at a fixed sample rate.
+
+    Commands (:meth:`command_speed`, :meth:`command_fault`) are validated and either
+    applied between blocks or refused with a reason, leaving everything as it was.
+    :meth:`step_block` never raises for a solver failure: the state is reset, the failure
+    is kept in :attr:`last_failure` and counted, and the next block starts from rest.
+    """
+
+    def __init__(
+        self,
+        model: RotorModel,
+        *,
+        n_modes: int = 20,
+        sample_rate_hz: float = 10_000.0,
+        initial_speed_rad_s: float | None = None,
+        default_ramp_rad_s2: float = 50.0,
+        faults_active: Iterable[str] = (),
+    ) -> None:
+        if sample_rate_hz <= 0 or not math.isfinite(sample_rate_hz):
+            raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
+        if default_ramp_rad_s2 <= 0 or not math.isfinite(default_ramp_rad_s2):
+            raise ValueError(f"default_ramp_rad_s2 must be positive, got {default_ramp_rad_s2}")
+        speed0 = model.default_speed_rad_s if initial_speed_rad_s is None else initial_speed_rad_s
+        reason = check_speed_command(speed0, 0.0, model.max_speed_rad_s)
+        if reason:
+            raise ValueError(f"initial_speed_rad_s: {reason}")
+        self.model = model
+        self.max_speed_rad_s = float(model.max_speed_rad_s)
+        self.sample_rate_hz = float(sample_rate_hz)
+        self.dt = 1.0 / self.sample_rate_hz
+        self.default_ramp_rad_s2 = float(default_ramp_rad_s2)
+        self.probe_names = [p.name for p in model.probes]
+        self.ramp = SpeedRamp(speed0, self.default_ramp_rad_s2)
+        self.theta = 0.0
+        self.samples_done = 0
+        self.sequence = 0
+        self.failures = 0
+        self.last_failure = ""
+        self.last_failure_time_s = -math.inf
+        self.stepper = make_stepper(model, n_modes, self.dt, speed0)
+        self.fault_kinds = {f.name: f.kind for f in model.fault_specs}
+        self.faults: dict = {}  # name -> rotor_twin.faults Fault
+        self.active_faults: set[str] = set()
+        for name in faults_active:
+            res = self.command_fault(name, "", "inject", {})
+            if not res.accepted:
+                raise ValueError(f"faults_active: {res.reason}")
+
+    # ------------------------------------------------------------------ state
+    @property
+    def time_s(self) -> float:
+        """Simulated time of the next sample (s)."""
+        return self.samples_done * self.dt
+
+    @property
+    def speed_rad_s(self) -> float:
+        return self.ramp.speed
+
+    @property
+    def target_rad_s(self) -> float:
+        return self.ramp.target
+
+    # ------------------------------------------------------------------ commands
+    def command_speed(self, target_rad_s: float, ramp_rad_s2: float = 0.0) -> CommandResult:
+        """Ramp the reference speed to ``target_rad_s`` (``ramp_rad_s2`` 0 = default)."""
+        reason = check_speed_command(target_rad_s, ramp_rad_s2, self.max_speed_rad_s)
+        if reason:
+            return CommandResult(False, reason)
+        self.ramp.command(target_rad_s, ramp_rad_s2 or self.default_ramp_rad_s2)
+        return CommandResult(True)
+
+    def command_fault(self, name: str, kind: str, action: str,
+                      parameters: Mapping[str, str]) -> CommandResult:
+        """Inject, change or clear a fault by name: one from the rotor file, or a new one
+        (``kind`` + ``parameters``). Parameter values are YAML scalars given as text;
+        the fault library validates them and its message is the refusal reason."""
+        if action not in ("inject", "change", "clear"):
+            return CommandResult(False, f"action must be inject, change or clear, got {action!r}")
+        if not name:
+            return CommandResult(False, "fault name is empty")
+        try:
+            values = {str(k): parse_value(v) for k, v in parameters.items()}
+        except ValueError as exc:
+            return CommandResult(False, str(exc))
+        known = name in self.faults or name in self.fault_kinds
+        if action != "inject" and not known:
+            return CommandResult(False, f"no fault named {name!r} (rotor file faults: "
+                                 f"{', '.join(self.fault_kinds) or 'none'}; injected: "
+                                 f"{', '.join(sorted(self.faults)) or 'none'})")
+        try:
+            if action == "clear":
+                if name in self.faults:
+                    self.faults[name].set_params(active=False)
+            elif name in self.faults:
+                if kind and kind != self.faults[name].kind:
+                    return CommandResult(False, f"fault {name!r} is a {self.faults[name].kind}"
+                                         f", not a {kind}; choose another name")
+                self.faults[name].set_params(**values, **({"active": True}
+                                                          if action == "inject" else {}))
+            elif name in self.fault_kinds:
+                if kind and kind != self.fault_kinds[name]:
+                    return CommandResult(False, f"fault {name!r} is a {self.fault_kinds[name]}"
+                                         f" in the rotor file, not a {kind}")
+                over = {**values, "active": action == "inject"}
+                self.faults[name] = registry.build_faults(self.model, [name], {name: over})[0]
+            else:
+                if not kind:
+                    return CommandResult(False, f"fault {name!r} is not in the rotor file: "
+                                         "give its kind and parameters")
+                self.faults[name] = registry.make_fault(self.model, name, kind,
+                                                        {**values, "active": True})
+            self.stepper.set_faults(list(self.faults.values()))
+        except Exception as exc:  # the library's validation message is the reason
+            return CommandResult(False, str(exc))
+        self.active_faults = {n for n, f in self.faults.items() if f.active}
+        return CommandResult(True)
+
+    # ------------------------------------------------------------------ stepping
+    def step_block(self, n: int) -> ProbeBlockData | None:
+        """Advance ``n`` samples; the block, or None after a solver failure (state reset)."""
+        t = self.time_s + np.arange(1, n + 1) * self.dt  # samples at the step ends
+        speed0, theta0 = self.ramp.speed, self.theta
+        s, _, s_next = self.ramp.advance(n, self.dt)
+        w = np.concatenate((s[1:], [s_next]))
+        try:
+            with np.errstate(all="raise"):
+                theta, probes, contact = self.stepper.advance(w, theta0, speed0)
+            if not np.all(np.isfinite(probes)):
+                raise FloatingPointError("non-finite probe displacement")
+        except Exception as exc:  # noqa: BLE001 (any solver failure: report, reset, go on)
+            self.failures += 1
+            self.last_failure_time_s = float(t[0])
+            self.last_failure = (f"solver failure at t = {t[0]:.4f} s "
+                                 f"({type(exc).__name__}: {exc}); state reset to rest")
+            theta = theta0 + np.cumsum(0.5 * (np.concatenate(([speed0], w[:-1])) + w)) * self.dt
+            self.stepper.speed, self.stepper.theta = float(w[-1]), float(theta[-1])
+            self.stepper.reset()
+            self._advance(n, float(theta[-1]))
+            return None
+        block = ProbeBlockData(
+            sequence=self.sequence,
+            t0_s=float(t[0]),
+            sample_rate_hz=self.sample_rate_hz,
+            probe_names=self.probe_names,
+            probes=probes,
+            speed_rad_s=w,
+            shaft_angle_rad=theta,
+            keyphasor_times=keyphasor_times(t, theta, theta0),
+            contact=contact,
+        )
+        self.sequence += 1
+        self._advance(n, float(theta[-1]))
+        return block
+
+    def _advance(self, n: int, theta_next: float) -> None:
+        self.samples_done += n
+        self.theta = theta_next
