@@ -99,13 +99,13 @@ def test_export_npz(tmp_path, capsys):
     assert np.allclose(z["G"][1], -z["G"][1].T)
 
 
-def test_demo_writes_plots_and_summary(tmp_path, capsys):
-    assert main(["demo", "--out", str(tmp_path / "demo")]) == 0
+def test_linear_writes_plots_and_summary(tmp_path, capsys):
+    assert main(["linear", "--out", str(tmp_path / "linear")]) == 0
     out = capsys.readouterr().out
     assert "429.04" in out and "430.15" in out
     for f in ("campbell.png", "unbalance_bode.png", "mode_shapes.png", "summary.json"):
-        assert (tmp_path / "demo" / f).stat().st_size > 100
-    s = json.loads((tmp_path / "demo" / "summary.json").read_text())
+        assert (tmp_path / "linear" / f).stat().st_size > 100
+    s = json.loads((tmp_path / "linear" / "summary.json").read_text())
     assert s["unbalance_peaks"]["24"][0]["speed_rad_s"] == pytest.approx(448.3, abs=0.1)
 
 

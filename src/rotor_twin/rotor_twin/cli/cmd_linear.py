@@ -1,4 +1,4 @@
-"""``rotor-twin demo``: the twin's linear analyses on the built-in two-span rotor.
+"""``rotor-twin linear``: the linear analyses of a rotor (default: the built-in two-span rotor).
 
 Runs modes, a Campbell diagram and an unbalance sweep (0–1000 rad/s, nodes 24
 and 8), writes campbell.png, unbalance_bode.png, mode_shapes.png and
@@ -17,11 +17,12 @@ from rotor_twin.cli.main import UserError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="linear analyses of the built-in two-span rotor",
+    p = sub.add_parser("linear", help="linear analyses of a rotor with plots "
+                       "(modes, Campbell, unbalance response, mode shapes)",
                        description="Modes, Campbell (0-1000 rad/s), unbalance response "
                        "(0-1000 rad/s, nodes 24 and 8) of config/two_span.yaml, with plots.")
-    p.add_argument("--out", default="out/demo", metavar="DIR",
-                   help="output folder (default out/demo)")
+    p.add_argument("--out", default="out/linear", metavar="DIR",
+                   help="output folder (default out/linear)")
     p.add_argument("--case", default=None, metavar="CASE.yaml",
                    help="rotor file (default: the built-in two_span.yaml)")
     p.set_defaults(func=run)
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     write_json(summary, str(files["summary"]))
 
     f0 = modes0.natural_frequency_rad_s[::2][:4]
-    print(f"rotor-twin demo: {model.name} ({model.n_dof} DOF, {model.total_mass_kg:.1f} kg)")
+    print(f"rotor-twin linear: {model.name} ({model.n_dof} DOF, {model.total_mass_kg:.1f} kg)")
     print("natural frequencies at 0 rad/s (undamped, rad/s): " + ", ".join(f"{w:.2f}" for w in f0))
     print(f"damping ratios at {model.default_speed_rad_s:g} rad/s: "
           + ", ".join(f"{z:.3f}" for z in modes_op.damping_ratio[:4]))
