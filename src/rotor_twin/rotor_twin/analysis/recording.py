@@ -175,6 +175,8 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
                 _stamp_s(msg.header), str(msg.kind), float(msg.confidence), bool(msg.active),
                 _time_s(msg.onset), {kv.key: kv.value for kv in msg.evidence}))
         elif rec.type_name == DIAGNOSTICS_TYPE:
+            # The twin's nodes stamp /diagnostics with the simulated time of the data
+            # they describe (as the fault reports); other publishers: the log time.
             t = _stamp_s(msg.header) or tlog
             for st in msg.status:
                 diags.append(DiagnosticEvent(t, str(st.name), _level(st.level), str(st.message),

@@ -178,9 +178,14 @@ def _measured_vs_predicted(rec: Recording, out: Path, figures: list[Path]) -> st
                 pairs.append((f"{name} {k:g}× @{w:.0f}", a_pred, a_meas))
     if not rows:
         return "<p>No steady stretch of the run matched a prediction's speed.</p>"
+    # leave out harmonics that are negligible both predicted and measured
+    top = max(max(a, b) for *_, a, b in rows)
+    keep = [i for i, (*_, a, b) in enumerate(rows) if max(a, b) >= 0.01 * top]
+    rows = [rows[i] for i in keep]
+    pairs = [pairs[i] for i in keep]
     fig, ax = plt.subplots(figsize=(max(6, 0.5 * len(pairs)), 4))
     xs = np.arange(len(pairs))
-    ax.bar(xs - 0.2, [a * UM for _, a, _ in pairs], 0.4, label="predicted (harmonic balance)")
+    ax.bar(xs - 0.2, [a * UM for _, a, _ in pairs], 0.4, label="predicted (steady-state node)")
     ax.bar(xs + 0.2, [b * UM for _, _, b in pairs], 0.4, label="measured (order tracking)")
     ax.set_xticks(xs, [n for n, _, _ in pairs], rotation=60, ha="right", fontsize=7)
     ax.set_ylabel("amplitude 0-pk (µm)")

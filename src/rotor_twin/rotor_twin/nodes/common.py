@@ -95,9 +95,13 @@ def diagnostic_status(name: str, level: str, message: str, values: Mapping[str, 
                             hardware_id=hardware_id, values=key_values(values))
 
 
-def diagnostic_array(node: Node, statuses: list[DiagnosticStatus]) -> DiagnosticArray:
+def diagnostic_array(node: Node, statuses: list[DiagnosticStatus],
+                     stamp_s: float | None = None) -> DiagnosticArray:
+    """A /diagnostics message stamped with simulated time ``stamp_s`` (the data the
+    statuses describe), else the node's clock, so every node's diagnostics share a
+    time axis with the probe blocks and fault reports."""
     msg = DiagnosticArray(status=statuses)
-    msg.header.stamp = node.get_clock().now().to_msg()
+    msg.header.stamp = stamp(stamp_s) if stamp_s is not None else node.get_clock().now().to_msg()
     return msg
 
 

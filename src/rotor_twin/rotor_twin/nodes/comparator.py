@@ -106,6 +106,7 @@ class ComparatorNode(Node):
         self.active: dict[tuple[str, str], FaultFlag] = {}  # (kind, plane) -> raised flag
         self.last_sequence: int | None = None
         self.blocks = 0
+        self.data_time_s: float | None = None  # simulated time of the latest sample taken
         self.gaps = 0
         self.windows = 0
         self.hardware_id = f"rotor_twin:{model.name}"
@@ -143,6 +144,7 @@ class ComparatorNode(Node):
         self.last_sequence = msg.sequence
         self.blocks += 1
         t = common.stamp_s(msg.header.stamp) + np.arange(n) / msg.sample_rate_hz
+        self.data_time_s = float(t[-1]) if n else self.data_time_s
         samples = np.frombuffer(msg.data, dtype=np.float64).reshape(len(msg.probe_names), n)
         angle = np.frombuffer(msg.shaft_angle_rad, dtype=np.float64)
         try:
@@ -209,7 +211,7 @@ class ComparatorNode(Node):
             {"blocks": self.blocks, "last_sequence": -1 if self.last_sequence is None
              else self.last_sequence, "gaps": self.gaps, "windows": self.windows},
             self.hardware_id))
-        self.diag_pub.publish(common.diagnostic_array(self, statuses))
+        self.diag_pub.publish(common.diagnostic_array(self, statuses, stamp_s=self.data_time_s))
 
 
 def main(args: list[str] | None = None) -> int:

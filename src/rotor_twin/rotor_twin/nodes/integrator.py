@@ -244,7 +244,7 @@ class Integrator(Node):
              "last_failure": self.sim.last_failure,
              "active_faults": ",".join(sorted(self.sim.active_faults))},
             self.hardware_id)
-        self.diag_pub.publish(common.diagnostic_array(self, [pacing, solver]))
+        self.diag_pub.publish(common.diagnostic_array(self, [pacing, solver], stamp_s=sim_t))
 
 
 def main(args: list[str] | None = None) -> int:
