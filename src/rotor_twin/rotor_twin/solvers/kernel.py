@@ -27,6 +27,7 @@ faults' ``evaluate`` wraps), bound at import time.
 from __future__ import annotations
 
 import hashlib
+import math
 from pathlib import Path
 
 import numpy as np
@@ -426,3 +427,243 @@ def _substeps(dt, beta, gamma, w0, th0, w1, th1, q, qd, qdd, M, C, Gs, K, A, B, 
             Fprev[:] = Fp
             return STATUS_OK
     return st
+
+
+# --- fast path ----------------------------------------------------------------
+# Same scheme as ``step``/``run_block``, arranged for speed (see docs in
+# ``run_block_fast``): the matrices are stored transposed so every mat-vec is a
+# sequence of contiguous axpy updates (independent lanes, SIMD without
+# reassociation), the Newmark predictor reads (q, q', q'') in one pass, fault
+# Jacobians go to fixed 8×8 scratch (no strided views), and no branch depends on
+# the step except contact / speed change.
+
+
+@njit(cache=True)
+def prepare_fast(Sinv, SinvM, SinvC, H, Y, T2, HT, YT):
+    """Transposed products for ``step_fast`` from those of :func:`prepare`:
+    ``T2 = [SinvMᵀ; SinvCᵀ]`` (2n × n), ``HT = Hᵀ``, ``YT = Yᵀ`` (m × n)."""
+    n = Sinv.shape[0]
+    for i in range(n):
+        for j in range(n):
+            T2[j, i] = SinvM[i, j]
+            T2[n + j, i] = SinvC[i, j]
+            HT[j, i] = H[i, j]
+        for j in range(Y.shape[1]):
+            YT[j, i] = Y[i, j]
+
+
+@njit(cache=True)
+def run_block_fast(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
+                   M, C, Gs, K, A, B, ratios, pos, prep_omega,
+                   Sinv, SinvM, SinvC, H, W, Y, SinvA, SinvB, T2, HT, YT,
+                   kinds, par, par_off, loc, loc_off, frotor, active, Fprev,
+                   RT, rec_every, out, contact_out, rtol, max_iter, speed_tol, diag, stats):
+    """:func:`run_block` on the fast path; ``RT = Rᵀ`` (n × n_out).
+
+    Same equations and results (to round-off) as ``step``; the step is written
+    out in this loop (a numba call with ~40 array arguments costs about as
+    much as the arithmetic of a 22-DOF step), matrices are stored transposed
+    (``prepare_fast``) so every mat-vec is contiguous axpy updates, and
+    ``u0 = S⁻¹M (a0 q + a2 q' + a3 q'') + S⁻¹C_f (a1 q + a4 q' + a5 q'') + S⁻¹F_u``
+    is one pass over ``T2``. ``stats`` += [Newton iterations, steps, substep
+    retries, refactorisations of S]."""
+    n = q.size
+    m = pos.size
+    a0 = 1.0 / (beta * dt * dt)
+    a1 = gamma / (beta * dt)
+    a2 = 1.0 / (beta * dt)
+    a3 = 1.0 / (2.0 * beta) - 1.0
+    a4 = gamma / beta - 1.0
+    a5 = 0.5 * dt * (gamma / beta - 2.0)
+    q1 = np.empty(n)
+    x2 = np.empty(2 * n)
+    u0 = np.empty(n)
+    ub = np.empty(n)
+    qprev = np.empty(n)
+    qd1 = np.empty(n)
+    qdd1 = np.empty(n)
+    work, mw, mm, lw, lj = _scratch(n, m)
+    z, zd, zdt, g, F = mw[0], mw[1], mw[2], mw[3], mw[4]
+    Jz, Jg = mm[0], mm[1]
+    ql = np.zeros(8)
+    qdl = np.zeros(8)
+    fl = np.zeros(8)
+    Jl = np.zeros((8, 8))
+    Jdl = np.zeros((8, 8))
+    n_out = RT.shape[1]
+    nf = kinds.size
+    contact = np.zeros(nf, dtype=np.uint8)
+    any_active = False
+    for k in range(nf):
+        if active[k]:
+            any_active = True
+    use_newton = m > 0 and any_active
+    n_rot = ratios.size
+    irec = 0
+    for k in range(n_steps):
+        w1 = omega[k]
+        theta1 = theta[k]
+        alpha1 = alpha[k]
+        pw = prep_omega[0]
+        if np.isnan(pw) or abs(w1 - pw) > speed_tol * max(abs(pw), 1.0):
+            prep_omega[0] = w1
+            prepare(M, C, Gs, K, w1, a0, a1, pos, A, B,
+                    Sinv, SinvM, SinvC, H, W, Y, SinvA, SinvB)
+            prepare_fast(Sinv, SinvM, SinvC, H, Y, T2, HT, YT)
+            stats[3] += 1
+        # ---- linear predictor
+        for i in range(n):
+            x2[i] = a0 * q[i] + a2 * qd[i] + a3 * qdd[i]  # −ũ''
+            x2[n + i] = a1 * q[i] + a4 * qd[i] + a5 * qdd[i]  # −ũ'
+            u0[i] = 0.0
+        for j in range(n_rot):
+            w = ratios[j] * w1
+            al = ratios[j] * alpha1
+            th = ratios[j] * theta1
+            c, sn = math.cos(th), math.sin(th)
+            ca = w * w * c + al * sn
+            cb = w * w * sn - al * c
+            for i in range(n):
+                u0[i] += ca * SinvA[j, i] + cb * SinvB[j, i]
+        for j in range(2 * n):
+            xj = x2[j]
+            for i in range(n):
+                u0[i] += T2[j, i] * xj
+        dw = w1 - prep_omega[0]
+        for i in range(m):
+            zdt[i] = -x2[n + pos[i]]
+        for i in range(n):
+            q1[i] = u0[i]
+        st = STATUS_OK
+        n_outer = 1 if dw == 0.0 else 50
+        for it_o in range(n_outer):
+            for i in range(n):
+                ub[i] = u0[i]
+            if dw != 0.0:
+                for j in range(n):
+                    vj = -dw * (a1 * q1[j] - x2[n + j])
+                    for i in range(n):
+                        ub[i] += HT[j, i] * vj
+                for i in range(n):
+                    qprev[i] = q1[i]
+            if use_newton:
+                # ---- interface Newton: g(z) = z − P ub + W F(z) = 0
+                for i in range(m):
+                    sacc = ub[pos[i]]
+                    for j in range(m):
+                        sacc -= W[i, j] * Fprev[j]
+                    z[i] = sacc
+                converged = False
+                for it in range(max_iter):
+                    stats[0] += 1
+                    for i in range(m):
+                        zd[i] = zdt[i] + a1 * z[i]
+                        F[i] = 0.0
+                        for j in range(m):
+                            Jz[i, j] = 0.0
+                    for kf in range(nf):
+                        contact[kf] = 0
+                        if not active[kf]:
+                            continue
+                        l0 = loc_off[kf]
+                        nl = loc_off[kf + 1] - l0
+                        for a in range(nl):
+                            ql[a] = z[loc[l0 + a]]
+                            qdl[a] = zd[loc[l0 + a]]
+                        r = ratios[frotor[kf]]
+                        fault_eval(kinds[kf], par[par_off[kf]:par_off[kf + 1]], ql[:nl],
+                                   qdl[:nl], r * theta1, r * w1, fl[:nl], Jl, Jdl)
+                        for a in range(nl):
+                            ia = loc[l0 + a]
+                            F[ia] += fl[a]
+                            if fl[a] != 0.0:
+                                contact[kf] = 1
+                            for c2 in range(nl):
+                                Jz[ia, loc[l0 + c2]] += Jl[a, c2] + a1 * Jdl[a, c2]
+                    zmax = 0.0
+                    gmax = 0.0
+                    for i in range(m):
+                        sacc = z[i] - ub[pos[i]]
+                        for j in range(m):
+                            sacc += W[i, j] * F[j]
+                        g[i] = -sacc
+                        gmax = max(gmax, abs(sacc))
+                        zmax = max(zmax, abs(z[i]), abs(ub[pos[i]]))
+                        for j in range(m):
+                            acc = 0.0
+                            for l2 in range(m):
+                                acc += W[i, l2] * Jz[l2, j]
+                            Jg[i, j] = acc
+                        Jg[i, i] += 1.0
+                    diag[0] = gmax
+                    if gmax <= rtol * zmax + 1e-300:
+                        converged = True
+                        break
+                    if not _solve_small(Jg, g, m):
+                        break
+                    for i in range(m):
+                        z[i] += g[i]
+                if not converged:
+                    for i in range(m):
+                        diag[1 + i] = z[i]
+                        diag[1 + m + i] = zdt[i] + a1 * z[i]
+                    st = STATUS_NEWTON
+                    break
+                for i in range(n):
+                    q1[i] = ub[i]
+                for j in range(m):
+                    fj = F[j]
+                    Fprev[j] = fj
+                    if fj != 0.0:
+                        for i in range(n):
+                            q1[i] -= YT[j, i] * fj
+            else:
+                for kf in range(nf):
+                    contact[kf] = 0
+                for i in range(m):
+                    Fprev[i] = 0.0
+                for i in range(n):
+                    q1[i] = ub[i]
+            if dw == 0.0:
+                break
+            dmax = 0.0
+            qmax = 0.0
+            for i in range(n):
+                dmax = max(dmax, abs(q1[i] - qprev[i]))
+                qmax = max(qmax, abs(q1[i]))
+            if dmax <= rtol * qmax + 1e-300:
+                break
+            if it_o == n_outer - 1:
+                diag[0] = dmax
+                st = STATUS_SPEED
+        if st == STATUS_OK:
+            for i in range(n):
+                qd1[i] = a1 * q1[i] - x2[n + i]
+                qdd1[i] = a0 * q1[i] - x2[i]
+        else:
+            stats[2] += 1
+            st = _substeps(dt, beta, gamma, state[1], state[2], w1, theta1, q, qd, qdd,
+                           M, C, Gs, K, A, B, ratios, pos, kinds, par, par_off, loc, loc_off,
+                           frotor, active, Fprev, rtol, max_iter, q1, qd1, qdd1, contact,
+                           diag, work, mw, mm, lw, lj)
+            if st != STATUS_OK:
+                return st, k
+        stats[1] += 1
+        for i in range(n):
+            q[i] = q1[i]
+            qd[i] = qd1[i]
+            qdd[i] = qdd1[i]
+        state[0] += dt
+        state[1] = w1
+        state[2] = theta1
+        if (k + 1) % rec_every == 0:
+            for r in range(n_out):
+                out[irec, r] = 0.0
+            for i in range(n):
+                qi = q[i]
+                for r in range(n_out):
+                    out[irec, r] += RT[i, r] * qi
+            for f in range(nf):
+                contact_out[irec, f] = contact[f]
+            irec += 1
+    return STATUS_OK, n_steps

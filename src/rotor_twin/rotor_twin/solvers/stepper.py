@@ -43,7 +43,10 @@ class NewmarkIntegrator:
     ``output_matrix`` rows map physical displacements q (full model) to the
     recorded outputs (probe readings, chosen DOFs). The initial state is at
     rest (u = u' = 0) unless ``u0``/``ud0`` are given; u'' follows from the
-    equation of motion.
+    equation of motion. ``kernel``: ``"fast"`` (``kernel.run_block_fast``) or
+    ``"classic"`` (``kernel.run_block``, kept for comparison); same results to
+    round-off. ``stats`` accumulates [Newton iterations, steps, substep retries,
+    refactorisations of S].
     """
 
     def __init__(self, reduced: ReducedModel, dt: float, *, speed: float,
@@ -51,7 +54,8 @@ class NewmarkIntegrator:
                  output_names: list[str] | None = None, theta0: float = 0.0,
                  u0: np.ndarray | None = None, ud0: np.ndarray | None = None,
                  beta: float = 0.25, gamma: float = 0.5, rtol: float = 1e-10,
-                 max_iter: int = 30, speed_tol: float = 0.01, record_every: int = 1):
+                 max_iter: int = 30, speed_tol: float = 0.01, record_every: int = 1,
+                 kernel: str = "fast"):
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"time step must be positive, got {dt}")
         if not (gamma >= 0.5 and beta >= 0.25 * (gamma + 0.5) ** 2 - 1e-15):
@@ -62,6 +66,9 @@ class NewmarkIntegrator:
         self.beta, self.gamma = float(beta), float(gamma)
         self.rtol, self.max_iter, self.speed_tol = float(rtol), int(max_iter), float(speed_tol)
         self.record_every = int(record_every)
+        if kernel not in ("fast", "classic"):
+            raise ValueError(f"kernel must be 'fast' or 'classic', got {kernel!r}")
+        self.kernel = kernel
         n = reduced.n
         self.faults = list(faults or [])
         self.fault_names = [_fault_name(f, i) for i, f in enumerate(self.faults)]
@@ -109,6 +116,11 @@ class NewmarkIntegrator:
         self._Y = np.empty((n, m))
         self._SinvA = np.empty((nr, n))
         self._SinvB = np.empty((nr, n))
+        self._T2 = np.empty((2 * n, n))
+        self._HT = np.empty((n, n))
+        self._YT = np.empty((m, n))
+        self._RT = np.ascontiguousarray(self.R.T)
+        self.stats = np.zeros(4, dtype=np.int64)
         self._prep_omega = np.array([np.nan])
         self._Fprev = np.zeros(max(m, 1))
         self._diag = np.zeros(1 + 2 * max(m, 1))
@@ -212,14 +224,21 @@ class NewmarkIntegrator:
         par_off = np.cumsum([0] + [p.size for p in params]).astype(np.int64)
         state = np.array([self.t, self.omega, self.theta])
         t_start = self.t
-        status, k = kn.run_block(
-            n_steps, self.dt, self.beta, self.gamma, w, th, al, state,
-            self.q, self.qd, self.qdd, self.M, self.C, self.Gs, self.K, self.A, self.B,
-            self.ratios, self.pos, self._prep_omega, self._Sinv, self._SinvM, self._SinvC,
-            self._H, self._W, self._Y, self._SinvA, self._SinvB, self.kinds, par, par_off,
-            self.loc, self.loc_off, self.frotor, active, self._Fprev, self.R,
-            self.record_every, out, contact, self.rtol, self.max_iter, self.speed_tol,
-            self._diag)
+        common = (n_steps, self.dt, self.beta, self.gamma, w, th, al, state,
+                  self.q, self.qd, self.qdd, self.M, self.C, self.Gs, self.K, self.A, self.B,
+                  self.ratios, self.pos, self._prep_omega, self._Sinv, self._SinvM,
+                  self._SinvC, self._H, self._W, self._Y, self._SinvA, self._SinvB)
+        faults = (self.kinds, par, par_off, self.loc, self.loc_off, self.frotor, active,
+                  self._Fprev)
+        if self.kernel == "fast":
+            status, k = kn.run_block_fast(
+                *common, self._T2, self._HT, self._YT, *faults, self._RT, self.record_every,
+                out, contact, self.rtol, self.max_iter, self.speed_tol, self._diag,
+                self.stats)
+        else:
+            status, k = kn.run_block(
+                *common, *faults, self.R, self.record_every, out, contact, self.rtol,
+                self.max_iter, self.speed_tol, self._diag)
         self.t, self.omega, self.theta = state
         if status != kn.STATUS_OK:
             raise self._failure(k, w, status)

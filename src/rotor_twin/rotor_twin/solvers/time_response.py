@@ -94,7 +94,8 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
              steps_per_rev: float = 100, ramp_to: float | None = None,
              ramp_rate: float | None = None, nodes: Sequence[str | int] | None = None,
              method: str = "kernel", record_every: int = 1, progress: bool = False,
-             block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5) -> TimeResponse:
+             block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5,
+             kernel: str = "fast") -> TimeResponse:
     """Newmark time response from rest.
 
     ``speed``: reference speed (rad/s) at t = 0; with ``ramp_to`` and
@@ -102,7 +103,8 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     ``n_modes``: Craig–Bampton with that many fixed-interface modes (fault
     DOFs as interface), None for the full model. ``method``: ``"kernel"``
     (compiled, blocks) or ``"reference"`` (full-order NumPy Newton, ignores
-    ``n_modes``). Warns (:class:`TimeStepWarning`) when dt is too coarse;
+    ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
+    :class:`NewmarkIntegrator`). Warns (:class:`TimeStepWarning`) when dt is too coarse;
     raises :class:`ConvergenceError` when a step fails even with substeps.
     """
     if not (np.isfinite(duration) and duration > 0):
@@ -130,13 +132,14 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         theta = theta[:, None] * model.speed_ratios[None, :]
         stepping = time.perf_counter() - t_step
         n_modes_used = None
+        info = {"newton_iterations": int(h.iterations.sum())}
     elif method == "kernel":
         rm = reduce_model(model, fobjs, n_modes)
         check_time_step(dt, w_max * float(np.max(model.speed_ratios)),
                         rm.max_frequency() if rm.method != "full" else None)
         ig = NewmarkIntegrator(rm, dt, speed=speed, faults=fobjs, output_matrix=R,
                                output_names=names, record_every=record_every, beta=beta,
-                               gamma=gamma)
+                               gamma=gamma, kernel=kernel)
         if ramp_to is not None:
             ig.set_speed(ramp_to, ramp_rate)
         ig.step_block(0)  # loads the compiled kernel before timing
@@ -160,6 +163,8 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         out = np.concatenate([b.outputs for b in blocks])
         contact = np.concatenate([b.contact for b in blocks])
         n_modes_used = n_modes
+        info = {"kernel": kernel, "newton_iterations": int(ig.stats[0]),
+                "substep_retries": int(ig.stats[2]), "refactorisations": int(ig.stats[3])}
     else:
         raise ValueError(f"unknown method {method!r} (kernel or reference)")
     wall = time.perf_counter() - t0
@@ -172,7 +177,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         method=("newmark_reference" if method == "reference" else
                 "newmark_full" if n_modes is None else f"newmark_cms{n_modes}"),
         n_modes=n_modes_used, dt=dt, steps_per_rev=steps_per_rev, n_steps=n_steps,
-        wall_time_s=wall, stepping_time_s=stepping)
+        wall_time_s=wall, stepping_time_s=stepping, info=info)
 
 
 def _progress(total: int, enabled: bool):
