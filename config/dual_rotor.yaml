@@ -80,6 +80,7 @@ faults:
     clearance_m: 2.0e-4
     arc_start_deg: 0.0
     arc_end_deg: 90.0
+    arc_edge_deg: 5.0                  # ASSUMPTION: edges smoothed over 5 deg (docs/faults.md)
     contact_stiffness_n_per_m: 1.0e9   # ASSUMPTION: not given; as case A
     friction: 0.15                     # ASSUMPTION: not given; as case A
     radius_m: 0.100                    # ASSUMPTION: outer radius of the outer rotor at node 12

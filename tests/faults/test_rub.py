@@ -84,20 +84,27 @@ def test_rub_kernel_jacobian_matches_finite_differences(s):
     assert_jacobian_close(Jd, Jd_fd, s["cc"] + s["kc"] * DELTA * (1 + s["mu"]))
 
 
-@settings(max_examples=100, deadline=None)
-@given(states, st.floats(0.0, 360.0), st.floats(10.0, 350.0))
-def test_partial_rub_array_evaluate_jacobian(two_span, s, arc0, width):
+@settings(max_examples=150, deadline=None)
+@given(states, st.floats(0.0, 360.0), st.floats(10.0, 350.0), st.sampled_from([0.0, 2.0, 5.0]),
+       st.booleans())
+def test_partial_rub_array_evaluate_jacobian(two_span, s, arc0, width, edge, near_edge):
+    """FD Jacobian of ``Fault.evaluate`` anywhere (smoothed edges: also inside the
+    edge zones, where ∂w/∂φ and the edge term matter; sharp edges: off them)."""
+    if near_edge and edge > 0:  # put the state inside one of the smoothed edge zones
+        s = {**s, "phi": math.radians(arc0 + (s["phi"] / math.pi) * 0.5 * edge
+                                      + (width if s["vx"] > 0 else 0.0))}
     q, qd = _state(s)
     _away_from_kinks(s, q, qd)
     phi = math.degrees(math.atan2(q[1], q[0])) % 360.0
     d = (phi - arc0) % 360.0
-    assume(min(abs(d), abs(d - width), abs(360 - d)) > 1.0)  # off the arc edges
+    if edge == 0.0:
+        assume(min(abs(d), abs(d - width), abs(360 - d)) > 1.0)  # off the sharp arc edges
     fault = make_fault(two_span, "pr", "partial_rub", {
         "node": 24, "clearance_m": DELTA, "contact_stiffness_n_per_m": s["kc"],
         "friction": s["mu"], "radius_m": s["R"], "contact_damping_n_s_per_m": s["cc"],
         "friction_velocity_scale_m_per_s": s["veps"],
-        "arc_start_deg": arc0, "arc_end_deg": (arc0 + width) % 360.0})
-    # three instants: the state, and the state mirrored; all must agree with FD
+        "arc_start_deg": arc0, "arc_end_deg": (arc0 + width) % 360.0, "arc_edge_deg": edge})
+    # three instants of the same state: all must agree with FD
     Q = np.stack([q, q, q])
     Qd = np.stack([qd, qd, qd])
     f, J, Jd = fault.evaluate(Q, Qd, np.zeros(3), np.full(3, s["speed"]))
@@ -107,11 +114,69 @@ def test_partial_rub_array_evaluate_jacobian(two_span, s, arc0, width):
 
     J_fd, Jd_fd = fd_jacobians(fun, q, qd, 1e-9 * DELTA, 1e-7)
     scale = s["kc"] * (1 + s["mu"]) * (1 + abs(s["cc"]) / s["kc"] * 1e3)
+    if edge > 0:  # the edge term: kc (r − δ)²/2 · w'(φ)/r² with w' up to 1.875/edge
+        r = np.hypot(*q)
+        scale += s["kc"] * (r - DELTA) ** 2 / r**2 * 2.0 / math.radians(edge) ** 2
     for k in range(3):
         assert_jacobian_close(J[k], J_fd, scale)
         assert_jacobian_close(Jd[k], Jd_fd, s["cc"] + s["kc"] * DELTA * (1 + s["mu"]))
-    inside = d <= width
-    assert (np.abs(f[0]).max() > 0) == (inside and np.hypot(*q) > DELTA)
+    support = (phi - arc0 + 0.5 * edge) % 360.0 < width + edge if edge else d <= width
+    assert (np.abs(f[0]).max() > 0) == (bool(support) and np.hypot(*q) > DELTA)
+
+
+@pytest.mark.parametrize("edge", [2.0, 5.0])
+def test_partial_rub_edge_zone_jacobian_dense(two_span, edge):
+    """Analytic Jacobian against FD on a dense sweep across both edge zones."""
+    fault = make_fault(two_span, "pr", "partial_rub", {
+        "node": 24, "clearance_m": DELTA, "contact_stiffness_n_per_m": 1e9,
+        "friction": 0.15, "radius_m": 0.2, "contact_damping_n_s_per_m": 1e3,
+        "arc_start_deg": 0.0, "arc_end_deg": 90.0, "arc_edge_deg": edge})
+    qd = np.array([0.01, -0.02])
+    for centre in (0.0, 90.0):
+        for deg in centre + np.linspace(-0.6, 0.6, 25) * edge:
+            for rr in (1.3, 2.5):
+                a = math.radians(deg)
+                q = rr * DELTA * np.array([math.cos(a), math.sin(a)])
+                _, J, Jd = fault.evaluate(q[None], qd[None], 0.0, 300.0)
+
+                def fun(qq, qqd):
+                    return fault.evaluate(qq[None], qqd[None], 0.0, 300.0)[0][0]
+
+                J_fd, Jd_fd = fd_jacobians(fun, q, qd, 1e-9 * DELTA, 1e-7)
+                scale = 1e9 * (1.15 + (1 - 1 / rr) ** 2 * 2.0 / math.radians(edge) ** 2)
+                assert_jacobian_close(J[0], J_fd, scale)
+                assert_jacobian_close(Jd[0], Jd_fd, 1e3 + 1e9 * DELTA * 1.15)
+
+
+@pytest.mark.parametrize("edge", [0.0, 5.0])
+def test_partial_rub_normal_force_work_around_closed_loop(two_span, edge):
+    """Without friction and damping the smoothed partial rub is a potential force:
+    no net work around a loop that enters the arc deep and leaves it shallow.
+    The sharp window (edge 0) is not: it pumps kc (r − δ)²/2 per entry."""
+    kc, d = 1e9, 2e-4
+    fault = make_fault(two_span, "pr", "partial_rub", {
+        "node": 24, "clearance_m": d, "contact_stiffness_n_per_m": kc,
+        "arc_start_deg": 0.0, "arc_end_deg": 90.0, "arc_edge_deg": edge})
+    ang = np.radians(np.linspace(-20.0, 40.0, 6001))
+    r_in, r_out = 3e-4, 2.2e-4  # enter at depth 100 µm, leave at 20 µm
+    path = np.concatenate([r_in * np.c_[np.cos(ang), np.sin(ang)],
+                           r_out * np.c_[np.cos(ang[::-1]), np.sin(ang[::-1])],
+                           [[r_in * np.cos(ang[0]), r_in * np.sin(ang[0])]]])
+    mid = 0.5 * (path[1:] + path[:-1])
+    f = fault.evaluate(mid, np.zeros_like(mid), 0.0, 0.0)[0]
+    work_on_rotor = -np.sum(f * np.diff(path, axis=0))
+    pumped = 0.5 * kc * ((r_in - d) ** 2 - (r_out - d) ** 2)
+    if edge:
+        assert abs(work_on_rotor) < 1e-3 * pumped
+    else:
+        assert work_on_rotor == pytest.approx(pumped, rel=0.02)
+
+
+def test_partial_rub_edge_width_checked(two_span):
+    with pytest.raises(RotorFileError, match="faults.pr.arc_edge_deg: must be at most 30"):
+        make_fault(two_span, "pr", "partial_rub", {
+            "node": 24, "clearance_m": 1e-4, "contact_stiffness_n_per_m": 1e9,
+            "arc_start_deg": 0.0, "arc_end_deg": 30.0, "arc_edge_deg": 40.0})
 
 
 def _normal_tangential(f, q):

@@ -25,8 +25,8 @@ KIND_OIL_FILM = 4
 N_LOCAL = {KIND_RUB: 2, KIND_PARTIAL_RUB: 2, KIND_CRACK: 8, KIND_OIL_FILM: 2}
 
 # --- rub parameter layout (shared by full and partial rub) -----------------
-RUB_KC, RUB_DELTA, RUB_MU, RUB_RADIUS, RUB_CC, RUB_VEPS, RUB_ARC0, RUB_ARCW = range(8)
-RUB_NPARAMS = 8
+RUB_KC, RUB_DELTA, RUB_MU, RUB_RADIUS, RUB_CC, RUB_VEPS, RUB_ARC0, RUB_ARCW, RUB_EDGE = range(9)
+RUB_NPARAMS = 9
 
 TWO_PI = 2.0 * math.pi
 
@@ -130,13 +130,87 @@ def rub_eval(params, q, qd, theta, speed, f, J, Jd):
 
 
 @njit(cache=True)
-def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
-    """Rub law of ``rub_eval`` active only while the whirl angle lies in the
-    stator arc ``[arc_start, arc_start + arc_width]``."""
-    if in_arc(q[0], q[1], params[RUB_ARC0], params[RUB_ARCW]):
-        rub_eval(params, q, qd, theta, speed, f, J, Jd)
+def arc_window(x, y, arc_start, arc_width, edge):
+    """Stator-arc window ``w(φ)`` of the whirl angle φ = atan2(y, x), with
+    ``dw/dφ`` and ``d²w/dφ²``.
+
+    ``edge == 0``: the indicator of [arc_start, arc_start + arc_width].
+    ``edge > 0``: each edge is the quintic smoothstep ``10t³ − 15t⁴ + 6t⁵`` over
+    the angle ``edge`` centred on the nominal edge: w is C² in φ, equals 1 inside
+    the arc more than edge/2 from its ends, and its integral is still arc_width."""
+    phi = math.atan2(y, x)
+    if arc_width >= TWO_PI:
+        return 1.0, 0.0, 0.0
+    if edge <= 0.0:
+        return (1.0 if (phi - arc_start) % TWO_PI <= arc_width else 0.0), 0.0, 0.0
+    d = (phi - arc_start + 0.5 * edge) % TWO_PI
+    if d < edge:
+        t = d / edge
+        sgn = 1.0
+    elif d <= arc_width:
+        return 1.0, 0.0, 0.0
+    elif d < arc_width + edge:
+        t = (arc_width + edge - d) / edge
+        sgn = -1.0
     else:
+        return 0.0, 0.0, 0.0
+    u = t * (1.0 - t)
+    return (t * t * t * (10.0 - 15.0 * t + 6.0 * t * t), sgn * 30.0 * u * u / edge,
+            60.0 * u * (1.0 - 2.0 * t) / (edge * edge))
+
+
+@njit(cache=True)
+def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
+    """Partial rub: the contact potential ``V = w(φ) kc (r − δ)²/2`` windowed by
+    the stator arc (``arc_window``), plus the windowed damping and friction.
+
+    ``f = w f_rub + e``, ``e = ∇(w) kc (r − δ)²/2 = h (−y, x)``, so
+    ``∂f/∂q = w ∂f_rub/∂q + f_rub (w' ∇φ)ᵀ + ∂e/∂q``,
+    ``h = w'(φ) kc (r − δ)² / (2 r²)``: the edge term makes the windowed normal
+    force conservative (the tangential push of the arc's end on a rotor that
+    slides into the arc already penetrated); without it a radial force switched
+    on by the angle pumps energy ``kc (r − δ)²/2`` into every orbit entering the
+    arc at depth. Exact Jacobians (``∂φ/∂q = (−y, x)/r²``)."""
+    x = q[0]
+    y = q[1]
+    w, w1, w2 = arc_window(x, y, params[RUB_ARC0], params[RUB_ARCW], params[RUB_EDGE])
+    if w == 0.0 and w1 == 0.0:
         _zero(f, J, Jd)
+        return
+    rub_eval(params, q, qd, theta, speed, f, J, Jd)
+    if w == 1.0 or (f[0] == 0.0 and f[1] == 0.0):  # full weight, or no contact (r ≤ δ)
+        return
+    r2 = x * x + y * y
+    ir2 = 1.0 / r2
+    px = -y * ir2 * w1  # w' ∂φ/∂x
+    py = x * ir2 * w1
+    for i in range(2):
+        fi = f[i]
+        J[i, 0] = w * J[i, 0] + fi * px
+        J[i, 1] = w * J[i, 1] + fi * py
+        Jd[i, 0] *= w
+        Jd[i, 1] *= w
+        f[i] = w * fi
+    if w1 == 0.0:
+        return
+    # edge term e = h (−y, x), h = w' U / r², U = kc (r − δ)²/2
+    kc = params[RUB_KC]
+    r = math.sqrt(r2)
+    pen = r - params[RUB_DELTA]
+    U = 0.5 * kc * pen * pen
+    h = w1 * U * ir2
+    # ∇h = w' ∇U / r² + U w'' ∇φ / r² + w' U ∇(r⁻²);  ∇U = kc pen (x, y)/r,
+    # ∇φ = (−y, x)/r², ∇(r⁻²) = −2 (x, y)/r⁴
+    cu = w1 * kc * pen / r * ir2 - 2.0 * w1 * U * ir2 * ir2
+    cp = U * w2 * ir2 * ir2
+    hx = cu * x - cp * y
+    hy = cu * y + cp * x
+    f[0] += -y * h
+    f[1] += x * h
+    J[0, 0] += -y * hx
+    J[0, 1] += -h - y * hy
+    J[1, 0] += h + x * hx
+    J[1, 1] += x * hy
 
 
 # --- breathing crack --------------------------------------------------------

@@ -26,6 +26,9 @@ def shaft_radius_at(model: Any, node: int) -> float:
     return max(r) if r else 0.0
 
 
+ARC_EDGE_DEG = 5.0  # default smoothing of a partial rub's arc edges (deg)
+
+
 class Rub(Fault):
     """Full annular rub: penalty contact kc(r − δ) with Coulomb friction μ Fn
     opposing the relative surface velocity R Ω + whirl (docs/faults.md)."""
@@ -48,8 +51,8 @@ class Rub(Fault):
             "tanh regularisation of sign(v) with this velocity scale; 0: sharp sign"),
     }
 
-    def _arc(self, values: dict[str, Any]) -> tuple[float, float]:
-        return 0.0, 2.0 * math.pi
+    def _arc(self, values: dict[str, Any]) -> tuple[float, float, float]:
+        return 0.0, 2.0 * math.pi, 0.0
 
     def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
         i, rotor = node_dofs(self, model)
@@ -65,14 +68,18 @@ class Rub(Fault):
         p[kernels.RUB_RADIUS] = radius
         p[kernels.RUB_CC] = values["contact_damping_n_s_per_m"]
         p[kernels.RUB_VEPS] = values["friction_velocity_scale_m_per_s"]
-        p[kernels.RUB_ARC0], p[kernels.RUB_ARCW] = self._arc(values)
+        p[kernels.RUB_ARC0], p[kernels.RUB_ARCW], p[kernels.RUB_EDGE] = self._arc(values)
         return [4 * i, 4 * i + 1], rotor, p, None
 
 
 class PartialRub(Rub):
     """Partial rub: the rub law active only while the whirl angle
     φ = atan2(y, x) lies in the stator arc [arc_start_deg, arc_end_deg]
-    (degrees from x toward y; an arc with end < start wraps through 0)."""
+    (degrees from x toward y; an arc with end < start wraps through 0).
+
+    The arc edges are smoothed over ``arc_edge_deg`` (cubic smoothstep centred
+    on each edge): the force is then continuous in φ, so the implicit step has a
+    solution when the orbit crosses an edge; 0 gives the sharp indicator."""
 
     kind = "partial_rub"
     kind_code = kernels.KIND_PARTIAL_RUB
@@ -80,6 +87,9 @@ class PartialRub(Rub):
         **Rub.SPEC,
         "arc_start_deg": Param(REQUIRED, number(lo=0.0, hi=360.0), "arc start (deg)"),
         "arc_end_deg": Param(REQUIRED, number(lo=0.0, hi=360.0), "arc end (deg)"),
+        "arc_edge_deg": Param(ARC_EDGE_DEG, number(nonnegative=True),
+                              "angular width over which each arc edge is smoothed (deg); "
+                              "0: sharp edges"),
     }
 
     def _check_together(self, values: dict[str, Any]) -> None:
@@ -88,8 +98,17 @@ class PartialRub(Rub):
         ):
             self._fail("arc_end_deg", "the arc is empty (start == end); use 0 and 360 for a "
                        "full ring, or kind rub")
+        width = self._width(values)
+        limit = min(width, 360.0 - width)
+        if width < 360.0 and values["arc_edge_deg"] > limit:
+            self._fail("arc_edge_deg", f"must be at most {limit:g} deg for an arc of "
+                       f"{width:g} deg (the smoothed edges would overlap)")
 
-    def _arc(self, values: dict[str, Any]) -> tuple[float, float]:
+    @staticmethod
+    def _width(values: dict[str, Any]) -> float:
         a0, a1 = values["arc_start_deg"], values["arc_end_deg"]
-        width = a1 - a0 if a1 > a0 else a1 - a0 + 360.0
-        return math.radians(a0 % 360.0), math.radians(width)
+        return a1 - a0 if a1 > a0 else a1 - a0 + 360.0
+
+    def _arc(self, values: dict[str, Any]) -> tuple[float, float, float]:
+        return (math.radians(values["arc_start_deg"] % 360.0),
+                math.radians(self._width(values)), math.radians(values["arc_edge_deg"]))

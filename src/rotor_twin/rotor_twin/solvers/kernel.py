@@ -54,8 +54,12 @@ HAVE_FAULTS = fault_eval is not no_faults
 
 def _invalidate_stale_cache() -> None:
     """numba's on-disk cache keys on this file only; the fault dispatcher is
-    compiled into it. Drop the cache when ``faults/kernels.py`` changes."""
-    cache = Path(__file__).parent / "__pycache__"
+    compiled into it. Drop the cache when ``faults/kernels.py`` changes (in
+    ``__pycache__`` or wherever ``NUMBA_CACHE_DIR`` puts it)."""
+    try:
+        cache = Path(no_faults._cache._cache_path)
+    except AttributeError:
+        cache = Path(__file__).parent / "__pycache__"
     stamp = cache / "kernel.faults.sha"
     digest = hashlib.sha256(_FAULT_SOURCE).hexdigest()
     try:
@@ -63,7 +67,7 @@ def _invalidate_stale_cache() -> None:
             return
         for f in cache.glob("kernel.*.nb[ic]"):
             f.unlink()
-        cache.mkdir(exist_ok=True)
+        cache.mkdir(parents=True, exist_ok=True)
         stamp.write_text(digest)
     except OSError:
         pass
