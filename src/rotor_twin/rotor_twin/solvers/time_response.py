@@ -79,6 +79,20 @@ def output_rows(model: RotorModel, nodes: Sequence[str | int],
     return np.array(rows).reshape(-1, model.n_dof), names
 
 
+def interface_deflection(model: RotorModel, dofs: Sequence[int],
+                         values: Sequence[float]) -> np.ndarray:
+    """Static deflection (m, all DOFs) with ``q[dofs] = values`` and no force on the
+    other DOFs: ``q_i = −K_ii⁻¹ K_ib q_b`` (a Craig–Bampton constraint-mode shape,
+    so it lies exactly in the reduced basis when ``dofs`` are interface DOFs). A
+    start near a fault's equilibrium, e.g. a journal at its static position."""
+    b = np.asarray(dofs, dtype=int)
+    i = np.setdiff1d(np.arange(model.n_dof), b)
+    q = np.zeros(model.n_dof)
+    q[b] = values
+    q[i] = -np.linalg.solve(model.K[np.ix_(i, i)], model.K[np.ix_(i, b)] @ q[b])
+    return q
+
+
 def time_step(speed: float, steps_per_rev: float, ramp_to: float | None = None) -> float:
     w = max(abs(speed), abs(ramp_to or 0.0))
     if w <= 0:
@@ -95,8 +109,11 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
              ramp_rate: float | None = None, nodes: Sequence[str | int] | None = None,
              method: str = "kernel", record_every: int = 1, progress: bool = False,
              block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5,
-             kernel: str = "fast") -> TimeResponse:
-    """Newmark time response from rest.
+             kernel: str = "fast",
+             initial_displacement: np.ndarray | None = None) -> TimeResponse:
+    """Newmark time response from rest (or from ``initial_displacement``, m on
+    all DOFs of the model the faults leave, at zero velocity; projected on the
+    reduced basis by least squares — see :func:`interface_deflection`).
 
     ``speed``: reference speed (rad/s) at t = 0; with ``ramp_to`` and
     ``ramp_rate`` (rad/s²) it then moves linearly to ``ramp_to`` and holds.
@@ -119,6 +136,13 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     R, names = output_rows(model, nodes)
 
     t0 = time.perf_counter()
+    if initial_displacement is not None:
+        q0 = np.asarray(initial_displacement, dtype=float)
+        if q0.shape != (model.n_dof,):
+            raise ValueError(f"initial displacement must have {model.n_dof} entries (the "
+                             f"model's DOFs), got shape {q0.shape}")
+        if method == "reference":
+            raise ValueError("the reference method starts from rest only")
     if method == "reference":
         w, th, al = speed_profile.ramp(speed, 0.0, speed if ramp_to is None else ramp_to,
                                        ramp_rate or 0.0, dt, n_steps)
@@ -137,9 +161,11 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         rm = reduce_model(model, fobjs, n_modes)
         check_time_step(dt, w_max * float(np.max(model.speed_ratios)),
                         rm.max_frequency() if rm.method != "full" else None)
+        u0 = (None if initial_displacement is None
+              else np.linalg.lstsq(rm.Psi, q0, rcond=None)[0])
         ig = NewmarkIntegrator(rm, dt, speed=speed, faults=fobjs, output_matrix=R,
                                output_names=names, record_every=record_every, beta=beta,
-                               gamma=gamma, kernel=kernel)
+                               gamma=gamma, kernel=kernel, u0=u0)
         if ramp_to is not None:
             ig.set_speed(ramp_to, ramp_rate)
         ig.step_block(0)  # loads the compiled kernel before timing
