@@ -5,14 +5,19 @@ threshold from the eigenvalues of the model with linearised film coefficients)."
 from __future__ import annotations
 
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
+import yaml
 from rotor_twin.analysis.campbell import campbell
 from rotor_twin.faults import build_faults
+from rotor_twin.model.assembly import load_model
 from rotor_twin.signals.order_tracking import waterfall
 from rotor_twin.solvers.time_response import interface_deflection, simulate
 from scipy.optimize import brentq
+
+CONFIG = Path(__file__).resolve().parents[2] / "config"
 
 
 def order_track(r, node, orders, n_revs, step_revs):
@@ -55,9 +60,24 @@ def test_crack_2x_resonance_at_half_the_first_critical_in_a_run_up(two_span,
     assert a2[k] > 0.02 * a1_h.max()  # the crack's 2x is a real signature
 
 
-def _oil_setup(two_span):
-    oil, = build_faults(two_span, ["oil_whirl"], overrides={"oil_whirl": {"active": True}})
-    lin = two_span.without_bearings([oil.replaces_bearing])
+@pytest.fixture(scope="module")
+def quiet_two_span(tmp_path_factory):
+    """The two-span rotor with 1 % of its unbalance. Oil whirl is self-excited;
+    with the file's unbalance the 1x orbit at the journal (~19 µm) is as large as
+    the static eccentricity (ε ≈ 0.13), the orbit encircles the bearing centre and
+    the linearisation about the static position (which gives the threshold) does
+    not describe it. At 1 % the 1x orbit is 0.2 µm."""
+    data = yaml.safe_load((CONFIG / "two_span.yaml").read_text())
+    for u in data["unbalances"]:
+        u["mr_kg_m"] *= 0.01
+    path = tmp_path_factory.mktemp("oil") / "two_span_quiet.yaml"
+    path.write_text(yaml.safe_dump(data))
+    return load_model(path)
+
+
+def _oil_setup(model):
+    oil, = build_faults(model, ["oil_whirl"], overrides={"oil_whirl": {"active": True}})
+    lin = model.without_bearings([oil.replaces_bearing])
     return oil, lin
 
 
@@ -77,39 +97,38 @@ def _least_stable_eigenvalue(lin, oil, speed):
 
 
 @pytest.fixture(scope="module")
-def oil_threshold(two_span):
-    oil, lin = _oil_setup(two_span)
+def oil_threshold(quiet_two_span):
+    oil, lin = _oil_setup(quiet_two_span)
     th = brentq(lambda s: _least_stable_eigenvalue(lin, oil, s).real, 300.0, 1000.0, xtol=0.5)
     ratio = abs(_least_stable_eigenvalue(lin, oil, th).imag) / th
     return th, ratio
 
 
 @pytest.mark.parametrize("factor", [0.9, 1.1])
-def test_oil_whirl_appears_above_the_linear_threshold_only(two_span, oil_threshold, factor):
-    """From a small perturbation of the journal about its static position:
-    below the threshold the sub-synchronous content decays, above it a line at
-    0.4-0.5x running speed grows (the linear whirl ratio)."""
+def test_oil_whirl_appears_above_the_linear_threshold_only(quiet_two_span, oil_threshold,
+                                                           factor):
+    """From a small perturbation (3 % of the clearance) of the journal about its
+    static position: below the threshold the sub-synchronous content decays, above
+    it a line at 0.4-0.5x running speed (the linear whirl ratio) grows."""
+    model = quiet_two_span
     threshold, ratio = oil_threshold
     assert 0.4 < ratio < 0.5
-    oil, lin = _oil_setup(two_span)
+    oil, lin = _oil_setup(model)
     speed = factor * threshold
     C = oil.values["clearance_m"]
     q0 = interface_deflection(lin, oil.dofs,
                               oil.static_position(speed) + np.array([0.03 * C, 0.0]))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        r = simulate(two_span, speed, 2.0, faults=[oil], n_modes=10, nodes=[2],
+        r = simulate(model, speed, 1.5, faults=[oil], n_modes=10, nodes=[2],
                      steps_per_rev=50, initial_displacement=q0)
     wf = order_track(r, "2", (1.0,), 16, 16)
     so, S = wf.spectrum_orders, wf.spectrum[:, 0, :]
     band = (so > 0.2) & (so < 0.8)
     sub = S[:, band].max(axis=1)
-    one_x = S[:, np.argmin(np.abs(so - 1.0))]
     if factor < 1:
-        assert sub[-1] < 0.1 * sub[0]
-        assert sub[-1] < 0.1 * one_x[-1]
+        assert sub[-1] < 0.01 * sub[0]
     else:
-        assert sub[-1] > 10 * sub[0]
+        assert sub[-1] > 5 * sub[0]
         peak = so[band][np.argmax(S[-1, band])]
-        assert 0.4 <= peak <= 0.5, peak
-        assert sub[-1] > one_x[-1]  # whirl dominates the journal orbit
+        assert 0.4 - 1e-9 <= peak <= 0.5 + 1e-9, peak

@@ -45,7 +45,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steady-revs", type=float, default=None, metavar="N",
                    help="revolutions at the end used for spectrum and max radius "
                    "(default: >= 10, whole base periods)")
-    p.add_argument("--json", default=None, metavar="OUT", help="write results as JSON ('-': stdout)")
+    p.add_argument("--json", default=None, metavar="OUT",
+                   help="write results as JSON ('-': stdout)")
     p.add_argument("--plot", default=None, metavar="OUT.png", help="orbit, time trace, spectrum")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)

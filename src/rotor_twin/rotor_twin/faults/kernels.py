@@ -275,8 +275,8 @@ def crack_eval(params, q, qd, theta, speed, f, J, Jd):
 
 
 # --- short-bearing (Ocvirk) oil film, π-film --------------------------------
-OIL_K, OIL_C, OIL_FX, OIL_FY = range(4)  # K = μ R L³ / (2 C²); (FX, FY) external load
-OIL_NPARAMS = 4
+OIL_K, OIL_C, OIL_FX, OIL_FY, OIL_SWITCH = range(5)  # K = μ R L³/(2 C²); load; switch width
+OIL_NPARAMS = 5
 OIL_EPS_MAX = 0.999
 
 
@@ -319,8 +319,16 @@ def oil_film_eval(params, q, qd, theta, speed, f, J, Jd):
     b_E = 2.0 * c / om + 2.5 * b / om
     m = E * w - 2.0 * (X * Yd - Y * Xd)
     p = X * Xd + Y * Yd
-    # the π-film lies where the pressure is positive: its half flips with sign(ω − 2ψ̇)
-    sg = 1.0 if m >= 0.0 else -1.0
+    # the π-film lies where the pressure is positive: its half flips with sign(ω − 2ψ̇);
+    # smoothed as tanh((ω − 2ψ̇)/w_s), w_s = switch·|ω| (0: sharp sign)
+    ws = params[OIL_SWITCH] * abs(w)
+    iE = 1.0 / E
+    if ws > 0.0:
+        sg = math.tanh(m * iE / ws)
+        sg_w = (1.0 - sg * sg) / ws  # d sg / d(m/E)
+    else:
+        sg = 1.0 if m >= 0.0 else -1.0
+        sg_w = 0.0
     A1 = sg * m * a * rho
     A2 = p * b * rho2
     A3 = m * c * rho2
@@ -343,10 +351,11 @@ def oil_film_eval(params, q, qd, theta, speed, f, J, Jd):
         drho2 = -rho2 * rho2 * dEk
         dm = w * dEk - 2.0 * ds[k]
         dpk = dp[k]
-        dA1 = sg * (dm * a * rho + m * a_E * dEk * rho + m * a * drho)
+        dsg = sg_w * (dm - m * iE * dEk) * iE
+        dA1 = sg * (dm * a * rho + m * a_E * dEk * rho + m * a * drho) + dsg * m * a * rho
         dA2 = dpk * b * rho2 + p * b_E * dEk * rho2 + p * b * drho2
         dA3 = dm * c * rho2 + m * c_E * dEk * rho2 + m * c * drho2
-        dA4 = sg * (dpk * a * rho + p * a_E * dEk * rho + p * a * drho)
+        dA4 = sg * (dpk * a * rho + p * a_E * dEk * rho + p * a * drho) + dsg * p * a * rho
         dFx = (-2.0 * (dA1 * X + A1 * dX[k]) - math.pi * (dA2 * X + A2 * dX[k])
                - hp * (dA3 * Y + A3 * dY[k]) - 4.0 * (dA4 * Y + A4 * dY[k]))
         dFy = (-2.0 * (dA1 * Y + A1 * dY[k]) - math.pi * (dA2 * Y + A2 * dY[k])

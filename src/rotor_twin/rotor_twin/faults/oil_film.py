@@ -54,6 +54,10 @@ class OilFilm(Fault):
         "load_n": Param(0.0, number(nonnegative=True),
                         "static load the journal carries (N), e.g. its share of the weight"),
         "load_direction_deg": Param(270.0, number(), "direction of that load (deg; 270 = −y)"),
+        "film_switch_width": Param(
+            0.05, number(nonnegative=True, hi=1.0),
+            "the π-film changes halves where ω − 2ψ̇ = 0: smoothed as tanh((ω − 2ψ̇)/w_s) "
+            "with w_s = this fraction of the speed (0: sharp sign, a force jump)"),
     }
 
     def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
@@ -74,6 +78,7 @@ class OilFilm(Fault):
         a = math.radians(values["load_direction_deg"])
         p[kernels.OIL_FX] = values["load_n"] * math.cos(a)
         p[kernels.OIL_FY] = values["load_n"] * math.sin(a)
+        p[kernels.OIL_SWITCH] = values["film_switch_width"]
         return [4 * b.node_i, 4 * b.node_i + 1], int(model.node_rotor[b.node_i]), p, b.name
 
     def static_position(self, speed: float) -> np.ndarray:

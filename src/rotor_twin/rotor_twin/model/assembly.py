@@ -222,10 +222,10 @@ class RotorModel:
         K = self.K_shaft + Kb
         C = _rayleigh(self.alpha0, self.beta0, self.M, self.K_shaft, Kb,
                       self.damping_include_bearings) + Cb
-        out = RotorModel(**{**self.__dict__, "K": K, "C": C, "K_bearing": Kb, "C_bearing": Cb,
-                            "bearings": keep})
-        out.__dict__.pop("sparse", None)
-        return out
+        fields = {k: v for k, v in self.__dict__.items()
+                  if k not in ("sparse", "dof_names")}  # cached properties: recomputed
+        return RotorModel(**{**fields, "K": K, "C": C, "K_bearing": Kb, "C_bearing": Cb,
+                             "bearings": keep})
 
     @property
     def total_mass_kg(self) -> float:

@@ -277,7 +277,9 @@ def peak_order(orders: np.ndarray, spectrum_hann: np.ndarray, sel: np.ndarray) -
     j = idx_sel[np.argmax(sub, axis=-1)]
     jm = np.clip(j - 1, 0, mag.shape[-1] - 1)
     jp = np.clip(j + 1, 0, mag.shape[-1] - 1)
-    take = lambda k: np.take_along_axis(mag, k[..., None], axis=-1)[..., 0]
+    def take(k):
+        return np.take_along_axis(mag, k[..., None], axis=-1)[..., 0]
+
     a, b, c = (np.log(np.maximum(take(k), 1e-300)) for k in (jm, j, jp))
     denom = a - 2 * b + c
     delta = np.where(np.abs(denom) > 1e-12, 0.5 * (a - c) / np.where(denom == 0, 1, denom), 0.0)

@@ -238,7 +238,7 @@ def step(coef, q, qd, qdd, omega1, theta1, alpha1, omega_f,
                     s -= W[i, j] * Fprev[j]
                 z[i] = s
             converged = False
-            for it in range(max_iter):
+            for _it in range(max_iter):
                 for i in range(m):
                     zd[i] = zdt[i] + a1 * z[i]
                 _fault_forces(z[:m], zd[:m], theta1, omega1, ratios, kinds, par, par_off,
@@ -255,8 +255,8 @@ def step(coef, q, qd, qdd, omega1, theta1, alpha1, omega_f,
                     zmax = max(zmax, abs(z[i]), abs(ub[pos[i]]))
                     for j in range(m):
                         acc = 0.0
-                        for l in range(m):
-                            acc += W[i, l] * Jz[l, j]
+                        for c2 in range(m):
+                            acc += W[i, c2] * Jz[c2, j]
                         Jg[i, j] = acc + (1.0 if i == j else 0.0)
                 diag[0] = gmax
                 if gmax <= rtol * zmax + 1e-300:
@@ -558,7 +558,7 @@ def run_block_fast(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, 
                         sacc -= W[i, j] * Fprev[j]
                     z[i] = sacc
                 converged = False
-                for it in range(max_iter):
+                for _it in range(max_iter):
                     stats[0] += 1
                     for i in range(m):
                         zd[i] = zdt[i] + a1 * z[i]

@@ -79,7 +79,7 @@ class NewmarkIntegrator:
         b = np.asarray(reduced.interface_dofs, dtype=int)
         self.pos = np.asarray(reduced.interface_positions, dtype=np.int64)
         loc, off = [], [0]
-        for name, f in zip(self.fault_names, self.faults):
+        for name, f in zip(self.fault_names, self.faults, strict=True):
             d = np.asarray(f.dofs, dtype=int)
             if d.size > 8:
                 raise ValueError(f"fault {name} acts on {d.size} DOFs; at most 8 are supported")

@@ -110,10 +110,12 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
              method: str = "kernel", record_every: int = 1, progress: bool = False,
              block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5,
              kernel: str = "fast",
-             initial_displacement: np.ndarray | None = None) -> TimeResponse:
-    """Newmark time response from rest (or from ``initial_displacement``, m on
-    all DOFs of the model the faults leave, at zero velocity; projected on the
-    reduced basis by least squares — see :func:`interface_deflection`).
+             initial_displacement: np.ndarray | None = None,
+             initial_velocity: np.ndarray | None = None) -> TimeResponse:
+    """Newmark time response from rest (or from ``initial_displacement`` (m) and
+    ``initial_velocity`` (m/s) on all DOFs of the model the faults leave,
+    projected on the reduced basis by least squares — see
+    :func:`interface_deflection`).
 
     ``speed``: reference speed (rad/s) at t = 0; with ``ramp_to`` and
     ``ramp_rate`` (rad/s²) it then moves linearly to ``ramp_to`` and holds.
@@ -136,13 +138,17 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     R, names = output_rows(model, nodes)
 
     t0 = time.perf_counter()
-    if initial_displacement is not None:
-        q0 = np.asarray(initial_displacement, dtype=float)
-        if q0.shape != (model.n_dof,):
-            raise ValueError(f"initial displacement must have {model.n_dof} entries (the "
-                             f"model's DOFs), got shape {q0.shape}")
+    start = {}
+    for key, v in (("displacement", initial_displacement), ("velocity", initial_velocity)):
+        if v is None:
+            continue
+        v = np.asarray(v, dtype=float)
+        if v.shape != (model.n_dof,):
+            raise ValueError(f"initial {key} must have {model.n_dof} entries (the "
+                             f"model's DOFs), got shape {v.shape}")
         if method == "reference":
             raise ValueError("the reference method starts from rest only")
+        start[key] = v
     if method == "reference":
         w, th, al = speed_profile.ramp(speed, 0.0, speed if ramp_to is None else ramp_to,
                                        ramp_rate or 0.0, dt, n_steps)
@@ -161,11 +167,12 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         rm = reduce_model(model, fobjs, n_modes)
         check_time_step(dt, w_max * float(np.max(model.speed_ratios)),
                         rm.max_frequency() if rm.method != "full" else None)
-        u0 = (None if initial_displacement is None
-              else np.linalg.lstsq(rm.Psi, q0, rcond=None)[0])
+        u0, ud0 = (None if key not in start else np.linalg.lstsq(rm.Psi, start[key],
+                                                                rcond=None)[0]
+                   for key in ("displacement", "velocity"))
         ig = NewmarkIntegrator(rm, dt, speed=speed, faults=fobjs, output_matrix=R,
                                output_names=names, record_every=record_every, beta=beta,
-                               gamma=gamma, kernel=kernel, u0=u0)
+                               gamma=gamma, kernel=kernel, u0=u0, ud0=ud0)
         if ramp_to is not None:
             ig.set_speed(ramp_to, ramp_rate)
         ig.step_block(0)  # loads the compiled kernel before timing
