@@ -297,8 +297,8 @@ class Comparator:
         whip = fluid * float(whip_hint)
         ev_fluid = dict(ev_common)
         ev_fluid |= crossed("subsync_over_1x", f.subsync_ratio, cfg.subsync_ratio)
-        whirl = "forward" if forward_sub else "backward"
-        ev_fluid["subsync_order"] = f"{o:+.3f} x running speed ({whirl})"
+        sub_dir = "forward" if forward_sub else "backward"
+        ev_fluid["subsync_order"] = f"{o:+.3f} x running speed ({sub_dir})"
         ev_fluid["subsync_frequency_rad_s"] = f"{f_sub:.2f}"
         ev_whip = dict(ev_fluid)
         if nat:
