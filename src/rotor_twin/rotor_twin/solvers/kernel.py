@@ -551,62 +551,69 @@ def run_block_fast(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, 
                 for i in range(n):
                     qprev[i] = q1[i]
             if use_newton:
-                # ---- interface Newton: g(z) = z − P ub + W F(z) = 0
-                for i in range(m):
-                    sacc = ub[pos[i]]
-                    for j in range(m):
-                        sacc -= W[i, j] * Fprev[j]
-                    z[i] = sacc
+                # ---- interface Newton: g(z) = z − P ub + W F(z) = 0, started from
+                # the lagged-force predictor, else (as the full Newton) from z_n
                 converged = False
-                for _it in range(max_iter):
-                    stats[0] += 1
-                    for i in range(m):
-                        zd[i] = zdt[i] + a1 * z[i]
-                        F[i] = 0.0
-                        for j in range(m):
-                            Jz[i, j] = 0.0
-                    for kf in range(nf):
-                        contact[kf] = 0
-                        if not active[kf]:
-                            continue
-                        l0 = loc_off[kf]
-                        nl = loc_off[kf + 1] - l0
-                        for a in range(nl):
-                            ql[a] = z[loc[l0 + a]]
-                            qdl[a] = zd[loc[l0 + a]]
-                        r = ratios[frotor[kf]]
-                        fault_eval(kinds[kf], par[par_off[kf]:par_off[kf + 1]], ql[:nl],
-                                   qdl[:nl], r * theta1, r * w1, fl[:nl], Jl, Jdl)
-                        for a in range(nl):
-                            ia = loc[l0 + a]
-                            F[ia] += fl[a]
-                            if fl[a] != 0.0:
-                                contact[kf] = 1
-                            for c2 in range(nl):
-                                Jz[ia, loc[l0 + c2]] += Jl[a, c2] + a1 * Jdl[a, c2]
-                    zmax = 0.0
-                    gmax = 0.0
-                    for i in range(m):
-                        sacc = z[i] - ub[pos[i]]
-                        for j in range(m):
-                            sacc += W[i, j] * F[j]
-                        g[i] = -sacc
-                        gmax = max(gmax, abs(sacc))
-                        zmax = max(zmax, abs(z[i]), abs(ub[pos[i]]))
-                        for j in range(m):
-                            acc = 0.0
-                            for l2 in range(m):
-                                acc += W[i, l2] * Jz[l2, j]
-                            Jg[i, j] = acc
-                        Jg[i, i] += 1.0
-                    diag[0] = gmax
-                    if gmax <= rtol * zmax + 1e-300:
-                        converged = True
-                        break
-                    if not _solve_small(Jg, g, m):
+                for start in range(2):
+                    if converged:
                         break
                     for i in range(m):
-                        z[i] += g[i]
+                        if start == 0:
+                            sacc = ub[pos[i]]
+                            for j in range(m):
+                                sacc -= W[i, j] * Fprev[j]
+                            z[i] = sacc
+                        else:
+                            z[i] = q[pos[i]]
+                    for _it in range(max_iter):
+                        stats[0] += 1
+                        for i in range(m):
+                            zd[i] = zdt[i] + a1 * z[i]
+                            F[i] = 0.0
+                            for j in range(m):
+                                Jz[i, j] = 0.0
+                        for kf in range(nf):
+                            contact[kf] = 0
+                            if not active[kf]:
+                                continue
+                            l0 = loc_off[kf]
+                            nl = loc_off[kf + 1] - l0
+                            for a in range(nl):
+                                ql[a] = z[loc[l0 + a]]
+                                qdl[a] = zd[loc[l0 + a]]
+                            r = ratios[frotor[kf]]
+                            fault_eval(kinds[kf], par[par_off[kf]:par_off[kf + 1]], ql[:nl],
+                                       qdl[:nl], r * theta1, r * w1, fl[:nl], Jl, Jdl)
+                            for a in range(nl):
+                                ia = loc[l0 + a]
+                                F[ia] += fl[a]
+                                if fl[a] != 0.0:
+                                    contact[kf] = 1
+                                for c2 in range(nl):
+                                    Jz[ia, loc[l0 + c2]] += Jl[a, c2] + a1 * Jdl[a, c2]
+                        zmax = 0.0
+                        gmax = 0.0
+                        for i in range(m):
+                            sacc = z[i] - ub[pos[i]]
+                            for j in range(m):
+                                sacc += W[i, j] * F[j]
+                            g[i] = -sacc
+                            gmax = max(gmax, abs(sacc))
+                            zmax = max(zmax, abs(z[i]), abs(ub[pos[i]]))
+                            for j in range(m):
+                                acc = 0.0
+                                for l2 in range(m):
+                                    acc += W[i, l2] * Jz[l2, j]
+                                Jg[i, j] = acc
+                            Jg[i, i] += 1.0
+                        diag[0] = gmax
+                        if gmax <= rtol * zmax + 1e-300:
+                            converged = True
+                            break
+                        if not _solve_small(Jg, g, m):
+                            break
+                        for i in range(m):
+                            z[i] += g[i]
                 if not converged:
                     for i in range(m):
                         diag[1 + i] = z[i]
