@@ -77,3 +77,16 @@ def test_newton_failure_is_reported_with_time_and_state(two_span):
     assert np.hypot(*e.fault_states["rub"]["q"]) > 8e-5  # failed in contact
     assert "t = " in str(e) and "\n" not in str(e)
     assert ig.t == pytest.approx(e.time_s - ig.dt)  # state kept at the failed step's start
+
+
+def test_fast_kernel_equals_classic_kernel_in_a_run_up_with_rub(two_span):
+    """The fast block loop (transposed mat-vecs, Newton restart) and the classic
+    one solve the same equations: equal to round-off through a ramp (S refactored,
+    speed-change iteration) with the rub in contact."""
+    kw = {"faults": ["rub"], "nodes": [24], "n_modes": 10, "ramp_to": 480.0,
+          "ramp_rate": 400.0}
+    a = simulate(two_span, 420.0, 0.3, kernel="classic", **kw)
+    b = simulate(two_span, 420.0, 0.3, kernel="fast", **kw)
+    assert a.contact.mean() > 0.2 and b.info["refactorisations"] > 1
+    np.testing.assert_array_equal(a.contact, b.contact)
+    assert np.abs(a.outputs - b.outputs).max() < 1e-9 * np.abs(a.outputs).max()
