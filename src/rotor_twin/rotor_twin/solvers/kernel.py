@@ -19,6 +19,12 @@ consistent inside the loop, not lagged. A speed Ω ≠ Ω_f (run-up) adds
 refactored when |Ω − Ω_f| exceeds a tolerance. A step whose Newton loop
 fails is retried with 4 and then 16 substeps before giving up.
 
+Two compiled loops run this scheme: ``run_block`` (``step`` per step, the
+original layout) and ``run_block_fast`` (the default; the step written out in
+the loop, transposed axpy mat-vecs, a Newton restart from z_n before
+substepping) — equal to round-off, ~3x faster on CMS-20 (see
+benchmarks/bench_time_domain.py).
+
 Fault forces come from ``rotor_twin.faults.kernels.fault_eval(kind_code,
 params, q, qd, theta, speed, f, J, Jd)`` (the same compiled function the
 faults' ``evaluate`` wraps), bound at import time.
