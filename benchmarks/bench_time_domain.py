@@ -9,6 +9,10 @@ linear transient is below 1e-4 of the orbit after ~20); case B: 150 inner
 revolutions = 30 base periods of ω1/5 (transient ~1e-3 of the orbit).
 Timings are of the stepping loop on one core (kernel compiled and loaded
 first); the paper's are on a 2.83 GHz PC of 2014, so compare ratios.
+
+Case B uses the rotor file's partial rub (node 12, 0–90°, edges smoothed over
+``arc_edge_deg``) with Newmark γ = 0.6, β = 0.3025 for every method: the arc-edge
+impacts make average acceleration (γ = 1/2) drift up (docs/faults.md).
 """
 
 from __future__ import annotations
@@ -19,7 +23,6 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from rotor_twin.faults import make_fault
 from rotor_twin.model.assembly import load_model
 from rotor_twin.solvers.errors import ConvergenceError
 from rotor_twin.solvers.time_response import simulate
@@ -40,23 +43,14 @@ def trace_error(r, ref):
                  / np.abs(ref.outputs[:, :2]).max())
 
 
-def fault_list(m, fault):
-    """Faults by name; ``"rub@12"``: a full annular rub with the partial rub's
-    parameters (the partial rub's force jumps at the arc edges and its Newton
-    loop does not converge there — see the report)."""
-    if "@" not in fault:
-        return [fault]
-    spec = next(s for s in m.fault_specs if s.kind == "partial_rub")
-    keys = ("node", "clearance_m", "contact_stiffness_n_per_m", "friction", "radius_m")
-    return [make_fault(m, "rub12", "rub", {k: spec.params[k] for k in keys if k in spec.params})]
-
-
-def case(label, path, fault, node, speed, revs, quick):
+def case(label, path, fault, node, speed, revs, quick, gamma=0.5):
     m = load_model(ROOT / "config" / path)
     T = revs * 2 * np.pi / speed
     print(f"\n== case {label}: {m.name}, {fault} at node {node}, {speed:g} rad/s, "
-          f"{revs} reference revolutions ({T:.3f} s), 100 steps/rev ==")
-    kw = {"faults": fault_list(m, fault), "nodes": [node], "steps_per_rev": 100}
+          f"{revs} reference revolutions ({T:.3f} s), 100 steps/rev, Newmark gamma "
+          f"{gamma:g} ==")
+    kw = {"faults": [fault], "nodes": [node], "steps_per_rev": 100, "gamma": gamma,
+          "beta": 0.25 * (gamma + 0.5) ** 2}
     simulate(m, speed, 0.01, n_modes=5, **kw)  # load compiled kernel
     runs = {}
     todo = ([("reference", {"method": "reference"})] if not quick else []) + \
@@ -68,7 +62,8 @@ def case(label, path, fault, node, speed, revs, quick):
             print(f"  {key}: FAILED - {exc}")
     ref = runs["full"]
     print(f"{'method':<28}{'DOF':>5}{'steps':>8}{'wall s':>10}{'µs/step':>10}{'RTF':>9}"
-          f"{'max r µm':>10}{'err vs full':>13}{'paper s':>9}")
+          f"{'max r µm':>10}{'err vs full':>13}{'paper s':>9}{'Newton/step':>12}"
+          f"{'retries':>8}")
     for key, r in runs.items():
         if r is None:
             continue
@@ -78,7 +73,9 @@ def case(label, path, fault, node, speed, revs, quick):
         paper = PAPER[label].get(key, float("nan"))
         print(f"{name:<28}{dof:>5}{r.n_steps:>8}{r.stepping_time_s:>10.3f}{r.us_per_step:>10.2f}"
               f"{r.real_time_factor:>9.1f}{1e6 * r.steady_state().max_radius(node):>10.2f}"
-              f"{steady_error(r, ref, node):>13.2e}{paper:>9.2f}")
+              f"{steady_error(r, ref, node):>13.2e}{paper:>9.2f}"
+              f"{r.info.get('newton_iterations', 0) / r.n_steps:>12.2f}"
+              f"{r.info.get('substep_retries', 0):>8}")
     p = PAPER[label]
     if not all(k in runs for k in (5, 10, 20)):
         return m, runs
@@ -91,6 +88,13 @@ def case(label, path, fault, node, speed, revs, quick):
         print(f"kernel (full) vs NumPy reference: trace difference "
               f"{trace_error(runs['full'], runs['reference']):.1e}, speed-up "
               f"{runs['reference'].stepping_time_s / runs['full'].stepping_time_s:.0f}x")
+    # sensitivity to the initial state: the same full kernel from q0 = 1e-13 m at DOF 0
+    q0 = np.zeros(m.n_dof)
+    q0[0] = 1e-13
+    b = simulate(m, speed, T, n_modes=None, initial_displacement=q0, **kw)
+    print(f"full kernel started 1e-13 m off rest: trace difference {trace_error(b, ref):.1e}, "
+          f"steady max-radius change {steady_error(b, ref, node):.1e} (periodic response: "
+          f"round-off; impacting non-periodic response: O(1) trace, %-level max radius)")
     return m, runs
 
 
@@ -108,17 +112,32 @@ def cms_table(m, runs, quick):
 
 
 def real_time(m, quick):
+    """CMS-20 with the rub at 450 rad/s: the fast kernel against the classic one
+    (same equations; kept callable for this comparison), best of 3 each."""
     T = 2.0 if quick else 10.0
-    best = None
+    best = {}
     for _ in range(3):
-        r = simulate(m, 450.0, T, faults=["rub"], nodes=[24], n_modes=20, steps_per_rev=100)
-        best = r if best is None or r.stepping_time_s < best.stepping_time_s else best
-    print(f"\n== real-time factor: CMS-20, rub at 450 rad/s, 100 steps/rev, {best.n_steps} steps "
+        for kern in ("classic", "fast"):
+            r = simulate(m, 450.0, T, faults=["rub"], nodes=[24], n_modes=20,
+                         steps_per_rev=100, kernel=kern)
+            if kern not in best or r.stepping_time_s < best[kern].stepping_time_s:
+                best[kern] = r
+    b, c = best["fast"], best["classic"]
+    diff = np.abs(b.outputs - c.outputs).max() / np.abs(c.outputs).max()
+    print(f"\n== real-time factor: CMS-20, rub at 450 rad/s, 100 steps/rev, {b.n_steps} steps "
           f"(best of 3) ==")
-    print(f"{best.us_per_step:.2f} µs/step, real-time factor {best.real_time_factor:.0f} "
-          f"(goal >= 100, i.e. <= {1e6 * best.dt / 100:.2f} µs/step); contact in "
-          f"{100 * best.contact.mean():.0f} % of steps; ROSS ~{ROSS_US_PER_STEP_24_MODES:.0f} "
-          f"µs/step with 24 pseudo-modes -> {ROSS_US_PER_STEP_24_MODES / best.us_per_step:.0f}x")
+    for name, r in (("classic kernel", c), ("fast kernel", b)):
+        print(f"{name:<16}{r.us_per_step:>8.2f} µs/step  real-time factor "
+              f"{r.real_time_factor:>6.0f}")
+    print(f"fast/classic speed-up {c.stepping_time_s / b.stepping_time_s:.2f}x; outputs differ "
+          f"by {diff:.1e} (relative); goal RTF >= 100 (<= {1e6 * b.dt / 100:.2f} µs/step); "
+          f"Newton iterations/step {b.info['newton_iterations'] / b.n_steps:.2f}, contact in "
+          f"{100 * b.contact.mean():.0f} % of steps; ROSS ~{ROSS_US_PER_STEP_24_MODES:.0f} "
+          f"µs/step with 24 pseudo-modes -> {ROSS_US_PER_STEP_24_MODES / b.us_per_step:.0f}x")
+    lin = min((simulate(m, 450.0, T, nodes=[24], n_modes=20) for _ in range(3)),
+              key=lambda r: r.stepping_time_s)
+    print(f"same without the rub (linear CMS-20): {lin.us_per_step:.2f} µs/step -> the rub's "
+          f"Newton costs {b.us_per_step - lin.us_per_step:.2f} µs/step")
 
 
 def main() -> None:
@@ -128,7 +147,7 @@ def main() -> None:
     warnings.simplefilter("ignore")
     t0 = time.perf_counter()
     mA, runsA = case("A", "two_span.yaml", "rub", 24, 450.0, 100, args.quick)
-    case("B", "dual_rotor.yaml", "rub@12", 12, 100.0, 150, args.quick)
+    case("B", "dual_rotor.yaml", "partial_rub", 12, 100.0, 150, args.quick, gamma=0.6)
     cms_table(mA, runsA, args.quick)
     real_time(mA, args.quick)
     print(f"\n(total {time.perf_counter() - t0:.0f} s)")

@@ -54,3 +54,27 @@ def test_scalar_kernel_jacobian_matches_finite_differences(two_span, name):
         np.testing.assert_allclose(J, J_fd, rtol=1e-5, atol=1e-6 * np.abs(J_fd).max())
         np.testing.assert_allclose(Jd, Jd_fd, rtol=1e-5,
                                    atol=1e-6 * max(np.abs(Jd_fd).max(), 1.0))
+
+
+@pytest.mark.parametrize("switch", [0.05, 0.01])
+def test_oil_film_jacobian_across_the_smoothed_film_switch(two_span, switch):
+    """States whose whirl speed ψ' is near ω/2 (w = ω − 2ψ' within a few w_s of 0),
+    where the smoothed π-film switch and its derivative act."""
+    fault, = build_faults(two_span, names=["oil_whirl"],
+                          overrides={"oil_whirl": {"active": True, "film_switch_width": switch}})
+    C, speed = fault.values["clearance_m"], 700.0
+    for eps, ang, rel_w, edot in [(0.3, 0.4, 0.5, 0.2), (0.5, 2.0, -1.0, -0.3),
+                                  (0.2, -1.0, 2.0, 0.0), (0.7, 3.0, 0.0, 0.5)]:
+        e = eps * C
+        q = e * np.array([np.cos(ang), np.sin(ang)])
+        psid = 0.5 * (speed - rel_w * switch * speed)  # w = rel_w · w_s
+        t = np.array([-np.sin(ang), np.cos(ang)])
+        qd = e * psid * t + edot * C * speed * 0.01 * q / e
+
+        def fun(qq, qqd):
+            return scalar(fault, qq, qqd, 0.0, speed)[0]
+
+        _, J, Jd = scalar(fault, q, qd, 0.0, speed)
+        J_fd, Jd_fd = fd_jacobians(fun, q, qd, 1e-9 * C, 1e-9 * C * speed)
+        np.testing.assert_allclose(J, J_fd, rtol=1e-5, atol=1e-6 * np.abs(J_fd).max())
+        np.testing.assert_allclose(Jd, Jd_fd, rtol=1e-5, atol=1e-6 * np.abs(Jd_fd).max())
