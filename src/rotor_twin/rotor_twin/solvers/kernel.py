@@ -508,6 +508,11 @@ def run_block_fast(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, 
         if active[k]:
             any_active = True
     use_newton = m > 0 and any_active
+    nl0 = loc_off[1] - loc_off[0] if nf > 0 else 0
+    par0 = par[par_off[0]:par_off[1]] if nf > 0 else par[0:0]
+    ql0 = ql[:nl0]
+    qdl0 = qdl[:nl0]
+    fl0 = fl[:nl0]
     n_rot = ratios.size
     irec = 0
     for k in range(n_steps):
@@ -588,8 +593,13 @@ def run_block_fast(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, 
                                 ql[a] = z[loc[l0 + a]]
                                 qdl[a] = zd[loc[l0 + a]]
                             r = ratios[frotor[kf]]
-                            fault_eval(kinds[kf], par[par_off[kf]:par_off[kf + 1]], ql[:nl],
-                                       qdl[:nl], r * theta1, r * w1, fl[:nl], Jl, Jdl)
+                            if kf == 0:  # views made once per block (slicing costs)
+                                fault_eval(kinds[0], par0, ql0, qdl0, r * theta1, r * w1, fl0,
+                                           Jl, Jdl)
+                            else:
+                                fault_eval(kinds[kf], par[par_off[kf]:par_off[kf + 1]],
+                                           ql[:nl], qdl[:nl], r * theta1, r * w1, fl[:nl], Jl,
+                                           Jdl)
                             for a in range(nl):
                                 ia = loc[l0 + a]
                                 F[ia] += fl[a]
