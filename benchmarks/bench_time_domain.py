@@ -76,6 +76,13 @@ def case(label, path, fault, node, speed, revs, quick, gamma=0.5):
               f"{steady_error(r, ref, node):>13.2e}{paper:>9.2f}"
               f"{r.info.get('newton_iterations', 0) / r.n_steps:>12.2f}"
               f"{r.info.get('substep_retries', 0):>8}")
+    # sensitivity to the initial state: the same full kernel from q0 = 1e-13 m at DOF 0
+    q0 = np.zeros(m.n_dof)
+    q0[0] = 1e-13
+    b = simulate(m, speed, T, n_modes=None, initial_displacement=q0, **kw)
+    print(f"full kernel started 1e-13 m off rest: trace difference {trace_error(b, ref):.1e}, "
+          f"steady max-radius change {steady_error(b, ref, node):.1e} (periodic response: "
+          f"round-off; impacting non-periodic response: O(1) trace, %-level max radius)")
     p = PAPER[label]
     if not all(k in runs for k in (5, 10, 20)):
         return m, runs
@@ -88,13 +95,6 @@ def case(label, path, fault, node, speed, revs, quick, gamma=0.5):
         print(f"kernel (full) vs NumPy reference: trace difference "
               f"{trace_error(runs['full'], runs['reference']):.1e}, speed-up "
               f"{runs['reference'].stepping_time_s / runs['full'].stepping_time_s:.0f}x")
-    # sensitivity to the initial state: the same full kernel from q0 = 1e-13 m at DOF 0
-    q0 = np.zeros(m.n_dof)
-    q0[0] = 1e-13
-    b = simulate(m, speed, T, n_modes=None, initial_displacement=q0, **kw)
-    print(f"full kernel started 1e-13 m off rest: trace difference {trace_error(b, ref):.1e}, "
-          f"steady max-radius change {steady_error(b, ref, node):.1e} (periodic response: "
-          f"round-off; impacting non-periodic response: O(1) trace, %-level max radius)")
     return m, runs
 
 
