@@ -24,6 +24,15 @@ def film(two_span):
         "viscosity_pa_s": MU})
 
 
+@pytest.fixture(scope="module")
+def sharp_film(two_span):
+    """The same film with the sharp π-film switch (film_switch_width 0), the model
+    the quadrature integrates."""
+    return make_fault(two_span, "o", "oil_film", {
+        "bearing": "left_drive_end", "radius_m": R, "length_m": L, "clearance_m": C,
+        "viscosity_pa_s": MU, "film_switch_width": 0.0})
+
+
 def film_force_quadrature(x, y, xd, yd, w, region="clip", n=20000):
     """Force of the oil on the journal from the short-bearing pressure
     ``∫p dz = −L³/(12 h³) (6 μ ω ∂h/∂α + 12 μ ∂h/∂t)`` integrated over α:
@@ -65,13 +74,16 @@ def test_static_force_matches_reynolds_and_ocvirk_closed_form(film, eps, psi):
 @settings(max_examples=60, deadline=None)
 @given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(-0.05, 0.05),
        st.floats(-0.05, 0.05), st.floats(-600, 600))
-def test_dynamic_force_matches_pi_film_quadrature(film, eps, psi, xd, yd, w):
+def test_dynamic_force_matches_pi_film_quadrature(film, sharp_film, eps, psi, xd, yd, w):
     x, y = eps * C * math.cos(psi), eps * C * math.sin(psi)
     wr = w - 2 * (x * yd - y * xd) / (x * x + y * y)
     assume(abs(wr) > 1.0)
-    F = -film.evaluate(np.array([[x, y]]), np.array([[xd, yd]]), 0.0, w)[0][0]
     ref = film_force_quadrature(x, y, xd, yd, w, region="pi")
+    F = -sharp_film.evaluate(np.array([[x, y]]), np.array([[xd, yd]]), 0.0, w)[0][0]
     np.testing.assert_allclose(F, ref, rtol=1e-4, atol=1e-6 * np.abs(ref).max())
+    if abs(wr) > 0.5 * abs(w):  # the default smoothing (w_s = 0.05 |ω|) is invisible here
+        F = -film.evaluate(np.array([[x, y]]), np.array([[xd, yd]]), 0.0, w)[0][0]
+        np.testing.assert_allclose(F, ref, rtol=1e-4, atol=1e-6 * np.abs(ref).max())
 
 
 @settings(max_examples=200, deadline=None)
