@@ -79,6 +79,20 @@ def output_rows(model: RotorModel, nodes: Sequence[str | int],
     return np.array(rows).reshape(-1, model.n_dof), names
 
 
+def interface_deflection(model: RotorModel, dofs: Sequence[int],
+                         values: Sequence[float]) -> np.ndarray:
+    """Static deflection (m, all DOFs) with ``q[dofs] = values`` and no force on the
+    other DOFs: ``q_i = −K_ii⁻¹ K_ib q_b`` (a Craig–Bampton constraint-mode shape,
+    so it lies exactly in the reduced basis when ``dofs`` are interface DOFs). A
+    start near a fault's equilibrium, e.g. a journal at its static position."""
+    b = np.asarray(dofs, dtype=int)
+    i = np.setdiff1d(np.arange(model.n_dof), b)
+    q = np.zeros(model.n_dof)
+    q[b] = values
+    q[i] = -np.linalg.solve(model.K[np.ix_(i, i)], model.K[np.ix_(i, b)] @ q[b])
+    return q
+
+
 def time_step(speed: float, steps_per_rev: float, ramp_to: float | None = None) -> float:
     w = max(abs(speed), abs(ramp_to or 0.0))
     if w <= 0:
@@ -94,15 +108,22 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
              steps_per_rev: float = 100, ramp_to: float | None = None,
              ramp_rate: float | None = None, nodes: Sequence[str | int] | None = None,
              method: str = "kernel", record_every: int = 1, progress: bool = False,
-             block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5) -> TimeResponse:
-    """Newmark time response from rest.
+             block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5,
+             kernel: str = "fast",
+             initial_displacement: np.ndarray | None = None,
+             initial_velocity: np.ndarray | None = None) -> TimeResponse:
+    """Newmark time response from rest (or from ``initial_displacement`` (m) and
+    ``initial_velocity`` (m/s) on all DOFs of the model the faults leave,
+    projected on the reduced basis by least squares — see
+    :func:`interface_deflection`).
 
     ``speed``: reference speed (rad/s) at t = 0; with ``ramp_to`` and
     ``ramp_rate`` (rad/s²) it then moves linearly to ``ramp_to`` and holds.
     ``n_modes``: Craig–Bampton with that many fixed-interface modes (fault
     DOFs as interface), None for the full model. ``method``: ``"kernel"``
     (compiled, blocks) or ``"reference"`` (full-order NumPy Newton, ignores
-    ``n_modes``). Warns (:class:`TimeStepWarning`) when dt is too coarse;
+    ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
+    :class:`NewmarkIntegrator`). Warns (:class:`TimeStepWarning`) when dt is too coarse;
     raises :class:`ConvergenceError` when a step fails even with substeps.
     """
     if not (np.isfinite(duration) and duration > 0):
@@ -117,6 +138,17 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     R, names = output_rows(model, nodes)
 
     t0 = time.perf_counter()
+    start = {}
+    for key, v in (("displacement", initial_displacement), ("velocity", initial_velocity)):
+        if v is None:
+            continue
+        v = np.asarray(v, dtype=float)
+        if v.shape != (model.n_dof,):
+            raise ValueError(f"initial {key} must have {model.n_dof} entries (the "
+                             f"model's DOFs), got shape {v.shape}")
+        if method == "reference":
+            raise ValueError("the reference method starts from rest only")
+        start[key] = v
     if method == "reference":
         w, th, al = speed_profile.ramp(speed, 0.0, speed if ramp_to is None else ramp_to,
                                        ramp_rate or 0.0, dt, n_steps)
@@ -130,13 +162,17 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         theta = theta[:, None] * model.speed_ratios[None, :]
         stepping = time.perf_counter() - t_step
         n_modes_used = None
+        info = {"newton_iterations": int(h.iterations.sum())}
     elif method == "kernel":
         rm = reduce_model(model, fobjs, n_modes)
         check_time_step(dt, w_max * float(np.max(model.speed_ratios)),
                         rm.max_frequency() if rm.method != "full" else None)
+        u0, ud0 = (None if key not in start else np.linalg.lstsq(rm.Psi, start[key],
+                                                                rcond=None)[0]
+                   for key in ("displacement", "velocity"))
         ig = NewmarkIntegrator(rm, dt, speed=speed, faults=fobjs, output_matrix=R,
                                output_names=names, record_every=record_every, beta=beta,
-                               gamma=gamma)
+                               gamma=gamma, kernel=kernel, u0=u0, ud0=ud0)
         if ramp_to is not None:
             ig.set_speed(ramp_to, ramp_rate)
         ig.step_block(0)  # loads the compiled kernel before timing
@@ -160,6 +196,8 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         out = np.concatenate([b.outputs for b in blocks])
         contact = np.concatenate([b.contact for b in blocks])
         n_modes_used = n_modes
+        info = {"kernel": kernel, "newton_iterations": int(ig.stats[0]),
+                "substep_retries": int(ig.stats[2]), "refactorisations": int(ig.stats[3])}
     else:
         raise ValueError(f"unknown method {method!r} (kernel or reference)")
     wall = time.perf_counter() - t0
@@ -172,7 +210,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         method=("newmark_reference" if method == "reference" else
                 "newmark_full" if n_modes is None else f"newmark_cms{n_modes}"),
         n_modes=n_modes_used, dt=dt, steps_per_rev=steps_per_rev, n_steps=n_steps,
-        wall_time_s=wall, stepping_time_s=stepping)
+        wall_time_s=wall, stepping_time_s=stepping, info=info)
 
 
 def _progress(total: int, enabled: bool):
