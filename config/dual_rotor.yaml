@@ -80,6 +80,7 @@ faults:
     clearance_m: 2.0e-4
     arc_start_deg: 0.0
     arc_end_deg: 90.0
+    arc_edge_deg: 5.0                  # ASSUMPTION: edges smoothed over 5 deg (docs/faults.md)
     # ASSUMPTION: not given. Case A's 1e9 N/m, against these 7e6 N/m bearings and a linear
     # orbit of ~380 um at node 12 (omega1 = 100 rad/s) in a 200 um clearance, gives no
     # bounded periodic response (harmonic balance does not converge, Newmark grows to mm:
