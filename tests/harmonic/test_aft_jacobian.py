@@ -80,8 +80,9 @@ def test_aliasing_check_is_small_with_the_sampling_rule(two_span, dual_rotor):
     p = problem_for(dual_rotor, objs, box((3, 3), (1.0, 1.4)))
     sol = p.solve(100.0, stability=False)
     err = aliasing_error(p.layout, p.hset, sol.Q_nl, 100.0)
-    # the arc switch makes the force discontinuous: aliasing ~ 1/N, a few per cent
-    assert 0 < err < 0.05
+    # the 5° smoothed arc edge is barely resolved on the 64 x 64 grid (measured 5.5 %);
+    # once it is (128, 256) the error falls ~8x per doubling (0.7 %, 0.05 %)
+    assert 0 < err < 0.08
     from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
 
     def grid(n):

@@ -41,7 +41,7 @@ def test_partial_rub_torus_vs_one_dimensional(dual_rotor):
     """With the partial rub the two agree to the lattice aliasing of the 7:5
     resonance (terms l and l ± (7, −5) share one frequency in 1-D): < 1 %."""
     _, objs = resolve_faults(dual_rotor, ["partial_rub"], SOFT)
-    h2 = box((3, 3), (1.0, 1.4))
+    h2 = box((3, 3), (1.0, 1.4), oversampling=32)  # 128 x 128: the 5° arc edge resolved
     h1 = collapse_to_one_frequency(h2)
     s2 = steady_state(dual_rotor, 100.0, objs, hset=h2)
     s1 = steady_state(dual_rotor, 100.0, objs, hset=h1)
@@ -55,7 +55,9 @@ def test_against_full_newmark_at_100(dual_rotor):
 
     _, objs = resolve_faults(dual_rotor, ["partial_rub"], SOFT)
     w = 100.0
-    sol = steady_state(dual_rotor, w, objs, hset=box((3, 3), (1.0, 1.4)))
+    # 128 x 128 torus grid: the 5° arc edge resolved (aliasing 0.7 %, 5.5 % on the default
+    # 64 x 64 grid, which shows on the third line at node 4)
+    sol = steady_state(dual_rotor, w, objs, hset=box((3, 3), (1.0, 1.4), oversampling=32))
     r = simulate(dual_rotor, w, 5.0, faults=objs, nodes=["12", "4"], steps_per_rev=400)
     T = 2 * np.pi * 5 / w  # common period of ω1 and 1.4 ω1
     sel = r.t > r.t[-1] - 4 * T + 1e-12

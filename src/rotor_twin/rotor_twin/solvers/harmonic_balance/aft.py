@@ -17,7 +17,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from rotor_twin.faults.kernels import fault_eval
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
 
 
@@ -111,21 +113,55 @@ class AFT:
         return A, B
 
 
+@njit(cache=True)
+def _kernel_into(kind, params, q, qd, loc, theta, spin, f, J, D, jacobian):
+    """Compiled fault kernel on N instants, gathering the fault's local DOFs
+    (``loc`` into the nonlinear-DOF columns) and accumulating f, ∂f/∂q, ∂f/∂q'
+    in place: one pass, no per-instant array views."""
+    n = loc.shape[0]
+    a = np.empty(n)
+    b = np.empty(n)
+    c = np.empty(n)
+    d = np.empty((n, n))
+    e = np.empty((n, n))
+    for k in range(q.shape[0]):
+        for i in range(n):
+            a[i] = q[k, loc[i]]
+            b[i] = qd[k, loc[i]]
+        fault_eval(kind, params, a, b, theta[k], spin, c, d, e)
+        for i in range(n):
+            f[k, loc[i]] += c[i]
+            if jacobian:
+                for j in range(n):
+                    J[k, loc[i], loc[j]] += d[i, j]
+                    D[k, loc[i], loc[j]] += e[i, j]
+
+
 def evaluate_faults(layout: FaultLayout, hset: HarmonicSet, q: np.ndarray, qd: np.ndarray,
                     theta_base: np.ndarray, speed: float, jacobian: bool = True):
     """Fault forces (N, n_nl) and, if asked, Jacobians (N, n_nl, n_nl) at instants
-    given by base-frequency angles ``theta_base`` (N, r) and reference speed."""
+    given by base-frequency angles ``theta_base`` (N, r) and reference speed.
+    Faults with a compiled kernel (``kind_code``) run in one compiled pass;
+    others (any object with ``evaluate``) through their ``evaluate``."""
     N = q.shape[0]
     n = layout.n
     f = np.zeros((N, n))
     J = np.zeros((N, n, n)) if jacobian else None
     Dm = np.zeros((N, n, n)) if jacobian else None
-    for fault, loc in zip(layout.faults, layout.local):
+    qc, qdc = np.ascontiguousarray(q), np.ascontiguousarray(qd)
+    for fault, loc in zip(layout.faults, layout.local, strict=True):
         if not getattr(fault, "active", True):
             continue
         rot = int(getattr(fault, "rotor", 0))
-        theta = theta_base @ hset.rotor_index[rot]
+        theta = np.ascontiguousarray(theta_base @ hset.rotor_index[rot], dtype=float)
         spin = float(hset.rotor_index[rot] @ hset.base_ratios) * speed
+        code = int(getattr(fault, "kind_code", 0) or 0)
+        if code > 0 and isinstance(getattr(fault, "params", None), np.ndarray):
+            dummy = np.empty((0, 0, 0))
+            _kernel_into(code, fault.params, qc, qdc, np.asarray(loc, dtype=np.int64), theta,
+                         spin, f, J if jacobian else dummy, Dm if jacobian else dummy,
+                         jacobian)
+            continue
         fl, dq, dqd = fault.evaluate(q[:, loc], qd[:, loc], theta, np.full(N, spin))
         f[:, loc] += fl
         if jacobian:

@@ -11,6 +11,7 @@ from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure
 from rotor_twin.solvers.harmonic_balance.continuation import (
     ContinuationOptions,
     continue_branch,
+    fixed_speed_sweep,
 )
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet, for_model
 from rotor_twin.solvers.harmonic_balance.results import Branch, PeriodicSolution
@@ -120,6 +121,27 @@ def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = N
         opt = ContinuationOptions(**{**opt.__dict__, "amplitude_scale": amp})
     br = continue_branch(prob, speed_from, speed_to, lambda s: s.max_radius(node_i),
                          options=opt, progress=progress, label=label or f"node {lab}")
+    br.node_label = lab
+    br.extra_model = model2
+    return br
+
+
+def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
+           node: str | int | None = None, harmonics: int = 3, hset: HarmonicSet | None = None,
+           overrides: dict | None = None, stability: bool = False, progress: bool = False,
+           label: str = "") -> Branch:
+    """Amplitude–speed curve at fixed speeds (warm-started, in the given order):
+    the robust choice where the branch has many folds (the dual rotor's
+    partial rub); unconverged speeds are listed in ``Branch.failures``."""
+    model2, objs = resolve_faults(model, faults, overrides)
+    if not objs:
+        raise ValueError("run_up needs at least one active fault")
+    hs = hset or for_model(model2.speed_ratios, harmonics)
+    prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model2), objs, hs)
+    node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
+    lab = model2.node_labels[node_i]
+    br = fixed_speed_sweep(prob, speeds, lambda s: s.max_radius(node_i), stability=stability,
+                           progress=progress, label=label or f"node {lab}")
     br.node_label = lab
     br.extra_model = model2
     return br

@@ -58,8 +58,8 @@ class LinearStructure:
             self._sparse = (sp.csr_matrix(self.M), sp.csr_matrix(self.C),
                             [sp.csr_matrix(g) for g in self.G])
         M, C, G = self._sparse
-        Cg = C + sum(r * speed * g for r, g in zip(self.speed_ratios, G))
-        Gs = sum(r * g for r, g in zip(self.speed_ratios, G))
+        Cg = C + sum(r * speed * g for r, g in zip(self.speed_ratios, G, strict=True))
+        Gs = sum(r * g for r, g in zip(self.speed_ratios, G, strict=True))
         return M, Cg, Gs
 
     @property

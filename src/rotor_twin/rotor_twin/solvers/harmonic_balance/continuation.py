@@ -112,7 +112,8 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                 failure = {"speed": last.speed, "residual": last.residual,
                            "message": str(last)}
                 failures.append(failure)
-                restart = _skip_gap(problem, w, sign, w_s, nopt, opt) if opt.skip_gaps else None
+                restart = (_skip_gap(problem, w, sign, w_s, nopt, opt, z)
+                           if opt.skip_gaps else None)
                 if restart is None:
                     break
                 failure["restarted_at"] = restart.speed
@@ -172,17 +173,23 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                   bifurcations=_bifurcations(points), time_s=time.perf_counter() - t_start)
 
 
-def _skip_gap(problem, w, sign, w_s, nopt, opt):
-    """Restart past a region where the corrector fails: cold solves at speeds
-    further along; the first that converges restarts the branch."""
+def _skip_gap(problem, w, sign, w_s, nopt, opt, z_last=None):
+    """Restart past a region where the corrector fails: at speeds further
+    along, Newton from the last converged state, then from the linear
+    response (no homotopy: a band without a periodic response on the torus,
+    e.g. a quasi-periodic or chaotic one, must not cost seconds per probe);
+    the first that converges restarts the branch."""
+    quick = NewtonOptions(tol=nopt.tol, max_iter=20)
     for k in range(1, 9):
         w_try = w + sign * k * opt.gap_step * w_s
         if w_try <= 0:
             return None
-        try:
-            return problem.solve(w_try, options=nopt, stability=False)
-        except ConvergenceError:
-            continue
+        for start in ([z_last] if z_last is not None else []) + [None]:
+            try:
+                return problem.solve(w_try, z0=start, options=quick, stability=False,
+                                     robust=False)
+            except ConvergenceError:
+                continue
     return None
 
 
@@ -298,3 +305,61 @@ def _progress(enabled: bool, label: str, a: float, b: float):
 
     return tqdm(desc=label or f"continuation {a:g}->{b:g} rad/s", unit="pt",
                 file=sys.stderr, leave=False)
+
+
+def fixed_speed_sweep(problem: HarmonicBalanceProblem, speeds,
+                      output: Callable[[PeriodicSolution], float], *, stability: bool = False,
+                      max_iter: int = 20, tol: float = 1e-8, progress: bool = False,
+                      label: str = "") -> Branch:
+    """Steady states at the given speeds in order (a run-up or run-down).
+
+    Each speed starts Newton from a secant extrapolation of the last two
+    converged states, then from the last state, then from the linear response
+    (no homotopy). A speed where all fail is recorded in ``failures`` (speed,
+    residual) and the next point is marked ``gap_before``: these are bands with
+    no periodic response on the torus (quasi-periodic or chaotic motion, which
+    Newmark confirms), not bridged. Follows the stable branch through a
+    hysteresis region and jumps at its end, like a slow run-up.
+    """
+    nopt = NewtonOptions(tol=tol, max_iter=max_iter)
+    t_start = time.perf_counter()
+    speeds = np.asarray(speeds, float)
+    bar = _progress(progress, label, float(speeds[0]), float(speeds[-1]))
+    points: list[BranchPoint] = []
+    failures: list[dict] = []
+    hist: list[tuple[float, np.ndarray]] = []
+    gap = False
+    for w in speeds:
+        starts = []
+        if len(hist) == 2:
+            (w0, z0), (w1, z1) = hist
+            starts.append(z1 + (w - w1) / (w1 - w0) * (z1 - z0))
+        if hist:
+            starts.append(hist[-1][1])
+        starts.append(None)
+        sol, last = None, None
+        for z0 in starts:
+            try:
+                sol = problem.solve(float(w), z0=z0, options=nopt, stability=False,
+                                    robust=False)
+                break
+            except ConvergenceError as exc:
+                last = exc
+        if bar is not None:
+            bar.update(1)
+        if sol is None:
+            failures.append({"speed": float(w), "residual": last.residual, "message": str(last)})
+            hist, gap = [], True
+            continue
+        if stability:
+            from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
+            sol.stability = floquet_stability(problem, sol)
+        points.append(_point(sol, output))
+        points[-1].gap_before = gap and len(points) > 1
+        gap = False
+        hist = (hist + [(float(w), sol.z)])[-2:]
+    if bar is not None:
+        bar.close()
+    return Branch(points=points, folds=[], failures=failures, node_label=label,
+                  bifurcations=[], time_s=time.perf_counter() - t_start)

@@ -139,10 +139,14 @@ def single_frequency(n_harmonics: int, subharmonic: int = 1, *, speed_ratio: flo
 
 
 def box(limits: tuple[int, ...] | list[int], base_ratios, *, rotor_index=None,
-        sum_limit: int | None = None, oversampling: int = 8) -> HarmonicSet:
+        sum_limit: int | None = None, oversampling: int = 16) -> HarmonicSet:
     """Multi-frequency set ``{l : |l_i| ≤ R_i, l·ω ≥ 0}`` (optional ``Σ|l_i| ≤ S``).
 
-    With ω = (1, 1.4) and R = (3, 3) this gives the paper's 25 terms.
+    With ω = (1, 1.4) and R = (3, 3) this gives the paper's 25 terms. The torus
+    grid is sampled twice as densely as the 1-D rule (16R+1 -> 64 x 64 for R = 3):
+    a partial rub's smoothed arc edge (5°) is crossed in ~1/64 of a whirl
+    period, and on the 32 x 32 grid Newton stalls on the under-resolved edge
+    (measured at ω1 = 100 rad/s; docs/harmonic-balance.md).
     """
     ratios = np.asarray(base_ratios, float)
     R = [int(v) for v in limits]
@@ -170,7 +174,7 @@ def commensurate_base(ratios, max_denominator: int = 12) -> tuple[float, np.ndar
 @functools.lru_cache(maxsize=256)
 def _commensurate(ratios: tuple, max_denominator: int) -> tuple[float, tuple]:
     fr = [Fraction(float(r)).limit_denominator(max_denominator) for r in ratios]
-    for f, r in zip(fr, ratios):
+    for f, r in zip(fr, ratios, strict=True):
         if abs(float(f) - r) > 1e-9 * max(1.0, abs(r)):
             raise ValueError(f"speed ratio {r} is not rational with denominator "
                              f"<= {max_denominator}")
@@ -181,9 +185,11 @@ def _commensurate(ratios: tuple, max_denominator: int) -> tuple[float, tuple]:
 
 
 def collapse_to_one_frequency(hset: HarmonicSet, max_denominator: int = 12,
-                              oversampling: int = 8) -> HarmonicSet:
+                              oversampling: int = 32) -> HarmonicSet:
     """The same response seen as periodic with base ω_b (commensurate ratios):
-    index n = m·l for each l of ``hset``; coinciding frequencies merge."""
+    index n = m·l for each l of ``hset``; coinciding frequencies merge. The
+    default grid (32n+1 -> 1024 samples for the 25-term dual-rotor set) resolves
+    a 5° smoothed partial-rub arc edge; 256 and 512 samples leave Newton stalled."""
     base, m = commensurate_base(hset.base_ratios, max_denominator)
     n = sorted({int(v) for v in hset.indices @ m})
     if n[0] != 0 or any(v < 0 for v in n):
@@ -195,14 +201,14 @@ def collapse_to_one_frequency(hset: HarmonicSet, max_denominator: int = 12,
 
 
 def for_model(speed_ratios, n_harmonics: int = 3, subharmonic: int = 1,
-              sum_limit: int | None = None, oversampling: int = 8) -> HarmonicSet:
+              sum_limit: int | None = None, oversampling: int | None = None) -> HarmonicSet:
     """Default set for a model: 1-D if all rotors share one speed ratio, else a
     box on each rotor's speed."""
     ratios = np.asarray(speed_ratios, float)
     distinct = np.unique(np.round(ratios, 12))
     if len(distinct) == 1:
         hs = single_frequency(n_harmonics, subharmonic, speed_ratio=float(distinct[0]),
-                              oversampling=oversampling)
+                              oversampling=oversampling or 8)
         return HarmonicSet(hs.base_ratios, hs.indices,
                            np.full((len(ratios), 1), subharmonic), hs.grid, hs.label)
     if subharmonic != 1:
@@ -212,4 +218,4 @@ def for_model(speed_ratios, n_harmonics: int = 3, subharmonic: int = 1,
     for j, r in enumerate(np.round(ratios, 12)):
         rot[j, pos[r]] = 1
     return box([n_harmonics] * len(distinct), distinct, rotor_index=rot,
-               sum_limit=sum_limit, oversampling=oversampling)
+               sum_limit=sum_limit, oversampling=oversampling or 16)

@@ -96,7 +96,8 @@ class PeriodicSolution:
         out = {
             "speed": self.speed,
             "harmonics": [{"frequency_rad_s": float(f), "index": [int(v) for v in li]}
-                          for f, li in zip(self.frequencies, self.hset.indices)],
+                          for f, li in zip(self.frequencies, self.hset.indices,
+                                                           strict=True)],
             "nodes": {},
             "stable": self.stable,
             "stability_kind": None if self.stability is None else self.stability.kind,

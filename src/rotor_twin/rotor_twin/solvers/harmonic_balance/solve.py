@@ -131,15 +131,18 @@ class HarmonicBalanceProblem:
 
     # --- Newton ----------------------------------------------------------------
     def solve(self, speed: float, z0: np.ndarray | None = None,
-              options: NewtonOptions | None = None, stability: bool = True
-              ) -> PeriodicSolution:
+              options: NewtonOptions | None = None, stability: bool = True,
+              robust: bool = True) -> PeriodicSolution:
         """Periodic (or quasi-periodic) steady state at ``speed``; raises
-        :class:`ConvergenceError` with the speed and residual if Newton fails."""
+        :class:`ConvergenceError` with the speed and residual if Newton fails.
+        ``robust=False``: Newton from ``z0`` (or the linear response) only, no
+        scaled restarts or force homotopy (cheap probes, e.g. past a gap)."""
         opt = options or NewtonOptions()
         t0 = time.perf_counter()
         lin = self.cache.get(speed)
-        if z0 is not None:
-            z, it, res, F = self.newton(np.array(z0, float), speed, lin, opt)
+        if z0 is not None or not robust:
+            start = self.pack(lin.Q_lin_nl) if z0 is None else np.array(z0, float)
+            z, it, res, F = self.newton(start, speed, lin, opt)
         else:
             z, it, res, F = self.robust_newton(speed, lin, opt)
         sol = self.make_solution(z, speed, lin, F, it, res, time.perf_counter() - t0)

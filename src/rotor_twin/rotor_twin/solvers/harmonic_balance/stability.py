@@ -12,7 +12,8 @@ is stepped over T with the Cayley (trapezoidal) map
 the unit disc exactly; the monodromy matrix is the product of the Φ_k
 (tree-reduced). Since the faults change A_k only by a rank-n_N term, each Φ_k
 is the constant Φ_0 plus a rank-n_N correction (Woodbury identity), so a
-period costs one inverse and a few batched small products. Multipliers μ outside the unit circle classify the loss of
+period costs one inverse and a few batched small products. Multipliers μ
+outside the unit circle classify the loss of
 stability: real μ > 1 fold (saddle-node), real μ < −1 period doubling, a
 complex pair Neimark–Sacker. Quasi-periodic (incommensurate) responses have
 no period: their stability is reported as unknown.
