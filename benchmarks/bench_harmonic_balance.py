@@ -144,8 +144,54 @@ def table_dual_rotor():
               f"{err * 100:7.2f}%   (no stability {tn:.4f} s, {sol.stability.kind})")
     t10 = nm[10][0]
     print(f"paper: CMS 5/10/20 = 6.49/8.85/10.48 s, IHB(25) 34.7 s (HB 3.9x SLOWER than "
-          f"CMS-10); here CMS-10 / HB(25 terms) = {t10 / out['HB 2-D torus, 25 terms (R=3)']:.0f}x "
-          f"(HB faster)")
+          f"CMS-10); here CMS-10 (2 s) / HB(25 terms) = "
+          f"{t10 / out['HB 2-D torus, 25 terms (R=3)']:.1f}x")
+    steady_state_ratio(m, objs, w, out["HB 2-D torus, 25 terms (R=3)"])
+
+
+def settling_time(r, period, tol=0.01):
+    """Time after which every common-period maximum of the node-4 orbit radius
+    stays within ``tol`` of the final one (the envelope, measured)."""
+    rad = np.hypot(r.outputs[:, 0], r.outputs[:, 1])
+    n = int(round(r.t[-1] / period))
+    env = np.array([rad[(r.t >= k * period) & (r.t < (k + 1) * period)].max()
+                    for k in range(n)])
+    bad = np.flatnonzero(np.abs(env / env[-1] - 1) > tol)
+    return (bad[-1] + 2 if len(bad) else 1) * period
+
+
+def steady_state_ratio(m, objs, w, t_hb):
+    """'To steady state' for Newmark = from rest until the node-4 envelope stays
+    within 1 % of its final value (measured on a 40-period run), then the wall
+    time of a run of exactly that length, against the HB steady state."""
+    from rotor_twin.solvers.time_response import simulate
+
+    T = 2 * np.pi * 5 / w
+    print("\nto steady state (envelope within 1 % of the final amplitude, measured):")
+    for n_modes in (10, 20, None):
+        long = simulate(m, w, 40 * T, faults=objs, nodes=["4"], n_modes=n_modes,
+                        steps_per_rev=200)
+        ts = settling_time(long, T)
+        _, t = best_of(lambda nm=n_modes, d=ts: simulate(m, w, d, faults=objs, nodes=["4"],
+                                                          n_modes=nm, steps_per_rev=200), n=5)
+        name = "full" if n_modes is None else f"CMS-{n_modes}"
+        print(f"  Newmark {name:7s}: settles after {ts:.2f} s simulated; wall {t * 1e3:7.2f} ms; "
+              f"/ HB 25 terms ({t_hb * 1e3:.2f} ms) = {t / t_hb:.2f}x")
+
+
+def dual_run_up():
+    m = load_model(ROOT / "config" / "dual_rotor.yaml")
+    from rotor_twin.solvers.harmonic_balance.api import run_up
+
+    print("\n=== Fig. 4(b) in kind: dual rotor run-up ω1 = 50–350 rad/s, node 4, 25 terms ===")
+    run_up(m, np.linspace(99.0, 101.0, 3), ["partial_rub"], node=4)  # warm
+    for n in (101, 201):
+        t0 = time.perf_counter()
+        br = run_up(m, np.linspace(50.0, 350.0, n), ["partial_rub"], node=4)
+        t = time.perf_counter() - t0
+        miss = [round(f["speed"], 1) for f in br.failures]
+        print(f"{n} fixed speeds: {len(br.points)} converged in {t:.2f} s "
+              f"({t / n * 1e3:.1f} ms/speed); unconverged ({len(miss)}): {miss}")
 
 
 def sweeps():
@@ -181,6 +227,10 @@ def sweeps():
 
 
 if __name__ == "__main__":
-    table_two_span()
-    table_dual_rotor()
-    sweeps()
+    import sys
+
+    parts = sys.argv[1:] or ["two_span", "dual", "sweeps", "dual_run_up"]
+    for name, fn in (("two_span", table_two_span), ("dual", table_dual_rotor),
+                     ("sweeps", sweeps), ("dual_run_up", dual_run_up)):
+        if name in parts:
+            fn()
