@@ -42,7 +42,8 @@ def test_replay_republishes_every_block_in_order_with_clock(tmp_path, ros_node):
     rate = 2.0
     t0 = time.monotonic()
     proc = subprocess.Popen(
-        [sys.executable, "-m", "rotor_twin.cli.main", "replay", str(bag), "--rate", str(rate)],
+        [sys.executable, "-m", "rotor_twin.cli.main", "replay", str(bag), "--rate", str(rate),
+         "--wait-for-subscribers", "30"],
         env=os.environ.copy(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         assert done.wait(60), f"received {len(got)} of {len(msgs)} blocks"

@@ -24,6 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="skip the first T seconds of the bag")
     p.add_argument("--duration", type=float, default=None, metavar="T",
                    help="replay T seconds of the bag")
+    p.add_argument("--wait-for-subscribers", type=float, default=2.0, metavar="S",
+                   help="wait up to S seconds for a subscriber before the first message "
+                   "(default 2)")
     p.set_defaults(func=run)
 
 
@@ -32,7 +35,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
-                   start_s=args.start, duration_s=args.duration, args=[])
+                   start_s=args.start, duration_s=args.duration,
+                   wait_for_subscribers_s=args.wait_for_subscribers, args=[])
     except (BagError, ValueError) as exc:
         raise UserError(str(exc)) from None
     print(f"replayed {n} messages from {args.bag}")

@@ -42,6 +42,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="ramp the speed to W2 rad/s after the start")
     p.add_argument("--ramp-rate", type=float, default=None, metavar="R",
                    help="ramp rate in rad/s^2")
+    p.add_argument("--start-from-steady", action="store_true",
+                   help="start from the harmonic-balance steady state at --speed (with the "
+                   "same faults) instead of from rest, to compare both methods on one orbit")
+    p.add_argument("--harmonics", type=int, default=5, metavar="H",
+                   help="harmonics of that steady state (default 5)")
     p.add_argument("--steady-revs", type=float, default=None, metavar="N",
                    help="revolutions at the end used for spectrum and max radius "
                    "(default: >= 10, whole base periods)")
@@ -77,13 +82,17 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--modes must be >= 0, got {n_modes}")
     nodes = parse_nodes(args.nodes, model)
 
+    q0 = qd0 = None
+    if args.start_from_steady:
+        q0, qd0 = _steady_start(model, speed, args.fault, args.harmonics)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", TimeStepWarning)
         try:
             r = simulate(model, speed, args.duration, faults=args.fault, n_modes=n_modes,
                          steps_per_rev=args.steps_per_rev, ramp_to=args.ramp_to,
                          ramp_rate=args.ramp_rate, nodes=nodes,
-                         progress=not args.no_progress)
+                         progress=not args.no_progress,
+                         initial_displacement=q0, initial_velocity=qd0)
         except ConvergenceError as exc:
             raise UserError(str(exc)) from None
         except ValueError as exc:
@@ -102,6 +111,7 @@ def run(args: argparse.Namespace) -> int:
         "method": r.method,
         "modes": n_modes,
         "faults": args.fault,
+        "start": "steady_state" if args.start_from_steady else "rest",
         "steps": r.n_steps,
         "dt_s": r.dt,
         "steps_per_rev": args.steps_per_rev,
@@ -125,3 +135,19 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         r.plot(nodes[0], path=args.plot)
     return 0
+
+
+def _steady_start(model, speed: float, faults: list[str], harmonics: int):
+    """Full-DOF state at t = 0 (shaft angle 0) of the harmonic-balance steady state."""
+    from rotor_twin.solvers.harmonic_balance import ConvergenceError as HBConvergenceError
+    from rotor_twin.solvers.harmonic_balance import periodic_state, steady_state
+
+    if not faults:
+        raise UserError("--start-from-steady needs a fault (--fault NAME): the healthy "
+                        "steady state is the unbalance response")
+    try:
+        sol = steady_state(model, speed, faults=faults, harmonics=harmonics, stability=False)
+    except HBConvergenceError as exc:
+        raise UserError(f"no steady state to start from: {exc}") from None
+    return periodic_state(sol, 0.0)
+
