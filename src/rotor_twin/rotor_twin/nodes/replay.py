@@ -44,6 +44,9 @@ def qos_from_offers(offered: str) -> QoSProfile:
     dur = [str(o.get("durability", "")).lower() for o in offers if isinstance(o, dict)]
     qos.reliability = (ReliabilityPolicy.BEST_EFFORT if rel and all(r in ("best_effort", "2")
                        for r in rel) else ReliabilityPolicy.RELIABLE)
+    if qos.reliability == ReliabilityPolicy.RELIABLE:
+        # a slow subscriber must get every message, as it would have live
+        qos.history = HistoryPolicy.KEEP_ALL
     qos.durability = (DurabilityPolicy.TRANSIENT_LOCAL if dur and all(
         d in ("transient_local", "1") for d in dur) else DurabilityPolicy.VOLATILE)
     return qos
