@@ -7,9 +7,9 @@ import math
 
 import numpy as np
 import pytest
-from jacobian_check import fd_jacobians
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
+from jacobian_check import fd_jacobians
 from rotor_twin.faults import build_faults, make_fault
 from rotor_twin.faults.oil_film import attitude_angle, ocvirk_load
 from rotor_twin.io.rotor_file import RotorFileError
