@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 from pathlib import Path
 
 import matplotlib
@@ -11,83 +10,175 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 
+_STYLE = {"stable": "-", "unstable": "--", "unknown": ":"}
+
 
 def plot_branches(branches: list, path: str | Path | None = None, *, title: str = "",
-                  clearance_m: float | None = None):
-    """Amplitude–speed curves: stable parts solid, unstable dashed, folds marked
-    (the paper's Fig. 2(b)/4(b)). Returns the figure."""
-    fig, ax = plt.subplots(figsize=(8, 5))
+                  clearance_m: float | None = None, speed_label: str = "speed Ω",
+                  failure_bands: list[list[tuple[float, float]]] | None = None,
+                  markers: bool = False):
+    """Amplitude–speed curves (the paper's Fig. 2(b)/4(b)): max orbit radius
+    (0-peak) at the output node against the reference speed.
+
+    Stable parts solid, unstable dashed, unknown stability dotted (all solid
+    with "stability not computed" when no point has it). Folds are marked.
+    Only converged points are drawn; lines never cross an unconverged gap.
+    ``failure_bands`` (per branch, (from, to) speeds) are shaded; without it
+    each failed speed gets a thin vertical line. ``markers`` dots every
+    point (fixed-speed run-ups). Returns the figure.
+    """
+    fig, ax = plt.subplots(figsize=(9, 5))
+    any_stab = any(p.stable is not None for b in branches for p in b.points if p.converged)
+    shaded = False
     for k, br in enumerate(branches):
         color = f"C{k}"
-        w, a, st = br.speeds, br.amplitudes * 1e6, br.stable_mask
+        pts = [p for p in br.points if p.converged]
+        w = np.array([p.speed for p in pts])
+        a = np.array([p.amplitude for p in pts]) * 1e6
+        st = [_kind(p) if any_stab else "stable" for p in pts]
         label = (f"kc = {br.contact_stiffness:.3g} N/m" if br.contact_stiffness
                  else f"node {br.node_label}")
-        cuts = [0] + list(np.flatnonzero(br.gap_mask)) + [len(w)]
-        for i0, i1 in itertools.pairwise(cuts):  # unconverged gaps are not bridged
-            _segments(ax, w[i0:i1], a[i0:i1], st[i0:i1], color, label if i0 == 0 else None)
-        for f in br.failures:
-            ax.axvline(f["speed"], color=color, lw=0.5, ls=":", alpha=0.6)
+        cuts = [0] + [i for i, p in enumerate(pts) if p.gap_before and i > 0] + [len(pts)]
+        for i0, i1 in zip(cuts[:-1], cuts[1:], strict=True):  # gaps are not bridged
+            _segments(ax, w[i0:i1], a[i0:i1], st[i0:i1], color)
+        ax.plot([], [], "-", color=color, label=label)
+        if markers:
+            for kind, mk in (("stable", "o"), ("unstable", "o"), ("unknown", "s")):
+                sel = np.array([s == kind for s in st], bool)
+                if sel.any():
+                    ax.plot(w[sel], a[sel], mk, ms=2.5, color=color,
+                            mfc=color if kind == "stable" else "white", mew=0.8)
+        bands = (failure_bands[k] if failure_bands is not None else None)
+        if bands is not None:
+            for lo, hi in bands:
+                ax.axvspan(lo, hi, color="0.6", alpha=0.25, lw=0,
+                           label=None if shaded else "no periodic solution (unconverged)")
+                shaded = True
+        else:
+            for f in br.failures:
+                ax.axvline(f["speed"], color=color, lw=0.5, ls=":", alpha=0.6)
         for f in br.folds:
             ax.plot(f["speed"], f["amplitude"] * 1e6, "v" if f["kind"] == "jump_down" else "^",
                     color=color, ms=7)
     if clearance_m:
-        ax.axhline(clearance_m * 1e6, color="grey", lw=0.8, ls=":", label="clearance")
-    ax.plot([], [], "k-", label="stable")
-    ax.plot([], [], "k--", label="unstable")
-    if any(b.failures for b in branches):
+        ax.axhline(clearance_m * 1e6, color="grey", lw=0.8, ls="-.", label="clearance")
+    if any_stab:
+        for kind in ("stable", "unstable", "unknown"):
+            if any(_kind(p) == kind for b in branches for p in b.points if p.converged):
+                ax.plot([], [], "k" + _STYLE[kind], label=kind + (" (Floquet)"
+                                                                  if kind != "unknown" else ""))
+    else:
+        ax.plot([], [], " ", label="stability not computed")
+    if failure_bands is None and any(b.failures for b in branches):
         ax.plot([], [], "k:", lw=0.5, label="unconverged (gap)")
-    ax.set_xlabel("speed Ω (rad/s)")
-    ax.set_ylabel("orbit radius (µm, 0-peak)")
+    ax.set_xlabel(f"{speed_label} (rad/s)")
+    ax.set_ylabel("max orbit radius (µm, 0-peak)")
     node = branches[0].node_label if branches else ""
     ax.set_title(title or f"Amplitude–speed curve at node {node} (harmonic balance)")
+    ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=120)
+        fig.savefig(path, dpi=130)
     return fig
 
 
-def _segments(ax, w, a, stable, color, label):
-    """Draw runs of equal stability as separate lines (overlapping by one point)."""
+def _kind(point) -> str:
+    return "unknown" if point.stable is None else "stable" if point.stable else "unstable"
+
+
+def _segments(ax, w, a, kinds, color) -> None:
+    """Draw runs of one stability kind as lines (a segment takes the worse of
+    its ends: unstable over unknown over stable); a lone point as a dot."""
     if len(w) == 0:
         return
-    start, first = 0, True
-    for i in range(1, len(w) + 1):
-        if i == len(w) or stable[i] != stable[start]:
-            sl = slice(start, min(i + 1, len(w)))
-            ax.plot(w[sl], a[sl], "-" if stable[start] else "--", color=color,
-                    label=label if first else None)
-            first = False
+    if len(w) == 1:
+        ax.plot(w, a, "o", ms=3, color=color)
+        return
+    rank = {"stable": 0, "unknown": 1, "unstable": 2}
+    seg = [max(kinds[i], kinds[i + 1], key=rank.get) for i in range(len(w) - 1)]
+    start = 0
+    for i in range(1, len(seg) + 1):
+        if i == len(seg) or seg[i] != seg[start]:
+            ax.plot(w[start:i + 1], a[start:i + 1], _STYLE[seg[start]], color=color, lw=1.3)
             start = i
 
 
-def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
-                   title: str = "", direction: int = 0, floor: float = 1e-3):
-    """Three-dimensional spectrum over a sweep (the paper's Fig. 4(c)): for each
-    point, the harmonic amplitudes of node ``node_index`` (x: direction 0)."""
-    from mpl_toolkits.mplot3d import Axes3D  # noqa: F401
+def harmonic_semi_axes(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Major semi-axis (m) of each harmonic's ellipse ``x = Re X e^{iνt}``,
+    ``y = Re Y e^{iνt}``: forward plus backward whirl radius,
+    ``(|X + iY| + |X − iY|) / 2`` (the offset radius for the mean term)."""
+    return 0.5 * (np.abs(X + 1j * Y) + np.abs(X - 1j * Y))
 
-    fig = plt.figure(figsize=(9, 6))
-    ax = fig.add_subplot(111, projection="3d")
+
+def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
+                   title: str = "", component: str = "major", floor: float = 2e-3,
+                   speed_label: str = "speed Ω", rotor_names: list[str] | None = None,
+                   include_mean: bool = False):
+    """Three-dimensional spectrum over a sweep (the paper's Fig. 4(c)).
+
+    For each converged point, a vertical line per harmonic term ``l·ω`` at
+    (speed, frequency ν_l) with height the amplitude at ``node_index``:
+    ``component`` "major" (major semi-axis of that harmonic's orbit ellipse,
+    direction-free), "x" or "y" (|X_l|, |Y_l|). The 1× lines of each rotor
+    (``l`` a unit vector of the rotor index) get their own colour; all other
+    combination terms are grey. Lines below ``floor`` × the largest are left
+    out; the mean (ν = 0) only with ``include_mean``. Returns the figure.
+    """
+    from mpl_toolkits.mplot3d.art3d import Line3DCollection
+
+    if component not in ("major", "x", "y"):
+        raise ValueError(f"component must be 'major', 'x' or 'y', got {component!r}")
     pts = [p for p in branch.points if p.converged and p.solution is not None]
+    fig = plt.figure(figsize=(10, 7))
+    ax = fig.add_subplot(111, projection="3d")
+    if not pts:
+        ax.set_title("no converged points")
+        if path:
+            fig.savefig(path, dpi=130)
+        return fig
+    hs = pts[0].solution.hset
+    ones = [int(np.flatnonzero((hs.indices == r).all(axis=1))[0])
+            if (hs.indices == r).all(axis=1).any() else -1 for r in hs.rotor_index]
+    names = rotor_names or [f"rotor {j + 1}" for j in range(len(ones))]
+    colors = ["C3", "C0", "C2", "C1"]
+    groups: dict[int, list] = {-1: []}
+    groups.update({j: [] for j in range(len(ones))})
     amax = 0.0
     rows = []
     for p in pts:
         s = p.solution
-        X = np.abs(s.harmonics([4 * node_index + direction])[:, 0])
-        rows.append((s.speed, s.frequencies, X))
-        amax = max(amax, X.max())
-    for w, f, X in rows:
-        keep = X > floor * amax
-        for fi, xi in zip(f[keep], X[keep]):
-            ax.plot([fi, fi], [w, w], [0, xi * 1e6], color="C0", lw=0.8)
-    ax.set_xlabel("frequency (rad/s)")
-    ax.set_ylabel("speed Ω (rad/s)")
-    ax.set_zlabel("amplitude (µm)")
-    lab = "xy"[direction]
-    ax.set_title(title or f"Spectrum over the sweep, node {branch.node_label} ({lab})")
+        X, Y = s.node_harmonics(node_index)
+        A = {"major": harmonic_semi_axes(X, Y), "x": np.abs(X), "y": np.abs(Y)}[component]
+        rows.append((s.speed, s.frequencies, A * 1e6))
+        amax = max(amax, float(A[0 if include_mean else slice(1, None)].max()) * 1e6)
+    for w, f, A in rows:
+        for i in range(0 if include_mean else 1, len(f)):
+            if A[i] <= floor * amax:
+                continue
+            g = ones.index(i) if i in ones else -1
+            groups[g].append([(w, f[i], 0.0), (w, f[i], A[i])])
+    if groups[-1]:
+        ax.add_collection3d(Line3DCollection(groups[-1], colors="k", linewidths=0.8,
+                                             label="combination terms l·ω"))
+    for j in range(len(ones)):
+        if groups[j]:
+            ax.add_collection3d(Line3DCollection(groups[j], colors=colors[j % 4],
+                                                 linewidths=1.2, label=f"1× {names[j]}"))
+    ws = [r[0] for r in rows]
+    fmax = max(float(r[1].max()) for r in rows)
+    ax.set_xlim(min(ws), max(ws))
+    ax.set_ylim(0, fmax)
+    ax.set_zlim(0, amax * 1.05)
+    ax.set_xlabel(f"{speed_label} (rad/s)")
+    ax.set_ylabel("frequency (rad/s)")
+    ax.set_zlabel("amplitude (µm, 0-peak)")
+    ax.view_init(elev=28, azim=-60)
+    what = {"major": "major semi-axis per harmonic", "x": "x", "y": "y"}[component]
+    ax.set_title(title or f"Spectrum over the sweep, node {branch.node_label} ({what})")
+    ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     if path:
-        fig.savefig(path, dpi=120)
+        fig.savefig(path, dpi=130)
     return fig

@@ -126,13 +126,34 @@ def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = N
     return br
 
 
+def stability_steps(hset: HarmonicSet) -> int:
+    """Cayley steps per common period for the run-up's Floquet multipliers:
+    4 per AFT sample of each base frequency's revolutions in that period
+    (``4 · max_j k_j · grid_j``, k = (5, 7) for 1 : 1.4), at least 128, a power of 2.
+
+    The monodromy default (``max(128, 4 n_max)``, 128 steps over 5 inner
+    revolutions) does not resolve the dual rotor's smoothed 5° arc edges: its
+    largest multiplier is off by up to 6x (230 rad/s: 6.4 against 0.949) and
+    flips between "fold", "period doubling" and "Neimark–Sacker" from speed to
+    speed; with 2048 steps it agrees with 8192 to 2e-3 over 160–341 rad/s.
+    """
+    from rotor_twin.solvers.harmonic_balance.results import commensurate_or_ones
+
+    k = commensurate_or_ones(hset)
+    nmax = int(np.abs(hset.indices @ k).max())
+    n = max(128, 4 * nmax, 4 * int(max(int(kj) * int(g) for kj, g in zip(k, hset.grid, strict=True))))
+    return int(2 ** np.ceil(np.log2(n)))
+
+
 def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
            node: str | int | None = None, harmonics: int = 3, hset: HarmonicSet | None = None,
            overrides: dict | None = None, stability: bool = False, progress: bool = False,
-           label: str = "") -> Branch:
+           label: str = "", n_stability_steps: int | None = None) -> Branch:
     """Amplitude–speed curve at fixed speeds (warm-started, in the given order):
     the robust choice where the branch has many folds (the dual rotor's
-    partial rub); unconverged speeds are listed in ``Branch.failures``."""
+    partial rub); unconverged speeds are listed in ``Branch.failures``.
+    ``stability``: Floquet multipliers of every converged point with
+    ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`)."""
     model2, objs = resolve_faults(model, faults, overrides)
     if not objs:
         raise ValueError("run_up needs at least one active fault")
@@ -140,8 +161,26 @@ def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
     prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model2), objs, hs)
     node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
     lab = model2.node_labels[node_i]
-    br = fixed_speed_sweep(prob, speeds, lambda s: s.max_radius(node_i), stability=stability,
+    br = fixed_speed_sweep(prob, speeds, lambda s: s.max_radius(node_i), stability=False,
                            progress=progress, label=label or f"node {lab}")
+    if stability:
+        import time
+
+        from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
+        t0, n_steps = time.perf_counter(), n_stability_steps or stability_steps(hs)
+        pts = [p for p in br.points if p.converged]
+        if progress:
+            import sys
+
+            from tqdm import tqdm
+
+            pts = tqdm(pts, desc=f"Floquet stability ({n_steps} steps/period)", unit="pt",
+                       file=sys.stderr, leave=False)
+        for p in pts:
+            p.solution.stability = st = floquet_stability(prob, p.solution, n_steps)
+            p.stable, p.kind = st.stable, st.kind
+        br.time_s += time.perf_counter() - t0
     br.node_label = lab
     br.extra_model = model2
     return br
