@@ -141,7 +141,8 @@ def stability_steps(hset: HarmonicSet) -> int:
 
     k = commensurate_or_ones(hset)
     nmax = int(np.abs(hset.indices @ k).max())
-    n = max(128, 4 * nmax, 4 * int(max(int(kj) * int(g) for kj, g in zip(k, hset.grid, strict=True))))
+    revs = max(int(kj) * int(g) for kj, g in zip(k, hset.grid, strict=True))
+    n = max(128, 4 * nmax, 4 * revs)
     return int(2 ** np.ceil(np.log2(n)))
 
 
