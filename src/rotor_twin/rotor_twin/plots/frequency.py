@@ -131,7 +131,7 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
     if component not in ("major", "x", "y"):
         raise ValueError(f"component must be 'major', 'x' or 'y', got {component!r}")
     pts = [p for p in branch.points if p.converged and p.solution is not None]
-    fig = plt.figure(figsize=(10, 7))
+    fig = plt.figure(figsize=(11, 7))
     ax = fig.add_subplot(111, projection="3d")
     if not pts:
         ax.set_title("no converged points")
@@ -160,21 +160,23 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
             g = ones.index(i) if i in ones else -1
             groups[g].append([(w, f[i], 0.0), (w, f[i], A[i])])
     if groups[-1]:
-        ax.add_collection3d(Line3DCollection(groups[-1], colors="k", linewidths=0.8,
-                                             label="combination terms l·ω"))
+        ax.add_collection3d(Line3DCollection(groups[-1], colors="k", linewidths=1.0,
+                                             label=f"combination terms l·ω (> {floor:.1%} of max)"))
     for j in range(len(ones)):
         if groups[j]:
             ax.add_collection3d(Line3DCollection(groups[j], colors=colors[j % 4],
                                                  linewidths=1.2, label=f"1× {names[j]}"))
     ws = [r[0] for r in rows]
-    fmax = max(float(r[1].max()) for r in rows)
+    drawn = [seg[0][1] for g in groups.values() for seg in g]
+    fmax = 1.05 * max(drawn) if drawn else max(float(r[1].max()) for r in rows)
     ax.set_xlim(min(ws), max(ws))
     ax.set_ylim(0, fmax)
     ax.set_zlim(0, amax * 1.05)
     ax.set_xlabel(f"{speed_label} (rad/s)")
     ax.set_ylabel("frequency (rad/s)")
     ax.set_zlabel("amplitude (µm, 0-peak)")
-    ax.view_init(elev=28, azim=-60)
+    ax.set_box_aspect((1.7, 1.0, 0.8))
+    ax.view_init(elev=25, azim=-55)
     what = {"major": "major semi-axis per harmonic", "x": "x", "y": "y"}[component]
     ax.set_title(title or f"Spectrum over the sweep, node {branch.node_label} ({what})")
     ax.legend(fontsize=8, loc="upper left")
