@@ -123,7 +123,7 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
     ``component`` "major" (major semi-axis of that harmonic's orbit ellipse,
     direction-free), "x" or "y" (|X_l|, |Y_l|). The 1× lines of each rotor
     (``l`` a unit vector of the rotor index) get their own colour; all other
-    combination terms are grey. Lines below ``floor`` × the largest are left
+    combination terms are black. Lines below ``floor`` × the largest are left
     out; the mean (ν = 0) only with ``include_mean``. Returns the figure.
     """
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
