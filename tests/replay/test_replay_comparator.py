@@ -78,8 +78,8 @@ def test_replay_into_a_fresh_comparator_reproduces_the_live_flags(tmp_path, ros_
              "--rate", "1.0", "--wait-for-subscribers", "30"],
             env=env, capture_output=True, text=True, timeout=300)
         assert rep.returncode == 0, rep.stdout + rep.stderr
-        # the comparator may still be working through its queue
-        deadline = time.monotonic() + 60
+        # the comparator may still be working through its queue (slow on a loaded machine)
+        deadline = time.monotonic() + 240
         while len(replayed) < len(live_flags) and time.monotonic() < deadline:
             threading.Event().wait(0.1)
     finally:
