@@ -98,7 +98,11 @@ class LaunchResult:
 
 
 def child_env() -> dict[str, str]:
-    """The node processes' environment: loopback DDS, message packages findable."""
+    """The node processes' environment: loopback DDS, message packages findable.
+
+    With no ``ROS_DOMAIN_ID`` set, the launcher picks one of its own (also for its own
+    in-process scenario node), so the twin does not meet other ROS graphs."""
+    os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 101 + 1))
     env = dict(os.environ)
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
