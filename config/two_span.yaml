@@ -112,20 +112,22 @@ faults:
     angle_offset_deg: 0.0
     active: false
   oil_whirl:
-    # Not in the paper. Short-bearing (Ocvirk) oil film replacing the 1.5e8 N/m
-    # bearing at node 2. ASSUMPTIONS: journal D 140 mm (R 70 mm, the shaft at node 2),
-    # L/D = 0.5 (L 70 mm), radial clearance 150 um (C/R ~ 2e-3), oil viscosity
-    # 0.04 Pa s (ISO VG 46 near 40 C), static load 3300 N (about half the left
-    # rotor's 673 kg weight). Then the eccentricity ratio is 0.51 at 100 rad/s and
-    # 0.12 at 800 rad/s, and the linearised model (oil film coefficients about the
-    # static position + the rest of the rotor) loses stability near 795 rad/s with a
-    # whirl at 0.49x running speed, falling to 0.43x at 1000 rad/s (oil whirl that
-    # locks onto the first mode: whip) - threshold inside 0-1000 rad/s.
+    # Not in the paper. Short-bearing (Ocvirk, Guembel pi-film) oil film replacing the
+    # 1e9 N/m bearing at node 29 (right rotor, outboard). ASSUMPTIONS: journal D 225 mm
+    # (R 112.5 mm, the shaft at node 29), L/D = 0.4 (L 90 mm), radial clearance 170 um
+    # (C/R 1.5e-3), oil viscosity 0.04 Pa s (ISO VG 46 near 40 C), static load 16 kN
+    # (the bearing's gravity reaction, 16.3 kN). Then the eccentricity ratio is 0.22 at
+    # 740 rad/s; the linearised model (film coefficients about the static position +
+    # the rest of the rotor) loses stability near 707 rad/s with a whirl at 0.47x running
+    # speed: the right rotor's first mode (429 rad/s on its linear bearings) softened by
+    # the film. Above it the whirl grows to a limit cycle at 0.46-0.48x (eps ~ 0.84).
+    # (Placed on the right rotor: on the left rotor, node 2, the whirling mode stiffens
+    # with the orbit up to 607 rad/s > speed/2, so its limit cycle sits at 0.49-0.50x.)
     kind: oil_film
-    bearing: left_drive_end
-    radius_m: 0.07
-    length_m: 0.07
-    clearance_m: 1.5e-4
+    bearing: right_outboard
+    radius_m: 0.1125
+    length_m: 0.09
+    clearance_m: 1.7e-4
     viscosity_pa_s: 0.04
-    load_n: 3300.0
+    load_n: 16000.0
     active: false

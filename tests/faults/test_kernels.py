@@ -56,20 +56,18 @@ def test_scalar_kernel_jacobian_matches_finite_differences(two_span, name):
                                    atol=1e-6 * max(np.abs(Jd_fd).max(), 1.0))
 
 
-@pytest.mark.parametrize("switch", [0.05, 0.01])
-def test_oil_film_jacobian_across_the_smoothed_film_switch(two_span, switch):
-    """States whose whirl speed ψ' is near ω/2 (w = ω − 2ψ' within a few w_s of 0),
-    where the smoothed π-film switch and its derivative act."""
-    fault, = build_faults(two_span, names=["oil_whirl"],
-                          overrides={"oil_whirl": {"active": True, "film_switch_width": switch}})
+def test_oil_film_jacobian_near_half_speed_whirl(two_span):
+    """States whirling close to ω/2 (small ρ = |(ω x − 2ẏ, ω y + 2ẋ)|/C, where the
+    Gümbel film boundary turns fast with the velocity): the exact Jacobian still
+    matches finite differences."""
+    fault, = build_faults(two_span, names=["oil_whirl"], overrides={"oil_whirl": {"active": True}})
     C, speed = fault.values["clearance_m"], 700.0
-    for eps, ang, rel_w, edot in [(0.3, 0.4, 0.5, 0.2), (0.5, 2.0, -1.0, -0.3),
-                                  (0.2, -1.0, 2.0, 0.0), (0.7, 3.0, 0.0, 0.5)]:
+    for eps, ang, rel, edot in [(0.3, 0.4, 0.05, 0.2), (0.5, 2.0, -0.1, -0.3),
+                                (0.2, -1.0, 0.2, 0.0), (0.7, 3.0, 0.02, 0.5)]:
         e = eps * C
         q = e * np.array([np.cos(ang), np.sin(ang)])
-        psid = 0.5 * (speed - rel_w * switch * speed)  # w = rel_w · w_s
         t = np.array([-np.sin(ang), np.cos(ang)])
-        qd = e * psid * t + edot * C * speed * 0.01 * q / e
+        qd = e * 0.5 * speed * (1.0 + rel) * t + edot * 0.05 * speed * q
 
         def fun(qq, qqd):
             return scalar(fault, qq, qqd, 0.0, speed)[0]

@@ -1,5 +1,6 @@
-"""Short-bearing oil film: forces against quadrature of the short-bearing
-Reynolds pressure, the Ocvirk closed forms, Jacobians, whirl ratio."""
+"""Short-bearing oil film (Gümbel π-film): forces against quadrature of the
+short-bearing Reynolds pressure over its positive region, the Ocvirk closed forms,
+published linearised coefficients, Jacobians against finite differences."""
 
 from __future__ import annotations
 
@@ -24,34 +25,24 @@ def film(two_span):
         "viscosity_pa_s": MU})
 
 
-@pytest.fixture(scope="module")
-def sharp_film(two_span):
-    """The same film with the sharp π-film switch (film_switch_width 0), the model
-    the quadrature integrates."""
-    return make_fault(two_span, "o", "oil_film", {
-        "bearing": "left_drive_end", "radius_m": R, "length_m": L, "clearance_m": C,
-        "viscosity_pa_s": MU, "film_switch_width": 0.0})
-
-
-def film_force_quadrature(x, y, xd, yd, w, region="clip", n=20000):
+def film_force_quadrature(x, y, xd, yd, w, n=40000):
     """Force of the oil on the journal from the short-bearing pressure
-    ``∫p dz = −L³/(12 h³) (6 μ ω ∂h/∂α + 12 μ ∂h/∂t)`` integrated over α:
-    ``clip`` keeps p > 0 (half-Sommerfeld); ``pi`` keeps the half behind the
-    line of centres chosen as in the π-film model."""
-    u = (np.arange(n) + 0.5) / n
-    if region == "clip":
-        al = u * 2 * np.pi
-    else:  # the half-circle β = α − ψ in (−π, 0) if ω − 2ψ̇ > 0, else (0, π)
-        wr = w - 2 * (x * yd - y * xd) / (x * x + y * y)
-        al = math.atan2(y, x) + np.sign(wr) * (u - 1) * np.pi
+    ``∫p dz = −L³/(12 h³) (6 μ ω ∂h/∂α + 12 μ ∂h/∂t)`` integrated over the whole
+    circumference with p < 0 set to 0 (half-Sommerfeld / Gümbel: the positive
+    region found numerically, whatever the journal velocity)."""
+    al = (np.arange(n) + 0.5) / n * 2 * np.pi
     h = C - x * np.cos(al) - y * np.sin(al)
     dh_da = x * np.sin(al) - y * np.cos(al)
     dh_dt = -xd * np.cos(al) - yd * np.sin(al)
-    P = -L**3 / (12 * h**3) * (6 * MU * w * dh_da + 12 * MU * dh_dt)
-    if region == "clip":
-        P = np.maximum(P, 0.0)
-    da = (2 * np.pi if region == "clip" else np.pi) / n
+    P = np.maximum(-L**3 / (12 * h**3) * (6 * MU * w * dh_da + 12 * MU * dh_dt), 0.0)
+    da = 2 * np.pi / n
     return -R * np.array([(P * np.cos(al)).sum(), (P * np.sin(al)).sum()]) * da
+
+
+def gumbel_rho(x, y, xd, yd, w):
+    """|(ω x − 2ẏ, ω y + 2ẋ)|/C: zero only for a circular whirl at exactly ω/2, where
+    the pressure vanishes (the film force's one non-smooth point)."""
+    return math.hypot(w * x - 2 * yd, w * y + 2 * xd) / C
 
 
 @pytest.mark.parametrize("eps", [0.05, 0.3, 0.6, 0.85])
@@ -71,29 +62,45 @@ def test_static_force_matches_reynolds_and_ocvirk_closed_form(film, eps, psi):
         math.pi * math.sqrt(1 - eps**2) / (4 * eps))
 
 
-@settings(max_examples=60, deadline=None)
-@given(st.floats(0.05, 0.9), st.floats(-math.pi, math.pi), st.floats(-0.05, 0.05),
-       st.floats(-0.05, 0.05), st.floats(-600, 600))
-def test_dynamic_force_matches_pi_film_quadrature(film, sharp_film, eps, psi, xd, yd, w):
+@settings(max_examples=80, deadline=None)
+@given(st.floats(0.0, 0.9), st.floats(-math.pi, math.pi), st.floats(-0.1, 0.1),
+       st.floats(-0.1, 0.1), st.floats(-600, 600))
+def test_dynamic_force_matches_gumbel_quadrature(film, eps, psi, xd, yd, w):
+    """The closed form with the squeeze-dependent film boundary equals the pressure
+    integrated where it is positive, for any journal velocity (including whirl
+    faster than ω/2, pure squeeze at ω = 0 and reverse rotation)."""
     x, y = eps * C * math.cos(psi), eps * C * math.sin(psi)
-    wr = w - 2 * (x * yd - y * xd) / (x * x + y * y)
-    assume(abs(wr) > 1.0)
-    ref = film_force_quadrature(x, y, xd, yd, w, region="pi")
-    F = -sharp_film.evaluate(np.array([[x, y]]), np.array([[xd, yd]]), 0.0, w)[0][0]
-    np.testing.assert_allclose(F, ref, rtol=1e-4, atol=1e-6 * np.abs(ref).max())
-    if abs(wr) > 0.5 * abs(w):  # the default smoothing (w_s = 0.05 |ω|) is invisible here
-        F = -film.evaluate(np.array([[x, y]]), np.array([[xd, yd]]), 0.0, w)[0][0]
-        np.testing.assert_allclose(F, ref, rtol=1e-4, atol=1e-6 * np.abs(ref).max())
+    ref = film_force_quadrature(x, y, xd, yd, w)
+    F = -film.evaluate(np.array([[x, y]]), np.array([[xd, yd]]), 0.0, w)[0][0]
+    np.testing.assert_allclose(F, ref, rtol=1e-5, atol=1e-7 * np.abs(ref).max() + 1e-12)
+
+
+def test_force_continuous_through_half_speed_whirl_and_zero_there(film):
+    """No film switch: across ψ̇ = ω/2 (where the fixed π-film used to change halves)
+    the force changes smoothly, and a circular whirl at exactly ω/2 carries no
+    pressure at all (the wedge moves with the journal)."""
+    w, eps, psi = 500.0, 0.4, 0.7
+    q = eps * C * np.array([math.cos(psi), math.sin(psi)])
+    t = np.array([-q[1], q[0]])  # q̇ = ψ̇ t for a circular whirl
+    for dpsi in (0.0, 1e-3, -1e-3):
+        qd = (0.5 * w + dpsi) * t
+        F = -film.evaluate(q[None], qd[None], 0.0, w)[0][0]
+        assert np.abs(F).max() < 2e-3 * ocvirk_load(eps, MU, R, L, C, w) * (1 + 1e3 * abs(dpsi))
+    psid = 0.5 * w + np.linspace(-2.0, 2.0, 401)
+    qd = psid[:, None] * t[None] + 20.0 * q[None]  # with a radial squeeze velocity
+    F = film.evaluate(np.repeat(q[None], 401, 0), qd, 0.0, w)[0]
+    jumps = np.abs(np.diff(F, axis=0)).max()
+    assert jumps < 0.02 * np.abs(F).max()  # no jump: 401 samples, Lipschitz force
 
 
 @settings(max_examples=200, deadline=None)
-@given(st.floats(0.02, 0.9), st.floats(-math.pi, math.pi), st.floats(-0.05, 0.05),
-       st.floats(-0.05, 0.05), st.floats(-800, 800))
+@given(st.floats(0.02, 0.9), st.floats(-math.pi, math.pi), st.floats(-0.1, 0.1),
+       st.floats(-0.1, 0.1), st.floats(-800, 800))
 def test_oil_film_jacobian_matches_finite_differences(film, eps, psi, xd, yd, w):
     q = eps * C * np.array([math.cos(psi), math.sin(psi)])
     qd = np.array([xd, yd])
-    wr = w - 2 * (q[0] * qd[1] - q[1] * qd[0]) / (q @ q)
-    assume(abs(wr) > 5.0)  # off the π-film switch w = ω − 2ψ̇ = 0
+    # off the one non-smooth point (ρ = 0, circular whirl at ω/2) by a margin
+    assume(gumbel_rho(*q, *qd, w) > 0.02 * max(abs(w), 50.0) * eps + 1.0)
 
     def fun(qq, qqd):
         return film.evaluate(qq[None], qqd[None], 0.0, w)[0][0]
@@ -102,6 +109,23 @@ def test_oil_film_jacobian_matches_finite_differences(film, eps, psi, xd, yd, w)
     J_fd, Jd_fd = fd_jacobians(fun, q, qd, 1e-7 * C, 1e-7)
     np.testing.assert_allclose(J[0], J_fd, rtol=1e-5, atol=1e-6 * np.abs(J_fd).max())
     np.testing.assert_allclose(Jd[0], Jd_fd, rtol=1e-5, atol=1e-6 * np.abs(Jd_fd).max())
+
+
+def test_jacobian_beyond_the_clearance_is_that_of_the_frozen_eccentricity(film):
+    """Beyond ε = 0.999 the kernel freezes ε (direction only): its Jacobian is the
+    exact one of that projected force."""
+    q = 1.02 * C * np.array([math.cos(0.3), math.sin(0.3)])
+    qd = np.array([0.01, -0.02])
+
+    def fun(qq, qqd):
+        return film.evaluate(qq[None], qqd[None], 0.0, 400.0)[0][0]
+
+    _, J, Jd = film.evaluate(q[None], qd[None], 0.0, 400.0)
+    J_fd, Jd_fd = fd_jacobians(fun, q, qd, 1e-8 * C, 1e-8)
+    np.testing.assert_allclose(J[0], J_fd, rtol=1e-5, atol=1e-6 * np.abs(J_fd).max())
+    np.testing.assert_allclose(Jd[0], Jd_fd, rtol=1e-5, atol=1e-6 * np.abs(Jd_fd).max())
+    r = q / np.linalg.norm(q)
+    assert abs(r @ J[0] @ r) < 1e-6 * np.abs(J[0]).max()  # no radial stiffness there
 
 
 def whirl_ratio(K, Cm):
@@ -173,10 +197,10 @@ def test_linearised_coefficients_match_published_short_bearing(two_span, eps):
 
 def test_config_oil_whirl_replaces_its_bearing(two_span):
     o, = build_faults(two_span, names=["oil_whirl"])
-    assert o.replaces_bearing == "left_drive_end" and not o.active
+    assert o.replaces_bearing == "right_outboard" and not o.active
     lin = two_span.without_bearings([o.replaces_bearing])
-    assert "left_drive_end" not in [b.name for b in lin.bearings]
-    assert list(o.dofs) == [two_span.dof_index(2, "x"), two_span.dof_index(2, "y")]
+    assert "right_outboard" not in [b.name for b in lin.bearings]
+    assert list(o.dofs) == [two_span.dof_index(29, "x"), two_span.dof_index(29, "y")]
 
 
 @pytest.mark.parametrize("values,match", [

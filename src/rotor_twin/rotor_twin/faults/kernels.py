@@ -274,98 +274,126 @@ def crack_eval(params, q, qd, theta, speed, f, J, Jd):
         f[i] = acc
 
 
-# --- short-bearing (Ocvirk) oil film, π-film --------------------------------
-OIL_K, OIL_C, OIL_FX, OIL_FY, OIL_SWITCH = range(5)  # K = μ R L³/(2 C²); load; switch width
-OIL_NPARAMS = 5
+# --- short-bearing (Ocvirk) oil film, Gümbel π-film --------------------------
+OIL_K, OIL_C, OIL_FX, OIL_FY = range(4)  # K = μ R L³/(4 C²) = μ R L (R/C)² (L/D)²; load
+OIL_NPARAMS = 4
 OIL_EPS_MAX = 0.999
+
+
+# Forward-mode dual numbers (value, ∂/∂x, ∂/∂y, ∂/∂ẋ, ∂/∂ẏ) as tuples: exact
+# derivatives without allocation.
+@njit(cache=True)
+def _d_add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2], a[3] + b[3], a[4] + b[4])
+
+
+@njit(cache=True)
+def _d_lin(a, s, b, t):
+    """s a + t b for scalars s, t."""
+    return (s * a[0] + t * b[0], s * a[1] + t * b[1], s * a[2] + t * b[2],
+            s * a[3] + t * b[3], s * a[4] + t * b[4])
+
+
+@njit(cache=True)
+def _d_scale(a, s):
+    return (s * a[0], s * a[1], s * a[2], s * a[3], s * a[4])
+
+
+@njit(cache=True)
+def _d_mul(a, b):
+    return (a[0] * b[0], a[1] * b[0] + a[0] * b[1], a[2] * b[0] + a[0] * b[2],
+            a[3] * b[0] + a[0] * b[3], a[4] * b[0] + a[0] * b[4])
+
+
+@njit(cache=True)
+def _d_fun(a, v, dv):
+    """g(a) from its value v = g(a₀) and slope dv = g'(a₀)."""
+    return (v, dv * a[1], dv * a[2], dv * a[3], dv * a[4])
+
+
+@njit(cache=True)
+def _d_div(a, b):
+    return _d_mul(a, _d_fun(b, 1.0 / b[0], -1.0 / (b[0] * b[0])))
+
+
+@njit(cache=True)
+def _d_addc(a, c):
+    return (a[0] + c, a[1], a[2], a[3], a[4])
 
 
 @njit(cache=True)
 def oil_film_eval(params, q, qd, theta, speed, f, J, Jd):
-    """Short-bearing oil film with a π-film on the line of centres (Ocvirk).
+    """Short-bearing oil film, half-Sommerfeld (Gümbel) π-film with the boundary
+    moving with the squeeze velocity (closed form of Capone 1991).
 
-    Line-of-centres forces on the journal (ε = e/C, ψ attitude):
-    ``F_r = −K [2 ε² |w|/(1−ε²)² + π ε̇ (1+2ε²)/(1−ε²)^{5/2}]``,
-    ``F_t = K [π ε w/(2 (1−ε²)^{3/2}) + 4 sign(w) ε ε̇/(1−ε²)²]``, ``w = ω − 2ψ̇``,
-    ``K = μ R L³/(2 C²)``. Restoring force ``f = −F − F_load``. Written in
-    Cartesian form (X = x/C, ...) with its exact gradient.
+    Dimensionless X = x/C, Y = y/C; ``a = ω X − 2ẏ/C``, ``b = ω Y + 2ẋ/C`` (rad/s).
+    The short-bearing pressure is ∝ −(a sin α − b cos α)/H³, positive on
+    α ∈ (α_s, α_s + π) with ``(cos α_s, sin α_s) = −(a, b)/ρ``, ``ρ = |(a, b)|``.
+    With ``ε² = X² + Y²``, ``u = Y cos α_s − X sin α_s``, ``v = X cos α_s + Y sin α_s``:
+    ``G = 2/√(1−ε²) (π/2 + atan(u/√(1−ε²)))``, ``V = (2 + u G)/(1−ε²)``,
+    ``S = v/(1−v²)``; film force on the journal
+    ``F = −K ρ/(1−ε²) (3XV − G sin α_s − 2S cos α_s, 3YV + G cos α_s − 2S sin α_s)``.
+    Restoring force ``f = −F − F_load``. No sign switch: the force is smooth for
+    ρ > 0 and Lipschitz at ρ = 0 (a half-speed circular whirl, where the film
+    pressure vanishes; there the Jacobian is the one-sided one along α_s = ψ + π).
+    ε is frozen at OIL_EPS_MAX beyond the clearance. Exact Jacobians by dual numbers.
     """
-    _zero(f, J, Jd)
     K = params[OIL_K]
     Cl = params[OIL_C]
-    X = q[0] / Cl
-    Y = q[1] / Cl
-    Xd = qd[0] / Cl
-    Yd = qd[1] / Cl
-    E = X * X + Y * Y
-    if E < 1e-24:
-        X = 1e-12
-        E = X * X + Y * Y
-    emax2 = OIL_EPS_MAX * OIL_EPS_MAX
-    if E > emax2:  # beyond the clearance the model has no meaning: freeze ε
-        sc = math.sqrt(emax2 / E)
-        X *= sc
-        Y *= sc
-        E = emax2
     w = speed
-    om = 1.0 - E
-    rho = 1.0 / math.sqrt(E)
-    rho2 = rho * rho
-    a = 1.0 / (om * om)
-    a_E = 2.0 * a / om
-    c = a * math.sqrt(om)  # om^-1.5
-    c_E = 1.5 * c / om
-    b = (1.0 + 2.0 * E) * c / om  # (1+2E) om^-2.5
-    b_E = 2.0 * c / om + 2.5 * b / om
-    m = E * w - 2.0 * (X * Yd - Y * Xd)
-    p = X * Xd + Y * Yd
-    # the π-film lies where the pressure is positive: its half flips with sign(ω − 2ψ̇);
-    # smoothed as tanh((ω − 2ψ̇)/w_s), w_s = switch·|ω| (0: sharp sign)
-    ws = params[OIL_SWITCH] * abs(w)
-    iE = 1.0 / E
-    if ws > 0.0:
-        sg = math.tanh(m * iE / ws)
-        sg_w = (1.0 - sg * sg) / ws  # d sg / d(m/E)
+    x = (q[0], 1.0, 0.0, 0.0, 0.0)
+    y = (q[1], 0.0, 1.0, 0.0, 0.0)
+    r2 = q[0] * q[0] + q[1] * q[1]
+    emax = OIL_EPS_MAX * Cl
+    if r2 > emax * emax:  # beyond the clearance the model has no meaning: freeze ε
+        r = math.sqrt(r2)
+        ir = _d_fun(_d_add(_d_mul(x, x), _d_mul(y, y)), 1.0 / r, -0.5 / (r * r2))
+        X = _d_scale(_d_mul(x, ir), OIL_EPS_MAX)
+        Y = _d_scale(_d_mul(y, ir), OIL_EPS_MAX)
     else:
-        sg = 1.0 if m >= 0.0 else -1.0
-        sg_w = 0.0
-    A1 = sg * m * a * rho
-    A2 = p * b * rho2
-    A3 = m * c * rho2
-    A4 = sg * p * a * rho
-    hp = 0.5 * math.pi
-    Fx = -2.0 * A1 * X - math.pi * A2 * X - hp * A3 * Y - 4.0 * A4 * Y
-    Fy = -2.0 * A1 * Y - math.pi * A2 * Y + hp * A3 * X + 4.0 * A4 * X
-    f[0] = -K * Fx - params[OIL_FX]
-    f[1] = -K * Fy - params[OIL_FY]
-    # gradients w.r.t. (X, Y, Xd, Yd)
-    dE = (2.0 * X, 2.0 * Y, 0.0, 0.0)
-    ds = (Yd, -Xd, -Y, X)
-    dp = (Xd, Yd, X, Y)
-    dX = (1.0, 0.0, 0.0, 0.0)
-    dY = (0.0, 1.0, 0.0, 0.0)
-    g = -K / Cl
-    for k in range(4):
-        dEk = dE[k]
-        drho = -0.5 * rho * rho2 * dEk
-        drho2 = -rho2 * rho2 * dEk
-        dm = w * dEk - 2.0 * ds[k]
-        dpk = dp[k]
-        dsg = sg_w * (dm - m * iE * dEk) * iE
-        dA1 = sg * (dm * a * rho + m * a_E * dEk * rho + m * a * drho) + dsg * m * a * rho
-        dA2 = dpk * b * rho2 + p * b_E * dEk * rho2 + p * b * drho2
-        dA3 = dm * c * rho2 + m * c_E * dEk * rho2 + m * c * drho2
-        dA4 = sg * (dpk * a * rho + p * a_E * dEk * rho + p * a * drho) + dsg * p * a * rho
-        dFx = (-2.0 * (dA1 * X + A1 * dX[k]) - math.pi * (dA2 * X + A2 * dX[k])
-               - hp * (dA3 * Y + A3 * dY[k]) - 4.0 * (dA4 * Y + A4 * dY[k]))
-        dFy = (-2.0 * (dA1 * Y + A1 * dY[k]) - math.pi * (dA2 * Y + A2 * dY[k])
-               + hp * (dA3 * X + A3 * dX[k]) + 4.0 * (dA4 * X + A4 * dX[k]))
-        if k < 2:
-            J[0, k] = g * dFx
-            J[1, k] = g * dFy
-        else:
-            Jd[0, k - 2] = g * dFx
-            Jd[1, k - 2] = g * dFy
+        X = _d_scale(x, 1.0 / Cl)
+        Y = _d_scale(y, 1.0 / Cl)
+    xd = (qd[0], 0.0, 0.0, 1.0, 0.0)
+    yd = (qd[1], 0.0, 0.0, 0.0, 1.0)
+    a = _d_lin(X, w, yd, -2.0 / Cl)
+    b = _d_lin(Y, w, xd, 2.0 / Cl)
+    rho0 = math.sqrt(a[0] * a[0] + b[0] * b[0])
+    if rho0 > 1e-300:
+        rhod = _d_lin(a, a[0] / rho0, b, b[0] / rho0)  # ρ and dρ = (a da + b db)/ρ
+        cs = _d_scale(_d_div(a, rhod), -1.0)
+        sn = _d_scale(_d_div(b, rhod), -1.0)
+    else:  # ρ = 0: one-sided derivative along the static direction α_s = ψ + π
+        e0 = math.sqrt(X[0] * X[0] + Y[0] * Y[0])
+        sg = -1.0 if w < 0.0 else 1.0
+        c0, s0 = (-sg * X[0] / e0, -sg * Y[0] / e0) if e0 > 0.0 else (-1.0, 0.0)
+        cs = (c0, 0.0, 0.0, 0.0, 0.0)
+        sn = (s0, 0.0, 0.0, 0.0, 0.0)
+    rho = _d_lin(_d_mul(cs, a), -1.0, _d_mul(sn, b), -1.0)
+    om = _d_addc(_d_lin(_d_mul(X, X), -1.0, _d_mul(Y, Y), -1.0), 1.0)
+    som = _d_fun(om, math.sqrt(om[0]), 0.5 / math.sqrt(om[0]))
+    u = _d_lin(_d_mul(Y, cs), 1.0, _d_mul(X, sn), -1.0)
+    v = _d_lin(_d_mul(X, cs), 1.0, _d_mul(Y, sn), 1.0)
+    t = _d_div(u, som)
+    at = _d_fun(t, math.atan(t[0]), 1.0 / (1.0 + t[0] * t[0]))
+    G = _d_scale(_d_div(_d_addc(at, 0.5 * math.pi), som), 2.0)
+    V = _d_div(_d_addc(_d_mul(u, G), 2.0), om)
+    S = _d_div(v, _d_addc(_d_mul(v, v), -1.0))
+    S = _d_scale(S, -1.0)
+    XV3 = _d_scale(_d_mul(X, V), 3.0)
+    YV3 = _d_scale(_d_mul(Y, V), 3.0)
+    bx = _d_add(_d_lin(XV3, 1.0, _d_mul(G, sn), -1.0), _d_scale(_d_mul(S, cs), -2.0))
+    by = _d_add(_d_lin(YV3, 1.0, _d_mul(G, cs), 1.0), _d_scale(_d_mul(S, sn), -2.0))
+    g = _d_div(rho, om)
+    # restoring force f = −F − F_load = K ρ/(1−ε²) (bx, by) − F_load
+    fx = _d_mul(g, bx)
+    fy = _d_mul(g, by)
+    f[0] = K * fx[0] - params[OIL_FX]
+    f[1] = K * fy[0] - params[OIL_FY]
+    for k in range(2):
+        J[0, k] = K * fx[1 + k]
+        J[1, k] = K * fy[1 + k]
+        Jd[0, k] = K * fx[3 + k]
+        Jd[1, k] = K * fy[3 + k]
 
 
 @njit(cache=True)

@@ -1,8 +1,8 @@
 """Short-bearing (Ocvirk) oil film replacing a linear bearing.
 
-π-film (half-Sommerfeld on the line of centres) closed-form forces; the
-journal is the bearing's rotor node, the bearing shell is ground. Equations:
-docs/faults.md.
+Half-Sommerfeld (Gümbel) π-film whose boundary moves with the squeeze velocity,
+closed-form forces; the journal is the bearing's rotor node, the bearing shell is
+ground. Equations: docs/faults.md.
 """
 
 from __future__ import annotations
@@ -54,10 +54,6 @@ class OilFilm(Fault):
         "load_n": Param(0.0, number(nonnegative=True),
                         "static load the journal carries (N), e.g. its share of the weight"),
         "load_direction_deg": Param(270.0, number(), "direction of that load (deg; 270 = −y)"),
-        "film_switch_width": Param(
-            0.05, number(nonnegative=True, hi=1.0),
-            "the π-film changes halves where ω − 2ψ̇ = 0: smoothed as tanh((ω − 2ψ̇)/w_s) "
-            "with w_s = this fraction of the speed (0: sharp sign, a force jump)"),
     }
 
     def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
@@ -73,12 +69,11 @@ class OilFilm(Fault):
             self._fail("clearance_m", f"clearance {C} m is not smaller than the journal "
                        f"radius {R} m")
         p = np.zeros(kernels.OIL_NPARAMS)
-        p[kernels.OIL_K] = values["viscosity_pa_s"] * R * L**3 / (2 * C * C)
+        p[kernels.OIL_K] = values["viscosity_pa_s"] * R * L**3 / (4 * C * C)
         p[kernels.OIL_C] = C
         a = math.radians(values["load_direction_deg"])
         p[kernels.OIL_FX] = values["load_n"] * math.cos(a)
         p[kernels.OIL_FY] = values["load_n"] * math.sin(a)
-        p[kernels.OIL_SWITCH] = values["film_switch_width"]
         return [4 * b.node_i, 4 * b.node_i + 1], int(model.node_rotor[b.node_i]), p, b.name
 
     def static_position(self, speed: float) -> np.ndarray:
