@@ -18,6 +18,7 @@ from typing import Any
 
 import rclpy
 import yaml
+from rclpy.duration import Duration
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -87,6 +88,17 @@ class Replayer(Node):
         msg.clock.sec, msg.clock.nanosec = divmod(int(log_time_ns), 1_000_000_000)
         self.clock_pub.publish(msg)
 
+    def wait_for_acknowledgements(self, timeout_s: float) -> bool:
+        """Wait (up to ``timeout_s``) until reliable subscribers acknowledged everything."""
+        deadline = time.monotonic() + timeout_s
+        ok = True
+        for pub in self.publishers_by_topic.values():
+            left = max(0.0, deadline - time.monotonic())
+            ok &= pub.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+        if not ok:
+            self.get_logger().warning("some subscribers did not acknowledge every message")
+        return ok
+
     def run_once(self) -> int:
         """One pass over the plan; returns the number of messages published."""
         start = time.monotonic()
@@ -118,6 +130,7 @@ def replay(
     start_s: float = 0.0,
     duration_s: float | None = None,
     wait_for_subscribers_s: float = 2.0,
+    ack_timeout_s: float = 60.0,
     args: list[str] | None = None,
 ) -> int:
     """Replay a bag (blocking); returns the number of messages published."""
@@ -137,6 +150,9 @@ def replay(
             total += node.run_once()
             if not loop or node._stop.is_set():
                 break
+        # Reliable subscribers that lag (a busy comparator) still get the last messages:
+        # exiting earlier would drop what they have not acknowledged yet.
+        node.wait_for_acknowledgements(ack_timeout_s)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
