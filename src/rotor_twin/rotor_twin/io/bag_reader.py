@@ -13,7 +13,6 @@ bags decode without the project's (or anyone's) message packages. No rclpy is re
 from __future__ import annotations
 
 import heapq
-import importlib
 import io
 import os
 import re
@@ -451,9 +450,7 @@ def open_bag(path: str | os.PathLike[str]) -> Bag:
 @lru_cache(maxsize=256)
 def _rclpy_type(type_name: str) -> Any:
     try:
-        pkg, namespace, name = msgdef.split_type_name(type_name)
-        module = importlib.import_module(f"{pkg}.{namespace}")
-        cls = getattr(module, name)
+        cls = msgdef.message_class(type_name)
         from rclpy.serialization import deserialize_message  # noqa: F401
     except Exception:  # noqa: BLE001 (not importable here: use the dynamic decoder)
         return None

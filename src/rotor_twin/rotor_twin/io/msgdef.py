@@ -11,6 +11,7 @@ there but do not set ``AMENT_PREFIX_PATH``). No rclpy is needed.
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 import re
@@ -79,6 +80,15 @@ def split_type_name(type_name: str) -> tuple[str, str, str]:
         )
     pkg, namespace, name = match.groups()
     return pkg, namespace or "msg", name
+
+
+def message_class(type_name: str) -> type:
+    """The generated Python class of ``pkg/msg/Name`` (e.g. to create a publisher).
+
+    Raises ImportError, AttributeError or MessageDefinitionError when the type's
+    package is not importable here or has no such type."""
+    pkg, namespace, name = split_type_name(type_name)
+    return getattr(importlib.import_module(f"{pkg}.{namespace}"), name)
 
 
 def _find_file(type_name: str, extension: str) -> Path | None:

@@ -17,7 +17,6 @@ array; empty = every topic seen that has a publisher other than this node),
 
 from __future__ import annotations
 
-import importlib
 import signal
 import socket
 import time
@@ -43,7 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
 from rotor_twin.io.bag_writer import BagWriter
-from rotor_twin.io.msgdef import MessageDefinitionError
+from rotor_twin.io.msgdef import MessageDefinitionError, message_class
 
 __all__ = ["Recorder", "main", "qos_to_dict"]
 
@@ -68,11 +67,6 @@ def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
         "liveliness_lease_duration": _duration_dict(qos.liveliness_lease_duration),
         "avoid_ros_namespace_conventions": bool(qos.avoid_ros_namespace_conventions),
     }
-
-
-def _import_type(type_name: str) -> Any:
-    pkg, namespace, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{namespace}"), name)
 
 
 class Recorder(Node):
@@ -175,8 +169,8 @@ class Recorder(Node):
 
     def _subscribe(self, topic: str, type_name: str, offers: list[Any]) -> None:
         try:
-            msg_type = _import_type(type_name)
-        except (ImportError, AttributeError, ValueError) as exc:
+            msg_type = message_class(type_name)
+        except (ImportError, AttributeError, ValueError, MessageDefinitionError) as exc:
             self._skip(topic, f"type {type_name} is not importable here ({exc})")
             return
         try:

@@ -10,7 +10,6 @@ imported here are skipped and named.
 
 from __future__ import annotations
 
-import importlib
 import sys
 import threading
 import time
@@ -25,12 +24,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from rotor_twin.io.bag_reader import Bag
+from rotor_twin.io.msgdef import MessageDefinitionError, message_class
 from rotor_twin.io.replay import ReplayPlan
-
-
-def _import_type(type_name: str) -> Any:
-    pkg, namespace, name = type_name.split("/")
-    return getattr(importlib.import_module(f"{pkg}.{namespace}"), name)
 
 
 def qos_from_offers(offered: str) -> QoSProfile:
@@ -65,8 +60,8 @@ class Replayer(Node):
             if name == "/clock":
                 continue
             try:
-                msg_type = _import_type(info.type_name)
-            except (ImportError, AttributeError, ValueError):
+                msg_type = message_class(info.type_name)
+            except (ImportError, AttributeError, ValueError, MessageDefinitionError):
                 self.skipped[name] = info.type_name
                 continue
             self.publishers_by_topic[name] = self.create_publisher(
