@@ -9,6 +9,7 @@ and ``_pack(model, values) -> (dofs, rotor, params, replaces_bearing)``.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -67,7 +68,7 @@ def choice(*options: str) -> Callable[[Any], str | None]:
     return check
 
 
-class Fault:
+class Fault(ABC):
     """A malfunction force ``f_nl(q, q', θ, Ω)`` acting on a few global DOFs."""
 
     kind: ClassVar[str] = ""
@@ -119,11 +120,12 @@ class Fault:
         self._check_together(out)
         return out
 
-    def _check_together(self, values: dict[str, Any]) -> None:
-        """Checks that involve several keys (override in kinds)."""
+    def _check_together(self, values: dict[str, Any]) -> None:  # noqa: B027 - optional hook
+        """Checks that involve several keys (override in kinds; none by default)."""
 
+    @abstractmethod
     def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
-        raise NotImplementedError
+        """Where the fault acts and its kernel parameters, from validated values."""
 
     # --- run-time changes -----------------------------------------------
     def set_params(self, **kw: Any) -> None:
