@@ -43,9 +43,14 @@ def bench_stepper() -> None:
         for _ in range(100):
             b = sim.step_block(100)
         us = (time.perf_counter() - t) / 1e4 * 1e6
+        t = time.perf_counter()
+        for _ in range(10):  # the fast mode's calls: 10 blocks of 100 per stepper call
+            sim.step_blocks(100, 10)
+        us10 = (time.perf_counter() - t) / 1e4 * 1e6
         r = float(np.hypot(b.probes[0], b.probes[1]).max())
         print(f"stepper {speed:.0f} rad/s {fault or 'healthy':8s}: {us:5.2f} us/step "
-              f"= {1e6 / us / 1e4:5.1f}x real time at 10 kHz (orbit node 24 {r * 1e6:.1f} um; "
+              f"= {1e6 / us / 1e4:5.1f}x real time at 10 kHz; 10 blocks per call {us10:5.2f} "
+              f"us/step = {1e6 / us10 / 1e4:5.1f}x (orbit node 24 {r * 1e6:.1f} um; "
               f"{sim.stepper.note})")
 
 

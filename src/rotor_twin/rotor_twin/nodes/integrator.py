@@ -19,6 +19,8 @@ from __future__ import annotations
 import math
 import time
 
+from rclpy._rclpy_pybind11 import RCLError
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -43,6 +45,8 @@ PARAMETERS = {
     "wait_for_start": False,  # hold at 0 until /rotor/hold_until says how far to step
 }
 FAST_SLICE_S = 0.02  # fast mode: wall time stepped per timer callback, then services run
+PUBLISH_WAIT_S = 5.0  # longest wait for a lagging reliable subscriber before giving up
+FAST_BLOCKS_PER_CALL = 10  # fast mode: blocks stepped per stepper call (split when published)
 
 
 class Integrator(Node):
@@ -154,23 +158,52 @@ class Integrator(Node):
             return
         deadline = wall + FAST_SLICE_S
         while time.monotonic() < deadline and self.may_step():
-            if self.max_rtf > 0 and (self.sim.time_s - self.sim_start) > \
-                    self.max_rtf * (time.monotonic() - self.wall_start):
-                return
-            self.step_and_publish()
+            limit = FAST_BLOCKS_PER_CALL
+            if self.max_rtf > 0:
+                ahead = self.max_rtf * (time.monotonic() - self.wall_start) - \
+                    (self.sim.time_s - self.sim_start)
+                if ahead < 0:
+                    return
+                limit = min(limit, int(ahead / self.block_s) + 1)
+            self.step_and_publish(self.blocks_allowed(limit))
 
-    def step_and_publish(self) -> None:
+    def blocks_allowed(self, limit: int) -> int:
+        """How many blocks (at most ``limit``) the next stepper call may take: each block
+        must start below the hold, exactly as if :meth:`may_step` were asked before it."""
+        n, start = self.block_size, self.sim.samples_done
+        count = 1
+        while count < limit and \
+                (start + count * n) * self.sim.dt < self.hold_until - 0.5 * self.sim.dt:
+            count += 1
+        return count
+
+    def step_and_publish(self, count: int = 1) -> None:
+        """Step ``count`` blocks in one stepper call; publish each block and the clock
+        after it, as if stepped one by one (commands wait for the next call)."""
         t = time.perf_counter()
-        block = self.sim.step_block(self.block_size)
-        self.step_wall_s = 0.9 * self.step_wall_s + 0.1 * (time.perf_counter() - t)
-        if block is not None:
-            self.probe_pub.publish(self.to_msg(block))
-            self.blocks_published += 1
-        self.clock_pub.publish(Clock(clock=common.stamp(self.sim.time_s)))
+        start = self.sim.samples_done
+        blocks = self.sim.step_blocks(self.block_size, count)
+        per_block = (time.perf_counter() - t) / len(blocks)
+        for i, block in enumerate(blocks):
+            self.step_wall_s = 0.9 * self.step_wall_s + 0.1 * per_block
+            if block is not None:
+                self.publish_block(self.to_msg(block))
+                self.blocks_published += 1
+            done = start + (i + 1) * self.block_size  # the clock after each block, as before
+            self.clock_pub.publish(Clock(clock=common.stamp(done * self.sim.dt)))
         if self.sim.failures != self.failure_reported:
             self.failure_reported = self.sim.failures
             self.get_logger().error(self.sim.last_failure)
             self.publish_diagnostics()
+
+    def publish_block(self, msg: ProbeBlock) -> None:
+        """Publish a block; when a reliable subscriber (the recorder) lags so far that the
+        writer's history is full (fast mode), wait for its acknowledgements and send again."""
+        try:
+            self.probe_pub.publish(msg)
+        except RCLError:
+            self.probe_pub.wait_for_all_acked(Duration(seconds=PUBLISH_WAIT_S))
+            self.probe_pub.publish(msg)
 
     def to_msg(self, b: ProbeBlockData) -> ProbeBlock:
         msg = ProbeBlock()

@@ -73,15 +73,24 @@ class SpeedRamp:
     def advance(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Speeds at the next ``n`` samples (the first is the current speed), their
         accelerations, and the speed at the sample after them (the new current speed)."""
-        k = np.arange(n + 1) * dt
-        gap = self.target - self.speed
-        if gap == 0.0:
-            s = np.full(n + 1, self.speed)
-        else:
-            s = self.speed + np.sign(gap) * np.minimum(self.ramp * k, abs(gap))
+        s = self._profile(n, dt)
         accel = np.diff(s) / dt
         self.speed = float(s[-1])
         return s[:-1], accel, float(s[-1])
+
+    def step_end_speeds(self, n: int, dt: float) -> np.ndarray:
+        """Speeds at the ends of the next ``n`` steps (the last is the new current speed);
+        the same as ``advance``'s samples shifted by one, without the accelerations."""
+        s = self._profile(n, dt)
+        self.speed = float(s[-1])
+        return s[1:]
+
+    def _profile(self, n: int, dt: float) -> np.ndarray:
+        gap = self.target - self.speed
+        if gap == 0.0:
+            return np.full(n + 1, self.speed)
+        k = np.arange(n + 1) * dt
+        return self.speed + math.copysign(1.0, gap) * np.minimum(self.ramp * k, abs(gap))
 
 
 def parse_value(text: str) -> object:
@@ -99,14 +108,23 @@ def parse_value(text: str) -> object:
 
 def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np.ndarray:
     """Times at which the unwrapped shaft angle crosses a multiple of 2π (linear interp.)."""
+    return keyphasor_marks(t, angle, angle_before)[0]
+
+
+def keyphasor_marks(t: np.ndarray, angle: np.ndarray,
+                    angle_before: float) -> tuple[np.ndarray, np.ndarray]:
+    """Keyphasor times and, for each, the sample index ``i`` whose interval
+    (sample i-1, sample i] holds the crossing (so marks can be split into blocks)."""
     a = np.concatenate(([angle_before], angle))
     dt = t[1] - t[0] if len(t) > 1 else 0.0
-    tt = np.concatenate(([t[0] - dt], t))
     rev = np.floor(a / TWO_PI)
-    idx = np.nonzero(rev[1:] > rev[:-1])[0]
+    idx = np.flatnonzero(rev[1:] > rev[:-1])
+    if idx.size == 0:
+        return np.zeros(0), idx
     mark = (rev[idx] + 1.0) * TWO_PI
     frac = (mark - a[idx]) / (a[idx + 1] - a[idx])
-    return tt[idx] + frac * (tt[idx + 1] - tt[idx])
+    t_before = t[idx] - dt  # time of the sample before the crossing interval's end
+    return t_before + frac * dt, idx
 
 
 class CraigBamptonStepper:
@@ -173,6 +191,19 @@ class CraigBamptonStepper:
         if (dofs, replaced) != self._key:
             self._reduce(dofs, replaced)
         self.integ = self._integrator(self.projector @ q, self.projector @ qd)
+
+    def save_state(self) -> tuple:
+        """The integrator's state (to rewind a multi-block call after a failure)."""
+        g = self.integ
+        return (g, g.t, g.omega, g.theta, g.q.copy(), g.qd.copy(), g.qdd.copy(),
+                g._Fprev.copy(), self.speed, self.theta)
+
+    def restore_state(self, saved: tuple) -> None:
+        g, t, omega, theta, q, qd, qdd, fprev, self.speed, self.theta = saved
+        self.integ = g
+        g.t, g.omega, g.theta = t, omega, theta
+        g.q[:], g.qd[:], g.qdd[:], g._Fprev[:] = q, qd, qdd, fprev
+        g._prep_omega[0] = np.nan  # prepare the step matrices again at the restored speed
 
     def advance(self, w: np.ndarray, theta0: float, speed0: float):
         """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""
@@ -314,39 +345,62 @@ class TwinSimulation:
     # ------------------------------------------------------------------ stepping
     def step_block(self, n: int) -> ProbeBlockData | None:
         """Advance ``n`` samples; the block, or None after a solver failure (state reset)."""
-        t = self.time_s + np.arange(1, n + 1) * self.dt  # samples at the step ends
+        return self.step_blocks(n, 1)[0]
+
+    def step_blocks(self, n: int, count: int = 1) -> list[ProbeBlockData | None]:
+        """Advance ``count`` blocks of ``n`` samples in one stepper call (the per-call
+        Python work is paid once); the same blocks as ``count`` calls of
+        :meth:`step_block` (to round-off). Commands apply between calls only.
+
+        A solver failure inside a multi-block call rewinds to the call's start and
+        steps block by block, so the blocks before the failing one are kept, the failing
+        one is None and the rest start from rest, exactly as one block at a time."""
+        n, count = int(n), max(int(count), 1)
+        n_all = n * count
         speed0, theta0 = self.ramp.speed, self.theta
-        s, _, s_next = self.ramp.advance(n, self.dt)
-        w = np.concatenate((s[1:], [s_next]))
+        saved = self.stepper.save_state() if count > 1 else None
+        w = self.ramp.step_end_speeds(n_all, self.dt)
         try:
             with np.errstate(all="raise"):
                 theta, probes, contact = self.stepper.advance(w, theta0, speed0)
             if not np.all(np.isfinite(probes)):
                 raise FloatingPointError("non-finite probe displacement")
         except Exception as exc:  # noqa: BLE001 (any solver failure: report, reset, go on)
+            if saved is not None:  # again one block at a time, from the call's start
+                self.stepper.restore_state(saved)
+                self.ramp.speed = speed0
+                return [self.step_blocks(n, 1)[0] for _ in range(count)]
+            t0 = self.time_s + self.dt
             self.failures += 1
-            self.last_failure_time_s = float(t[0])
-            self.last_failure = (f"solver failure at t = {t[0]:.4f} s "
+            self.last_failure_time_s = float(t0)
+            self.last_failure = (f"solver failure at t = {t0:.4f} s "
                                  f"({type(exc).__name__}: {exc}); state reset to rest")
             theta = theta0 + np.cumsum(0.5 * (np.concatenate(([speed0], w[:-1])) + w)) * self.dt
             self.stepper.speed, self.stepper.theta = float(w[-1]), float(theta[-1])
             self.stepper.reset()
             self._advance(n, float(theta[-1]))
-            return None
-        block = ProbeBlockData(
-            sequence=self.sequence,
-            t0_s=float(t[0]),
-            sample_rate_hz=self.sample_rate_hz,
-            probe_names=self.probe_names,
-            probes=probes,
-            speed_rad_s=w,
-            shaft_angle_rad=theta,
-            keyphasor_times=keyphasor_times(t, theta, theta0),
-            contact=contact,
-        )
-        self.sequence += 1
-        self._advance(n, float(theta[-1]))
-        return block
+            return [None]
+        done = self.samples_done
+        t = done * self.dt + np.arange(1, n_all + 1) * self.dt  # samples at the step ends
+        kp, kp_idx = keyphasor_marks(t, theta, theta0)
+        cuts = np.searchsorted(kp_idx, np.arange(count + 1) * n)
+        blocks: list[ProbeBlockData | None] = []
+        for j in range(count):
+            sl = slice(j * n, (j + 1) * n)
+            blocks.append(ProbeBlockData(
+                sequence=self.sequence + j,
+                t0_s=float((done + j * n) * self.dt + self.dt),
+                sample_rate_hz=self.sample_rate_hz,
+                probe_names=self.probe_names,
+                probes=probes[:, sl],
+                speed_rad_s=w[sl],
+                shaft_angle_rad=theta[sl],
+                keyphasor_times=kp[cuts[j]:cuts[j + 1]],
+                contact=None if contact is None else contact[sl],
+            ))
+        self.sequence += count
+        self._advance(n_all, float(theta[-1]))
+        return blocks
 
     def _advance(self, n: int, theta_next: float) -> None:
         self.samples_done += n
