@@ -20,7 +20,6 @@ import math
 import time
 
 from rclpy._rclpy_pybind11 import RCLError
-from rclpy.duration import Duration
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -104,6 +103,7 @@ class Integrator(Node):
         self.rtf = 0.0
         self.step_wall_s = 0.0
         self.blocks_published = 0
+        self.publish_retries = 0  # publishes that found a reliable subscriber lagging
         self.failure_reported = 0
 
         self.publish_speed_command()
@@ -198,12 +198,18 @@ class Integrator(Node):
 
     def publish_block(self, msg: ProbeBlock) -> None:
         """Publish a block; when a reliable subscriber (the recorder) lags so far that the
-        writer's history is full (fast mode), wait for its acknowledgements and send again."""
-        try:
-            self.probe_pub.publish(msg)
-        except RCLError:
-            self.probe_pub.wait_for_all_acked(Duration(seconds=PUBLISH_WAIT_S))
-            self.probe_pub.publish(msg)
+        writer's history is full (fast mode), each try blocks until room is made or DDS
+        gives up (0.1 s): try again, so the twin runs at the subscriber's pace instead of
+        dropping blocks or stopping; give up after ``PUBLISH_WAIT_S``."""
+        give_up = time.monotonic() + PUBLISH_WAIT_S
+        while True:
+            try:
+                self.probe_pub.publish(msg)
+                return
+            except RCLError:
+                if time.monotonic() > give_up:
+                    raise
+                self.publish_retries += 1
 
     def to_msg(self, b: ProbeBlockData) -> ProbeBlock:
         msg = ProbeBlock()
@@ -264,6 +270,7 @@ class Integrator(Node):
             f"{self.mode}, real-time factor {self.rtf:.2f}",
             {"mode": self.mode, "real_time_factor": self.rtf, "overruns": self.overruns,
              "sim_time_s": sim_t, "blocks_published": self.blocks_published,
+             "publish_retries": self.publish_retries,
              "held": self.held, "hold_until_s": self.hold_until,
              "block_step_ms": 1e3 * self.step_wall_s, "speed_rad_s": self.sim.speed_rad_s,
              "target_rad_s": self.sim.target_rad_s},

@@ -51,6 +51,8 @@ def from_samples(w: np.ndarray, omega0: float, theta0: float,
                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Speeds given at the end of each step (array); θ by trapezoids."""
     w = np.asarray(w, dtype=float).ravel()
-    w_prev = np.r_[omega0, w[:-1]]
+    w_prev = np.empty_like(w)  # (np.r_ costs more than the rest together)
+    w_prev[:1] = omega0
+    w_prev[1:] = w[:-1]
     th = theta0 + np.cumsum(0.5 * dt * (w + w_prev))
     return w, th, (w - w_prev) / dt

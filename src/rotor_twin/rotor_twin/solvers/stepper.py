@@ -242,9 +242,10 @@ class NewmarkIntegrator:
         self.t, self.omega, self.theta = state
         if status != kn.STATUS_OK:
             raise self._failure(k, w, status)
-        idx = np.arange(self.record_every - 1, n_steps, self.record_every)
-        return Block(t=t_start + self.dt * (idx + 1), speed=w[idx],
-                     theta=th[idx, None] * self.ratios[None, :], outputs=out,
+        idx = slice(self.record_every - 1, n_steps, self.record_every)
+        return Block(t=t_start + self.dt * np.arange(self.record_every, n_steps + 1,
+                                                     self.record_every)[:n_rec],
+                     speed=w[idx], theta=th[idx, None] * self.ratios[None, :], outputs=out,
                      contact=contact.astype(bool), output_names=self.output_names,
                      fault_names=self.fault_names)
 
