@@ -58,6 +58,7 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--mode", default="realtime", choices=("realtime", "fast"))
+    ap.add_argument("--blocks-per-call", type=int, default=10, help="fast mode")
     a = ap.parse_args()
     bench_stepper()
     import rclpy
@@ -74,7 +75,8 @@ def main() -> int:
         cmd = node_command(script, module) + ["--ros-args", "--params-file",
                                               str(ROOT / "config" / "twin.yaml")]
         if name == "integrator":
-            cmd += ["-p", f"mode:={a.mode}", "-p", "wait_for_subscribers:=2"]
+            cmd += ["-p", f"mode:={a.mode}", "-p", "wait_for_subscribers:=2",
+                    "-p", f"blocks_per_call:={a.blocks_per_call}"]
         if name == "recorder":
             cmd += ["-p", f"bag_dir:={out / 'bag'}"]
         procs[name] = NodeProcess(name, cmd, out / f"{name}.log", child_env())
@@ -106,7 +108,8 @@ def main() -> int:
         wall = time.monotonic() - t0
         rec_cpu = (cpu_s(procs["recorder"].proc.pid) - c0) / wall
         n = max(len(rtf) - 2, 1)
-        print(f"mode {a.mode}, 10 kHz, blocks of 100, {wall:.1f} s wall on "
+        print(f"mode {a.mode}, 10 kHz, blocks of 100 ({a.blocks_per_call} per call in fast "
+              f"mode), {wall:.1f} s wall on "
               f"{os.cpu_count()} cores")
         print(f"integrator real-time factor: mean {sum(rtf[-n:]) / n:.2f} "
               f"(min {min(rtf[-n:]):.2f}, max {max(rtf[-n:]):.2f})")

@@ -11,6 +11,7 @@ integrator:
     block_size: 100              # samples per ProbeBlock (10 kHz / 100 = 100 blocks/s)
     mode: realtime               # realtime | fast
     max_real_time_factor: 0.0    # fast mode: cap on sim/wall time ratio (0 = as fast as it can)
+    blocks_per_call: 10          # fast mode: blocks per stepper call (never past a hold)
     initial_speed_rad_s: -1.0    # < 0: the rotor file's speed.default_rad_s
     default_ramp_rad_s2: 50.0    # ramp used when a SetSpeed request gives 0 [rad/s^2]
     faults_active: [""]          # rotor-file faults active from the start ("" = none)

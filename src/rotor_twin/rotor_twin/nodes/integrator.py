@@ -10,7 +10,9 @@ Publishes ``/rotor/probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated 
 scenario runner (the launcher) releases it once every node listens and holds it at each
 step's time, so steps act at exactly their simulated time.
 Mode ``realtime`` keeps pace with the wall clock; ``fast`` steps as fast as it can
-(optionally capped by ``max_real_time_factor``). All decisions are in
+(optionally capped by ``max_real_time_factor``), ``blocks_per_call`` blocks per stepper call
+(never past the hold; commands apply between calls), published one by one exactly as if
+stepped one at a time. All decisions are in
 :class:`rotor_twin.nodes.simulation.TwinSimulation`.
 """
 
@@ -40,12 +42,12 @@ PARAMETERS = {
     "default_ramp_rad_s2": 50.0,
     "faults_active": [""],  # names of rotor-file faults active from the start
     "max_real_time_factor": 0.0,  # fast mode cap; 0 = none
+    "blocks_per_call": 10,  # fast mode: blocks per stepper call (split when published)
     "wait_for_subscribers": 0,  # hold simulated time at 0 until /rotor/probes has this many
     "wait_for_start": False,  # hold at 0 until /rotor/hold_until says how far to step
 }
 FAST_SLICE_S = 0.02  # fast mode: wall time stepped per timer callback, then services run
 PUBLISH_WAIT_S = 5.0  # longest wait for a lagging reliable subscriber before giving up
-FAST_BLOCKS_PER_CALL = 10  # fast mode: blocks stepped per stepper call (split when published)
 
 
 class Integrator(Node):
@@ -73,6 +75,9 @@ class Integrator(Node):
         self.block_size = int(p["block_size"])
         self.block_s = self.block_size / self.sim.sample_rate_hz
         self.max_rtf = float(p["max_real_time_factor"])
+        self.blocks_per_call = int(p["blocks_per_call"])
+        if self.blocks_per_call < 1:
+            raise ValueError(f"parameter blocks_per_call must be >= 1, got {self.blocks_per_call}")
         self.wait_for = int(p["wait_for_subscribers"])
         self.hold_until = 0.0 if bool(p["wait_for_start"]) else math.inf
         self.held = False
@@ -158,7 +163,7 @@ class Integrator(Node):
             return
         deadline = wall + FAST_SLICE_S
         while time.monotonic() < deadline and self.may_step():
-            limit = FAST_BLOCKS_PER_CALL
+            limit = self.blocks_per_call
             if self.max_rtf > 0:
                 ahead = self.max_rtf * (time.monotonic() - self.wall_start) - \
                     (self.sim.time_s - self.sim_start)
