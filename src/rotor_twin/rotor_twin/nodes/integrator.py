@@ -10,7 +10,9 @@ Publishes ``/rotor/probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated 
 scenario runner (the launcher) releases it once every node listens and holds it at each
 step's time, so steps act at exactly their simulated time.
 Mode ``realtime`` keeps pace with the wall clock; ``fast`` steps as fast as it can
-(optionally capped by ``max_real_time_factor``). All decisions are in
+(optionally capped by ``max_real_time_factor``), ``blocks_per_call`` blocks per stepper call
+(never past the hold; commands apply between calls), published one by one exactly as if
+stepped one at a time. All decisions are in
 :class:`rotor_twin.nodes.simulation.TwinSimulation`.
 """
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 import math
 import time
 
+from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
@@ -39,10 +42,12 @@ PARAMETERS = {
     "default_ramp_rad_s2": 50.0,
     "faults_active": [""],  # names of rotor-file faults active from the start
     "max_real_time_factor": 0.0,  # fast mode cap; 0 = none
+    "blocks_per_call": 10,  # fast mode: blocks per stepper call (split when published)
     "wait_for_subscribers": 0,  # hold simulated time at 0 until /rotor/probes has this many
     "wait_for_start": False,  # hold at 0 until /rotor/hold_until says how far to step
 }
 FAST_SLICE_S = 0.02  # fast mode: wall time stepped per timer callback, then services run
+PUBLISH_WAIT_S = 5.0  # longest wait for a lagging reliable subscriber before giving up
 
 
 class Integrator(Node):
@@ -70,6 +75,9 @@ class Integrator(Node):
         self.block_size = int(p["block_size"])
         self.block_s = self.block_size / self.sim.sample_rate_hz
         self.max_rtf = float(p["max_real_time_factor"])
+        self.blocks_per_call = int(p["blocks_per_call"])
+        if self.blocks_per_call < 1:
+            raise ValueError(f"parameter blocks_per_call must be >= 1, got {self.blocks_per_call}")
         self.wait_for = int(p["wait_for_subscribers"])
         self.hold_until = 0.0 if bool(p["wait_for_start"]) else math.inf
         self.held = False
@@ -100,6 +108,7 @@ class Integrator(Node):
         self.rtf = 0.0
         self.step_wall_s = 0.0
         self.blocks_published = 0
+        self.publish_retries = 0  # publishes that found a reliable subscriber lagging
         self.failure_reported = 0
 
         self.publish_speed_command()
@@ -154,23 +163,58 @@ class Integrator(Node):
             return
         deadline = wall + FAST_SLICE_S
         while time.monotonic() < deadline and self.may_step():
-            if self.max_rtf > 0 and (self.sim.time_s - self.sim_start) > \
-                    self.max_rtf * (time.monotonic() - self.wall_start):
-                return
-            self.step_and_publish()
+            limit = self.blocks_per_call
+            if self.max_rtf > 0:
+                ahead = self.max_rtf * (time.monotonic() - self.wall_start) - \
+                    (self.sim.time_s - self.sim_start)
+                if ahead < 0:
+                    return
+                limit = min(limit, int(ahead / self.block_s) + 1)
+            self.step_and_publish(self.blocks_allowed(limit))
 
-    def step_and_publish(self) -> None:
+    def blocks_allowed(self, limit: int) -> int:
+        """How many blocks (at most ``limit``) the next stepper call may take: each block
+        must start below the hold, exactly as if :meth:`may_step` were asked before it."""
+        n, start = self.block_size, self.sim.samples_done
+        count = 1
+        while count < limit and \
+                (start + count * n) * self.sim.dt < self.hold_until - 0.5 * self.sim.dt:
+            count += 1
+        return count
+
+    def step_and_publish(self, count: int = 1) -> None:
+        """Step ``count`` blocks in one stepper call; publish each block and the clock
+        after it, as if stepped one by one (commands wait for the next call)."""
         t = time.perf_counter()
-        block = self.sim.step_block(self.block_size)
-        self.step_wall_s = 0.9 * self.step_wall_s + 0.1 * (time.perf_counter() - t)
-        if block is not None:
-            self.probe_pub.publish(self.to_msg(block))
-            self.blocks_published += 1
-        self.clock_pub.publish(Clock(clock=common.stamp(self.sim.time_s)))
+        start = self.sim.samples_done
+        blocks = self.sim.step_blocks(self.block_size, count)
+        per_block = (time.perf_counter() - t) / len(blocks)
+        for i, block in enumerate(blocks):
+            self.step_wall_s = 0.9 * self.step_wall_s + 0.1 * per_block
+            if block is not None:
+                self.publish_block(self.to_msg(block))
+                self.blocks_published += 1
+            done = start + (i + 1) * self.block_size  # the clock after each block, as before
+            self.clock_pub.publish(Clock(clock=common.stamp(done * self.sim.dt)))
         if self.sim.failures != self.failure_reported:
             self.failure_reported = self.sim.failures
             self.get_logger().error(self.sim.last_failure)
             self.publish_diagnostics()
+
+    def publish_block(self, msg: ProbeBlock) -> None:
+        """Publish a block; when a reliable subscriber (the recorder) lags so far that the
+        writer's history is full (fast mode), each try blocks until room is made or DDS
+        gives up (0.1 s): try again, so the twin runs at the subscriber's pace instead of
+        dropping blocks or stopping; give up after ``PUBLISH_WAIT_S``."""
+        give_up = time.monotonic() + PUBLISH_WAIT_S
+        while True:
+            try:
+                self.probe_pub.publish(msg)
+                return
+            except RCLError:
+                if time.monotonic() > give_up:
+                    raise
+                self.publish_retries += 1
 
     def to_msg(self, b: ProbeBlockData) -> ProbeBlock:
         msg = ProbeBlock()
@@ -231,6 +275,7 @@ class Integrator(Node):
             f"{self.mode}, real-time factor {self.rtf:.2f}",
             {"mode": self.mode, "real_time_factor": self.rtf, "overruns": self.overruns,
              "sim_time_s": sim_t, "blocks_published": self.blocks_published,
+             "publish_retries": self.publish_retries,
              "held": self.held, "hold_until_s": self.hold_until,
              "block_step_ms": 1e3 * self.step_wall_s, "speed_rad_s": self.sim.speed_rad_s,
              "target_rad_s": self.sim.target_rad_s},
