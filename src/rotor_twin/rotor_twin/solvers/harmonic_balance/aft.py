@@ -66,11 +66,23 @@ class AFT:
         mesh = np.meshgrid(*axes, indexing="ij")
         self.theta = np.stack([m.ravel() for m in mesh], axis=1)  # (N, r)
         self._axes = tuple(range(self.r))
+        if self.r == 1:  # one base frequency: real FFTs, half spectra
+            n = idx[:, 0]
+            self._n1 = n
+            self._spec_idx = {}
+            for name, k in (("diff", n[:, None] - n[None, :]), ("sum", n[:, None] + n[None, :])):
+                k = (k + self.n_samples // 2) % self.n_samples - self.n_samples // 2
+                self._spec_idx[name] = (np.abs(k), k < 0)
 
     # --- transforms -------------------------------------------------------
     def to_time(self, Q: np.ndarray) -> np.ndarray:
         """Samples ``Re Σ Q_l e^{i l·θ}`` on the grid; Q (n_h, m) -> (N, m)."""
         m = Q.shape[1]
+        if self.r == 1:
+            S = np.zeros((self.n_samples // 2 + 1, m), dtype=complex)
+            S[self._n1[1:]] = 0.5 * Q[1:]
+            S[0] = Q[0].real
+            return np.fft.irfft(S, n=self.n_samples, axis=0) * self.n_samples
         S = np.zeros((self.n_samples, m), dtype=complex)
         half = 0.5 * Q[1:]
         np.add.at(S, self.pos[1:], half)
@@ -83,6 +95,10 @@ class AFT:
     def to_freq(self, f: np.ndarray) -> np.ndarray:
         """One-sided amplitudes of grid samples; f (N, m) -> (n_h, m)."""
         m = f.shape[1]
+        if self.r == 1:
+            F = np.fft.rfft(f, axis=0)[self._n1] * (2.0 / self.n_samples)
+            F[0] = 0.5 * F[0].real
+            return F
         F = np.fft.fftn(f.reshape(self.grid + (m,)), axes=self._axes).reshape(self.n_samples, m)
         F = F[self.pos] / self.n_samples
         F[1:] *= 2.0
@@ -100,6 +116,8 @@ class AFT:
         """Blocks (A, B), each (n_h, n_h, a, b), with δF_k = Σ_l A_kl δQ_l + B_kl conj(δQ_l)."""
         inu = (1j * nu)[None, :, None, None]
         ck = 0.5 * self.c[:, None, None, None]
+        if self.r == 1:
+            return self._jacobian_blocks_1d(J, D, nu, inu, ck)
         if not D.any():  # no velocity dependence: one real field
             Jh = self.spectrum(J)
             return ck * Jh[self.diff], ck * Jh[self.sum]
@@ -111,6 +129,80 @@ class AFT:
         A = ck * (Jh[self.diff] + inu * Dh[self.diff])
         B = ck * (Jh[self.sum] - inu * Dh[self.sum])
         return A, B
+
+    def jacobian_spectrum_1d(self, J: np.ndarray, D: np.ndarray) -> np.ndarray:
+        """Half spectra of the local Jacobian fields (one base frequency), one
+        real FFT of J and D stacked: (N/2 + 1, 2, a, b), [:, 0] = Ĵ, [:, 1] = D̂."""
+        N, a, b = J.shape
+        X = np.fft.rfft(np.concatenate([J.reshape(N, -1), D.reshape(N, -1)], axis=1),
+                        axis=0) / N
+        return X.reshape(X.shape[0], 2, a, b)
+
+    def _jacobian_blocks_1d(self, J, D, nu, inu, ck):
+        """``jacobian_blocks`` from the half spectra; negative frequencies as conjugates."""
+        X = self.jacobian_spectrum_1d(J, D)
+
+        def pick(name):
+            k, neg = self._spec_idx[name]
+            v = X[k]
+            return np.where(neg[:, :, None, None, None], np.conj(v), v)
+
+        Xd, Xs = pick("diff"), pick("sum")
+        A = ck * (Xd[:, :, 0] + inu * Xd[:, :, 1])
+        B = ck * (Xs[:, :, 0] - inu * Xs[:, :, 1])
+        return A, B
+
+
+@njit(cache=True)
+def _spec(X, s, n_samples, which, i, j):
+    """Two-sided FFT coefficient at frequency index s from the half spectrum X."""
+    t = s % n_samples
+    if t <= n_samples // 2:
+        return X[t, which, i, j]
+    return np.conj(X[n_samples - t, which, i, j])
+
+
+@njit(cache=True)
+def real_jacobian_1d(X, n, nu, Zc, factor, n_samples):
+    """Real Jacobian of (Re R, Im R) w.r.t. (Re Q, Im Q), without the Im rows and
+    columns of the mean, for one base frequency, straight from the half spectra
+    ``X`` of ∂f/∂q, ∂f/∂q' (:meth:`AFT.jacobian_spectrum_1d`): per harmonic pair
+    A = c_k/2 (Ĵ_{k−l} + iν_l D̂_{k−l}) + δ_kl Z_c,k, B = c_k/2 (Ĵ_{k+l} − iν_l D̂_{k+l}),
+    blocks [[Re(A+B), −Im(A−B)], [Im(A+B), Re(A−B)]]. One compiled pass instead
+    of the complex blocks, their transposes and the keep-mask copy."""
+    nh = n.shape[0]
+    m = X.shape[2]
+    hm = nh * m
+    size = 2 * hm - m
+    out = np.empty((size, size))
+    for k in range(nh):
+        ck = factor * (0.5 if k == 0 else 1.0)
+        for l in range(nh):
+            inu = 1j * nu[l]
+            dkl = n[k] - n[l]
+            skl = n[k] + n[l]
+            for i in range(m):
+                ri = k * m + i
+                ii = hm + ri - m  # Im row (k >= 1)
+                for j in range(m):
+                    a = ck * (_spec(X, dkl, n_samples, 0, i, j)
+                              + inu * _spec(X, dkl, n_samples, 1, i, j))
+                    b = ck * (_spec(X, skl, n_samples, 0, i, j)
+                              - inu * _spec(X, skl, n_samples, 1, i, j))
+                    if k == l:
+                        a += Zc[k, i, j]
+                    sp = a + b
+                    df = a - b
+                    cj = l * m + j
+                    ci = hm + cj - m
+                    out[ri, cj] = sp.real
+                    if l > 0:
+                        out[ri, ci] = -df.imag
+                    if k > 0:
+                        out[ii, cj] = sp.imag
+                        if l > 0:
+                            out[ii, ci] = df.real
+    return out
 
 
 @njit(cache=True)

@@ -141,9 +141,13 @@ class BandedPencil:
                  ) -> np.ndarray:
         """Band storage of Z (or Zᵀ) for every ν, (n_h, l+u+1, n) complex."""
         b = self.bands_T if transpose else self.bands
-        damp = b[2] + np.tensordot(rotor_speeds, b[3:], axes=1)
-        return (b[0][None] - (nu**2)[:, None, None] * b[1][None]
-                + 1j * nu[:, None, None] * damp[None])
+        # one (n_h, k) @ (k, bands) product: coefficients of K, M, C, G_j per ν
+        coef = np.empty((len(nu), b.shape[0]), dtype=complex)
+        coef[:, 0] = 1.0
+        coef[:, 1] = -(nu**2)
+        coef[:, 2] = 1j * nu
+        coef[:, 3:] = 1j * nu[:, None] * np.asarray(rotor_speeds, float)[None, :]
+        return (coef @ b.reshape(b.shape[0], -1)).reshape((len(nu),) + b.shape[1:])
 
     def solve(self, nu: np.ndarray, rotor_speeds: np.ndarray, rhs: np.ndarray,
               transpose: bool = False) -> np.ndarray:

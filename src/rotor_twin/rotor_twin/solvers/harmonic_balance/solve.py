@@ -13,7 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotor_twin.solvers.harmonic_balance.aft import AFT, FaultLayout, evaluate_faults
+from rotor_twin.solvers.harmonic_balance.aft import (
+    AFT,
+    FaultLayout,
+    evaluate_faults,
+    real_jacobian_1d,
+)
 from rotor_twin.solvers.harmonic_balance.condensation import (
     CondensationCache,
     CondensedLinearPart,
@@ -84,22 +89,35 @@ class HarmonicBalanceProblem:
     # --- force evaluation -----------------------------------------------------
     def nonlinear_forces(self, Q: np.ndarray, speed: float, jacobian: bool = True):
         """Force amplitudes F (n_h, m) and (A, B) blocks of ∂F/∂Q by AFT."""
+        F, J, D, nu = self._force_fields(Q, speed, jacobian)
+        if not jacobian:
+            return F, None, None
+        A, B = self.aft.jacobian_blocks(J, D, nu)
+        return F, A * self.force_factor, B * self.force_factor
+
+    def _force_fields(self, Q: np.ndarray, speed: float, jacobian: bool):
+        """Force amplitudes F and the sampled local Jacobians J, D (AFT)."""
         nu = self.hset.frequencies(speed)
         both = self.aft.to_time(np.concatenate([Q, 1j * nu[:, None] * Q], axis=1))
         q, qd = both[:, : self.m], both[:, self.m:]
         f, J, D = evaluate_faults(self.layout, self.hset, q, qd, self.aft.theta, speed,
                                   jacobian)
-        F = self.aft.to_freq(f) * self.force_factor
-        if not jacobian:
-            return F, None, None
-        A, B = self.aft.jacobian_blocks(J, D, nu)
-        return F, A * self.force_factor, B * self.force_factor
+        return self.aft.to_freq(f) * self.force_factor, J, D, nu
 
     def residual(self, z: np.ndarray, speed: float, jacobian: bool = True,
                  lin: CondensedLinearPart | None = None):
         """Real residual r(z) (force units) and its analytic Jacobian dr/dz."""
         lin = lin or self.cache.get(speed)
         Q = self.unpack(z)
+        if self.aft.r == 1:  # one base frequency: compiled real-Jacobian assembly
+            F, J, D, nu = self._force_fields(Q, speed, jacobian)
+            r = self.pack(np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F)
+            if not jacobian:
+                return r, None, F
+            X = self.aft.jacobian_spectrum_1d(J, D)
+            Jr = real_jacobian_1d(X, self.aft._n1, nu, lin.Zc, float(self.force_factor),
+                                  self.aft.n_samples)
+            return r, Jr, F
         F, A, B = self.nonlinear_forces(Q, speed, jacobian)
         R = np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F
         r = self.pack(R)
