@@ -35,9 +35,18 @@ def best_of(fn, n=5):
     return out, min(t)
 
 
-def hb_point_time(model, objs, hset, speed, n=5):
-    """Cold steady state at a new speed each time: condensation + Newton (+ stability)."""
-    prob = problem_for(model, objs, hset)
+def hb_point_time(model, objs, hset, speed, n=5, generic_fft=False):
+    """Cold steady state at a new speed each time: condensation + Newton (+ stability).
+    ``generic_fft``: a 1-D set through the n-D complex-FFT path and the complex
+    block Jacobian (the code path before the real-FFT / compiled assembly)."""
+    if generic_fft:
+        from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure
+        from rotor_twin.solvers.harmonic_balance.solve import HarmonicBalanceProblem
+
+        prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model), objs, hset)
+        prob.aft.real_fft = False
+    else:
+        prob = problem_for(model, objs, hset)
     prob.solve(speed * 0.999)  # compile / warm caches of the problem (not of the speed)
     times, times_nostab, sol = [], [], None
     for k in range(n):
@@ -128,11 +137,13 @@ def table_dual_rotor():
         print(f"{name + ', 2 s (6 common periods)':40s} {t:10.3f} "
               f"{' '.join(f'{abs(v) * 1e6:9.3f}' for v in L[lead]):>34s} {err * 100:7.2f}%")
     i4 = m.node_index(4)
-    out = {}
-    for name, hs in (("HB 2-D torus, 25 terms (R=3)", h25),
-                     ("HB 1-D base ω1/5, 25 terms", collapse_to_one_frequency(h25)),
-                     ("HB 2-D torus, 61 terms (R=5)", box((5, 5), (1.0, 1.4)))):
-        sol, tn, ts = hb_point_time(m, objs, hs, w)
+    out, out_nostab = {}, {}
+    h1 = collapse_to_one_frequency(h25)
+    for name, hs, generic in (("HB 2-D torus, 25 terms (R=3)", h25, False),
+                              ("HB 1-D ω1/5, 25 terms, generic FFT", h1, True),
+                              ("HB 1-D base ω1/5, 25 terms", h1, False),
+                              ("HB 2-D torus, 61 terms (R=5)", box((5, 5), (1.0, 1.4)), False)):
+        sol, tn, ts = hb_point_time(m, objs, hs, w, generic_fft=generic)
         X = sol.harmonics([4 * i4])[:, 0]
         if hs.n_base == 1:
             idx = [hs.position([int(k)]) for k in h25.indices[lead] @ np.array([5, 7])]
@@ -140,13 +151,17 @@ def table_dual_rotor():
             idx = [hs.position(h25.indices[k]) for k in lead]
         err = np.max(np.abs(np.abs(X[idx]) / np.abs(ref[lead]) - 1))
         out[name] = ts
+        out_nostab[name] = tn
         print(f"{name:40s} {ts:10.4f} {' '.join(f'{abs(v) * 1e6:9.3f}' for v in X[idx]):>34s} "
               f"{err * 100:7.2f}%   (no stability {tn:.4f} s, {sol.stability.kind})")
     t10 = nm[10][0]
     print(f"paper: CMS 5/10/20 = 6.49/8.85/10.48 s, IHB(25) 34.7 s (HB 3.9x SLOWER than "
           f"CMS-10); here CMS-10 (2 s) / HB(25 terms) = "
-          f"{t10 / out['HB 2-D torus, 25 terms (R=3)']:.1f}x")
-    steady_state_ratio(m, objs, w, out["HB 2-D torus, 25 terms (R=3)"])
+          f"{t10 / out['HB 2-D torus, 25 terms (R=3)']:.1f}x (torus), "
+          f"{t10 / out['HB 1-D base ω1/5, 25 terms']:.1f}x (1-D)")
+    t2, t1 = "HB 2-D torus, 25 terms (R=3)", "HB 1-D base ω1/5, 25 terms"
+    steady_state_ratio(m, objs, w, {"torus": out_nostab[t2], "1-D": out_nostab[t1],
+                                    "1-D + Floquet": out[t1]})
 
 
 def settling_time(r, period, tol=0.01):
@@ -163,7 +178,8 @@ def settling_time(r, period, tol=0.01):
 def steady_state_ratio(m, objs, w, t_hb):
     """'To steady state' for Newmark = from rest until the node-4 envelope stays
     within 1 % of its final value (measured on a 40-period run), then the wall
-    time of a run of exactly that length, against the HB steady state."""
+    time of a run of exactly that length, against the HB steady states
+    ``t_hb`` {name: wall time}."""
     from rotor_twin.solvers.time_response import simulate
 
     T = 2 * np.pi * 5 / w
@@ -175,8 +191,9 @@ def steady_state_ratio(m, objs, w, t_hb):
         _, t = best_of(lambda nm=n_modes, d=ts: simulate(m, w, d, faults=objs, nodes=["4"],
                                                           n_modes=nm, steps_per_rev=200), n=5)
         name = "full" if n_modes is None else f"CMS-{n_modes}"
+        vs = "; ".join(f"/ HB {k} {v * 1e3:.2f} ms = {t / v:.2f}x" for k, v in t_hb.items())
         print(f"  Newmark {name:7s}: settles after {ts:.2f} s simulated; wall {t * 1e3:7.2f} ms; "
-              f"/ HB 25 terms ({t_hb * 1e3:.2f} ms) = {t / t_hb:.2f}x")
+              f"{vs}")
 
 
 def dual_run_up():

@@ -6,7 +6,12 @@ from nonlinearities import CubicSpring
 from rotor_twin.solvers.harmonic_balance.aft import AFT, FaultLayout, aliasing_error
 from rotor_twin.solvers.harmonic_balance.api import problem_for, resolve_faults
 from rotor_twin.solvers.harmonic_balance.condensation import condense
-from rotor_twin.solvers.harmonic_balance.harmonics import box, single_frequency
+from rotor_twin.solvers.harmonic_balance.harmonics import (
+    box,
+    collapse_to_one_frequency,
+    single_frequency,
+)
+from rotor_twin.solvers.harmonic_balance.solve import HarmonicBalanceProblem
 
 
 def _fd_jacobian(p, z, w, h):
@@ -33,6 +38,8 @@ def test_cubic_force_amplitudes_exact():
 @pytest.mark.parametrize("case,fault,hset,speed", [
     ("two_span", "rub", single_frequency(3), 450.0),
     ("dual_rotor", "partial_rub", box((2, 2), (1.0, 1.4)), 100.0),
+    ("dual_rotor", "partial_rub",
+     collapse_to_one_frequency(box((2, 2), (1.0, 1.4)), oversampling=2), 100.0),
 ])
 def test_hb_jacobian_matches_finite_differences(request, case, fault, hset, speed):
     model = request.getfixturevalue(case)
@@ -47,6 +54,31 @@ def test_hb_jacobian_matches_finite_differences(request, case, fault, hset, spee
     _, J, _ = p.residual(z, speed)
     Jfd = _fd_jacobian(p, z, speed, 1e-11)
     assert np.abs(J - Jfd).max() <= 1e-5 * np.abs(J).max()
+
+
+def test_real_fft_path_equals_generic_fft_path(dual_rotor):
+    """One base frequency: the real-FFT forces and the compiled real-Jacobian
+    assembly give what the generic n-D complex-FFT path gives (64 samples, so
+    the k + l indices wrap around the grid)."""
+    _, objs = resolve_faults(dual_rotor, ["partial_rub"])
+    hs = collapse_to_one_frequency(box((2, 2), (1.0, 1.4)), oversampling=2)
+    fast = problem_for(dual_rotor, objs, hs)
+    from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure
+
+    ref = HarmonicBalanceProblem(LinearStructure.from_rotor_model(dual_rotor), objs, hs)
+    ref.aft.real_fft = False
+    assert fast.aft.real_fft and hs.grid == (64,) and 2 * hs.indices.max() > 32
+    z = fast.pack(fast.cache.get(100.0).Q_lin_nl * 1.2)
+    fast.force_factor = ref.force_factor = 0.7
+    try:
+        r1, J1, F1 = fast.residual(z, 100.0)
+        r2, J2, F2 = ref.residual(z, 100.0)
+    finally:
+        fast.force_factor = 1.0
+    assert np.abs(F1).max() > 0
+    assert np.allclose(F1, F2, rtol=0, atol=1e-12 * np.abs(F2).max())
+    assert np.allclose(r1, r2, rtol=0, atol=1e-12 * np.abs(r2).max())
+    assert np.allclose(J1, J2, rtol=0, atol=1e-12 * np.abs(J2).max())
 
 
 def test_speed_derivative_of_condensed_stiffness(two_span):

@@ -66,7 +66,9 @@ class AFT:
         mesh = np.meshgrid(*axes, indexing="ij")
         self.theta = np.stack([m.ravel() for m in mesh], axis=1)  # (N, r)
         self._axes = tuple(range(self.r))
-        if self.r == 1:  # one base frequency: real FFTs, half spectra
+        # one base frequency: real FFTs and half spectra (False: the generic n-D path)
+        self.real_fft = self.r == 1
+        if self.r == 1:
             n = idx[:, 0]
             self._n1 = n
             self._spec_idx = {}
@@ -78,7 +80,7 @@ class AFT:
     def to_time(self, Q: np.ndarray) -> np.ndarray:
         """Samples ``Re Σ Q_l e^{i l·θ}`` on the grid; Q (n_h, m) -> (N, m)."""
         m = Q.shape[1]
-        if self.r == 1:
+        if self.real_fft:
             S = np.zeros((self.n_samples // 2 + 1, m), dtype=complex)
             S[self._n1[1:]] = 0.5 * Q[1:]
             S[0] = Q[0].real
@@ -95,7 +97,7 @@ class AFT:
     def to_freq(self, f: np.ndarray) -> np.ndarray:
         """One-sided amplitudes of grid samples; f (N, m) -> (n_h, m)."""
         m = f.shape[1]
-        if self.r == 1:
+        if self.real_fft:
             F = np.fft.rfft(f, axis=0)[self._n1] * (2.0 / self.n_samples)
             F[0] = 0.5 * F[0].real
             return F
@@ -116,7 +118,7 @@ class AFT:
         """Blocks (A, B), each (n_h, n_h, a, b), with δF_k = Σ_l A_kl δQ_l + B_kl conj(δQ_l)."""
         inu = (1j * nu)[None, :, None, None]
         ck = 0.5 * self.c[:, None, None, None]
-        if self.r == 1:
+        if self.real_fft:
             return self._jacobian_blocks_1d(J, D, nu, inu, ck)
         if not D.any():  # no velocity dependence: one real field
             Jh = self.spectrum(J)
@@ -177,10 +179,10 @@ def real_jacobian_1d(X, n, nu, Zc, factor, n_samples):
     out = np.empty((size, size))
     for k in range(nh):
         ck = factor * (0.5 if k == 0 else 1.0)
-        for l in range(nh):
-            inu = 1j * nu[l]
-            dkl = n[k] - n[l]
-            skl = n[k] + n[l]
+        for ll in range(nh):
+            inu = 1j * nu[ll]
+            dkl = n[k] - n[ll]
+            skl = n[k] + n[ll]
             for i in range(m):
                 ri = k * m + i
                 ii = hm + ri - m  # Im row (k >= 1)
@@ -189,18 +191,18 @@ def real_jacobian_1d(X, n, nu, Zc, factor, n_samples):
                               + inu * _spec(X, dkl, n_samples, 1, i, j))
                     b = ck * (_spec(X, skl, n_samples, 0, i, j)
                               - inu * _spec(X, skl, n_samples, 1, i, j))
-                    if k == l:
+                    if k == ll:
                         a += Zc[k, i, j]
                     sp = a + b
                     df = a - b
-                    cj = l * m + j
+                    cj = ll * m + j
                     ci = hm + cj - m
                     out[ri, cj] = sp.real
-                    if l > 0:
+                    if ll > 0:
                         out[ri, ci] = -df.imag
                     if k > 0:
                         out[ii, cj] = sp.imag
-                        if l > 0:
+                        if ll > 0:
                             out[ii, ci] = df.real
     return out
 

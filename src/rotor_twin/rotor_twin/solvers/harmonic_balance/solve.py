@@ -107,26 +107,32 @@ class HarmonicBalanceProblem:
     def residual(self, z: np.ndarray, speed: float, jacobian: bool = True,
                  lin: CondensedLinearPart | None = None):
         """Real residual r(z) (force units) and its analytic Jacobian dr/dz."""
+        r, jac, F = self.residual_lazy(z, speed, jacobian, lin)
+        return r, (jac() if jacobian else None), F
+
+    def residual_lazy(self, z: np.ndarray, speed: float, jacobian: bool = True,
+                      lin: CondensedLinearPart | None = None):
+        """``residual`` with the Jacobian as a function that assembles it from
+        the sampled local Jacobians on demand (Newton skips it once converged)."""
         lin = lin or self.cache.get(speed)
         Q = self.unpack(z)
-        if self.aft.r == 1:  # one base frequency: compiled real-Jacobian assembly
-            F, J, D, nu = self._force_fields(Q, speed, jacobian)
-            r = self.pack(np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F)
-            if not jacobian:
-                return r, None, F
-            X = self.aft.jacobian_spectrum_1d(J, D)
-            Jr = real_jacobian_1d(X, self.aft._n1, nu, lin.Zc, float(self.force_factor),
-                                  self.aft.n_samples)
-            return r, Jr, F
-        F, A, B = self.nonlinear_forces(Q, speed, jacobian)
-        R = np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F
-        r = self.pack(R)
+        F, J, D, nu = self._force_fields(Q, speed, jacobian)
+        r = self.pack(np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F)
         if not jacobian:
             return r, None, F
-        A = A.copy()
-        idx = np.arange(self.n_h)
-        A[idx, idx] += lin.Zc
-        return r, self._real_jacobian(A, B), F
+        ff = float(self.force_factor)
+        if self.aft.real_fft:  # one base frequency: compiled real-Jacobian assembly
+            def jac():
+                X = self.aft.jacobian_spectrum_1d(J, D)
+                return real_jacobian_1d(X, self.aft._n1, nu, lin.Zc, ff, self.aft.n_samples)
+        else:
+            def jac():
+                A, B = self.aft.jacobian_blocks(J, D, nu)
+                A = A * ff
+                idx = np.arange(self.n_h)
+                A[idx, idx] += lin.Zc
+                return self._real_jacobian(A, B * ff)
+        return r, jac, F
 
     def residual_dspeed(self, z: np.ndarray, speed: float, rel_step: float = 1e-6) -> np.ndarray:
         """∂r/∂Ω_ref: linear part analytic (∂Z_c, ∂Q_L); the explicit speed
@@ -212,19 +218,18 @@ class HarmonicBalanceProblem:
             lam, n0 = 1.0, float(r @ r)
             while True:
                 zn = z + lam * dz
-                rn, Jn, Fn = self.residual(zn, speed, lam == 1.0, lin)
+                rn, jac, Fn = self.residual_lazy(zn, speed, lam == 1.0, lin)
                 if not opt.line_search or float(rn @ rn) <= (1 - 1e-4 * lam) * n0 or lam < 1e-6:
                     break
                 lam *= 0.5
-            if Jn is None:
-                rn, Jn, Fn = self.residual(zn, speed, True, lin)
             if not np.all(np.isfinite(rn)):
                 raise ConvergenceError(speed, res, it, "fault forces not finite")
-            z, r, J, F = zn, rn, Jn, Fn
+            z, r, F = zn, rn, Fn
             res = np.abs(r).max() / scale
             step = np.abs(lam * dz).max() / max(np.abs(z).max(), 1e-300)
             if res < opt.tol or (step < opt.step_tol and res < 1e3 * opt.tol):
-                return z, it, res, F
+                return z, it, res, F  # converged: the Jacobian at z is not needed
+            J = jac() if jac is not None else self.residual(z, speed, True, lin)[1]
         raise ConvergenceError(speed, res, opt.max_iter)
 
     def make_solution(self, z, speed, lin, F, iterations, residual, solve_time
