@@ -35,7 +35,7 @@ def best_of(fn, n=5):
     return out, min(t)
 
 
-def hb_point_time(model, objs, hset, speed, n=5, generic_fft=False):
+def hb_point_time(model, objs, hset, speed, n=15, generic_fft=False):
     """Cold steady state at a new speed each time: condensation + Newton (+ stability).
     ``generic_fft``: a 1-D set through the n-D complex-FFT path and the complex
     block Jacobian (the code path before the real-FFT / compiled assembly)."""
