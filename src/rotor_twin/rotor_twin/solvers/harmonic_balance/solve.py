@@ -13,7 +13,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from rotor_twin.solvers.harmonic_balance.aft import AFT, FaultLayout, evaluate_faults
+from rotor_twin.solvers.harmonic_balance.aft import (
+    AFT,
+    FaultLayout,
+    evaluate_faults,
+    real_jacobian_1d,
+)
 from rotor_twin.solvers.harmonic_balance.condensation import (
     CondensationCache,
     CondensedLinearPart,
@@ -84,31 +89,50 @@ class HarmonicBalanceProblem:
     # --- force evaluation -----------------------------------------------------
     def nonlinear_forces(self, Q: np.ndarray, speed: float, jacobian: bool = True):
         """Force amplitudes F (n_h, m) and (A, B) blocks of ∂F/∂Q by AFT."""
-        nu = self.hset.frequencies(speed)
-        both = self.aft.to_time(np.concatenate([Q, 1j * nu[:, None] * Q], axis=1))
-        q, qd = both[:, : self.m], both[:, self.m:]
-        f, J, D = evaluate_faults(self.layout, self.hset, q, qd, self.aft.theta, speed,
-                                  jacobian)
-        F = self.aft.to_freq(f) * self.force_factor
+        F, J, D, nu = self._force_fields(Q, speed, jacobian)
         if not jacobian:
             return F, None, None
         A, B = self.aft.jacobian_blocks(J, D, nu)
         return F, A * self.force_factor, B * self.force_factor
 
+    def _force_fields(self, Q: np.ndarray, speed: float, jacobian: bool):
+        """Force amplitudes F and the sampled local Jacobians J, D (AFT)."""
+        nu = self.hset.frequencies(speed)
+        both = self.aft.to_time(np.concatenate([Q, 1j * nu[:, None] * Q], axis=1))
+        q, qd = both[:, : self.m], both[:, self.m:]
+        f, J, D = evaluate_faults(self.layout, self.hset, q, qd, self.aft.theta, speed,
+                                  jacobian)
+        return self.aft.to_freq(f) * self.force_factor, J, D, nu
+
     def residual(self, z: np.ndarray, speed: float, jacobian: bool = True,
                  lin: CondensedLinearPart | None = None):
         """Real residual r(z) (force units) and its analytic Jacobian dr/dz."""
+        r, jac, F = self.residual_lazy(z, speed, jacobian, lin)
+        return r, (jac() if jacobian else None), F
+
+    def residual_lazy(self, z: np.ndarray, speed: float, jacobian: bool = True,
+                      lin: CondensedLinearPart | None = None):
+        """``residual`` with the Jacobian as a function that assembles it from
+        the sampled local Jacobians on demand (Newton skips it once converged)."""
         lin = lin or self.cache.get(speed)
         Q = self.unpack(z)
-        F, A, B = self.nonlinear_forces(Q, speed, jacobian)
-        R = np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F
-        r = self.pack(R)
+        F, J, D, nu = self._force_fields(Q, speed, jacobian)
+        r = self.pack(np.einsum("hij,hj->hi", lin.Zc, Q - lin.Q_lin_nl) + F)
         if not jacobian:
             return r, None, F
-        A = A.copy()
-        idx = np.arange(self.n_h)
-        A[idx, idx] += lin.Zc
-        return r, self._real_jacobian(A, B), F
+        ff = float(self.force_factor)
+        if self.aft.real_fft:  # one base frequency: compiled real-Jacobian assembly
+            def jac():
+                X = self.aft.jacobian_spectrum_1d(J, D)
+                return real_jacobian_1d(X, self.aft._n1, nu, lin.Zc, ff, self.aft.n_samples)
+        else:
+            def jac():
+                A, B = self.aft.jacobian_blocks(J, D, nu)
+                A = A * ff
+                idx = np.arange(self.n_h)
+                A[idx, idx] += lin.Zc
+                return self._real_jacobian(A, B * ff)
+        return r, jac, F
 
     def residual_dspeed(self, z: np.ndarray, speed: float, rel_step: float = 1e-6) -> np.ndarray:
         """∂r/∂Ω_ref: linear part analytic (∂Z_c, ∂Q_L); the explicit speed
@@ -194,19 +218,18 @@ class HarmonicBalanceProblem:
             lam, n0 = 1.0, float(r @ r)
             while True:
                 zn = z + lam * dz
-                rn, Jn, Fn = self.residual(zn, speed, lam == 1.0, lin)
+                rn, jac, Fn = self.residual_lazy(zn, speed, lam == 1.0, lin)
                 if not opt.line_search or float(rn @ rn) <= (1 - 1e-4 * lam) * n0 or lam < 1e-6:
                     break
                 lam *= 0.5
-            if Jn is None:
-                rn, Jn, Fn = self.residual(zn, speed, True, lin)
             if not np.all(np.isfinite(rn)):
                 raise ConvergenceError(speed, res, it, "fault forces not finite")
-            z, r, J, F = zn, rn, Jn, Fn
+            z, r, F = zn, rn, Fn
             res = np.abs(r).max() / scale
             step = np.abs(lam * dz).max() / max(np.abs(z).max(), 1e-300)
             if res < opt.tol or (step < opt.step_tol and res < 1e3 * opt.tol):
-                return z, it, res, F
+                return z, it, res, F  # converged: the Jacobian at z is not needed
+            J = jac() if jac is not None else self.residual(z, speed, True, lin)[1]
         raise ConvergenceError(speed, res, opt.max_iter)
 
     def make_solution(self, z, speed, lin, F, iterations, residual, solve_time
