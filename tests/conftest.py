@@ -32,6 +32,17 @@ _DEFAULT_ENV = {
 for _k, _v in _DEFAULT_ENV.items():
     os.environ.setdefault(_k, _v)
 
+# Property-based tests: random examples while developing; in CI (CI=true) a fixed
+# sequence, so a run on main is reproducible.
+try:
+    from hypothesis import settings as _hyp_settings
+
+    _hyp_settings.register_profile("ci", derandomize=True, database=None)
+    if os.environ.get("CI"):
+        _hyp_settings.load_profile("ci")
+except ImportError:  # pragma: no cover - hypothesis is in requirements.lock
+    pass
+
 # Base of this run's domain ids: the one ./twin chose for the run, else derived from the PID.
 _BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID") or (os.getpid() % 101 + 1))
 _domain_counter = itertools.count()

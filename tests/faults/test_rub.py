@@ -120,8 +120,13 @@ def test_partial_rub_array_evaluate_jacobian(two_span, s, arc0, width, edge, nea
     for k in range(3):
         assert_jacobian_close(J[k], J_fd, scale)
         assert_jacobian_close(Jd[k], Jd_fd, s["cc"] + s["kc"] * DELTA * (1 + s["mu"]))
-    support = (phi - arc0 + 0.5 * edge) % 360.0 < width + edge if edge else d <= width
-    assert (np.abs(f[0]).max() > 0) == (bool(support) and np.hypot(*q) > DELTA)
+    # where the force is non-zero: inside the (smoothed) arc; on the very boundary of the
+    # window the force is exactly zero, so that measure-zero set is left out
+    u = (phi - arc0 + 0.5 * edge) % 360.0 if edge else d
+    span = width + edge if edge else width
+    if min(u, abs(u - span), 360.0 - u) > 1e-6:
+        support = u < span
+        assert (np.abs(f[0]).max() > 0) == (bool(support) and np.hypot(*q) > DELTA)
 
 
 @pytest.mark.parametrize("edge", [2.0, 5.0])
