@@ -94,10 +94,7 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
     red = _reduced_model(problem)
     hs = sol.hset
     if n_steps is None:
-        from rotor_twin.solvers.harmonic_balance.results import commensurate_or_ones
-
-        nmax = int(np.abs(hs.indices @ commensurate_or_ones(hs)).max())
-        n_steps = int(2 ** np.ceil(np.log2(max(128, 4 * nmax))))
+        n_steps = _default_steps(sol)
     h = T / n_steps
     t = (np.arange(n_steps) + 0.5) * h
     nu = sol.frequencies
@@ -148,12 +145,38 @@ def classify(mult: np.ndarray, tol: float = UNIT_TOL) -> tuple[bool, str]:
     return False, "neimark_sacker"
 
 
+MAX_ADAPTIVE_STEPS = 8192
+
+
 def floquet_stability(problem, sol: PeriodicSolution, n_steps: int | None = None) -> Stability:
-    """Floquet multipliers and stability class of a converged solution."""
-    Phi = monodromy(problem, sol, n_steps)
-    if Phi is None:
+    """Floquet multipliers and stability class of a converged solution.
+
+    With ``n_steps`` None the step count per period is chosen adaptively: start at the
+    monodromy default and double it until the largest multiplier modulus changes by
+    less than 1 % (up to MAX_ADAPTIVE_STEPS). Too few steps across a fast contact event
+    (the dual rotor's smoothed arc edges) give multipliers that are wrong by orders of
+    magnitude, with a stability class that flips from speed to speed."""
+    if sol.period() is None:
         return Stability(np.array([]), None, "unknown", float("nan"), float("nan"),
                          method="none (quasi-periodic)")
-    mult = np.linalg.eigvals(Phi)
+    if n_steps is not None:
+        mult = np.linalg.eigvals(monodromy(problem, sol, n_steps))
+    else:
+        n = _default_steps(sol)
+        mult = np.linalg.eigvals(monodromy(problem, sol, n))
+        while n < MAX_ADAPTIVE_STEPS:
+            n *= 2
+            finer = np.linalg.eigvals(monodromy(problem, sol, n))
+            rho, rho_f = np.abs(mult).max(), np.abs(finer).max()
+            mult = finer
+            if abs(rho_f - rho) <= 0.01 * max(1.0, rho_f):
+                break
     stable, kind = classify(mult)
     return Stability(mult, stable, kind, float(np.abs(mult).max()), float(sol.period()))
+
+
+def _default_steps(sol: PeriodicSolution) -> int:
+    from rotor_twin.solvers.harmonic_balance.results import commensurate_or_ones
+
+    nmax = int(np.abs(sol.hset.indices @ commensurate_or_ones(sol.hset)).max())
+    return int(2 ** np.ceil(np.log2(max(128, 4 * nmax))))
