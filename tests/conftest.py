@@ -17,6 +17,7 @@ import itertools
 import os
 import re
 import threading
+from pathlib import Path
 
 import pytest
 
@@ -50,6 +51,25 @@ _domain_counter = itertools.count()
 
 def _next_domain_id() -> int:
     return (_BASE_DOMAIN - 1 + next(_domain_counter)) % 101 + 1
+
+
+_CONFIG = Path(__file__).resolve().parents[1] / "config"
+
+
+@pytest.fixture(scope="session")
+def two_span():
+    """The paper's case A (config/two_span.yaml), assembled once per run."""
+    from rotor_twin.model.assembly import load_model
+
+    return load_model(_CONFIG / "two_span.yaml")
+
+
+@pytest.fixture(scope="session")
+def dual_rotor():
+    """The paper's case B (config/dual_rotor.yaml), assembled once per run."""
+    from rotor_twin.model.assembly import load_model
+
+    return load_model(_CONFIG / "dual_rotor.yaml")
 
 
 @pytest.fixture(autouse=True)

@@ -3,26 +3,11 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from rotor_twin.analysis.campbell import campbell
 from rotor_twin.analysis.modes import complex_modes
 from rotor_twin.analysis.unbalance import unbalance_response
-from rotor_twin.model.assembly import load_model
-
-CONFIG = Path(__file__).resolve().parents[2] / "config"
-
-
-@pytest.fixture(scope="module")
-def two_span():
-    return load_model(CONFIG / "two_span.yaml")
-
-
-@pytest.fixture(scope="module")
-def dual():
-    return load_model(CONFIG / "dual_rotor.yaml")
 
 
 def test_two_span_undamped_frequencies(two_span):
@@ -61,20 +46,21 @@ def test_two_span_unbalance_peak(two_span):
     assert res.amplitude("24", "x")[50] == pytest.approx(1.1638e-4, rel=2e-4)
 
 
-def test_dual_rotor_frequencies_and_two_speed_sweep(dual):
-    r = complex_modes(dual, 0.0, damped=False)
+def test_dual_rotor_frequencies_and_two_speed_sweep(dual_rotor):
+    r = complex_modes(dual_rotor, 0.0, damped=False)
     np.testing.assert_allclose(r.natural_frequency_rad_s[:10:2],
                                [127.84, 218.27, 276.61, 416.48, 538.29], atol=0.01)
     speeds = np.linspace(0.0, 400.0, 81)
-    a = unbalance_response(dual, speeds, method="modal")
-    b = unbalance_response(dual, speeds, method="direct")
+    a = unbalance_response(dual_rotor, speeds, method="modal")
+    b = unbalance_response(dual_rotor, speeds, method="direct")
     np.testing.assert_allclose(a.response, b.response, rtol=1e-6,
                                atol=1e-8 * np.abs(b.response).max())
     # the outer rotor's unbalance turns at 1.4 Ω: one hand-built solve at Ω = 200 rad/s
     W = 200.0
     w = 1.4 * W
-    Z = dual.K - w**2 * dual.M + 1j * w * (dual.C + W * (dual.G[0] + 1.4 * dual.G[1]))
-    x = np.linalg.solve(Z, w**2 * dual.unbalance_vectors()[1])
-    i11 = dual.dof_index(11, "x")
+    m = dual_rotor
+    Z = m.K - w**2 * m.M + 1j * w * (m.C + W * (m.G[0] + 1.4 * m.G[1]))
+    x = np.linalg.solve(Z, w**2 * dual_rotor.unbalance_vectors()[1])
+    i11 = dual_rotor.dof_index(11, "x")
     assert a.component("11", rotor=1)[0][40] == pytest.approx(x[i11], rel=1e-6)
     assert abs(a.component("11", rotor=1)[0][40]) > 1e-3 * abs(a.component("11", rotor=0)[0][40])
