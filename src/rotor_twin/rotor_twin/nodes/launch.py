@@ -394,45 +394,46 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
             [s for s in (scenario.steps if scenario else []) if s.action != "stop"],
             [r for r in result.steps if r[1] != "stop"], strict=False)
             if s.action == "set_speed" and r[2]}
-        deadline = time.monotonic() + 30.0
-        while not stop.is_set() and time.monotonic() < deadline:
-            with monitor.lock:
-                have = {round(p[0], 6) for p in monitor.predictions}
-            if wanted <= have:
-                break
-            time.sleep(0.05)
+        mon = monitor
+
+        def predicted() -> bool:
+            with mon.lock:
+                return wanted <= {round(p[0], 6) for p in mon.predictions}
+
+        _poll_until(predicted, 30.0, stop)
+
         # the integrator is held at the end time: its count of published blocks is final
         # once a pacing status from the hold has arrived
-        deadline = time.monotonic() + 5.0
-        while time.monotonic() < deadline:
-            with monitor.lock:
-                st = dict(monitor.integrator_status)
+        def integrator_final() -> bool:
+            with mon.lock:
+                st = dict(mon.integrator_status)
             if st.get("held") == "True" and \
                     float(st.get("sim_time_s", "nan")) >= result.sim_time_s - 1e-3:
                 result.integrator_blocks = int(st["blocks_published"])
-                break
-            time.sleep(0.05)
+                return True
+            return False
+
+        _poll_until(integrator_final, 5.0)
+
         # the comparator takes every block (keep-all) and may lag in fast mode: let it
         # finish the blocks published before stopping it
-        deadline = time.monotonic() + DRAIN_TIMEOUT_S
-        while result.integrator_blocks >= 0 and not stop.is_set() and \
-                time.monotonic() < deadline:
-            with monitor.lock:
-                taken = int(monitor.comparator_status.get("blocks", "-1"))
-            if taken >= result.integrator_blocks:
-                break
-            time.sleep(0.05)
+        def comparator_drained() -> bool:
+            with mon.lock:
+                return int(mon.comparator_status.get("blocks", "-1")) >= \
+                    result.integrator_blocks
+
         # likewise the recorder (keep-all): every block and every fault report written
-        deadline = time.monotonic() + DRAIN_TIMEOUT_S
-        while result.integrator_blocks >= 0 and not stop.is_set() and \
-                time.monotonic() < deadline:
-            with monitor.lock:
-                st = dict(monitor.recorder_status)
-                n_reports = len(monitor.flags)
-            if int(st.get(f"count {common.PROBES_TOPIC}", "-1")) >= result.integrator_blocks \
-                    and int(st.get(f"count {common.FAULT_REPORTS_TOPIC}", "0")) >= n_reports:
-                break
-            time.sleep(0.05)
+        def recorder_drained() -> bool:
+            with mon.lock:
+                st = dict(mon.recorder_status)
+                n_reports = len(mon.flags)
+            return int(st.get(f"count {common.PROBES_TOPIC}", "-1")) >= \
+                result.integrator_blocks and \
+                int(st.get(f"count {common.FAULT_REPORTS_TOPIC}", "0")) >= n_reports
+
+        if result.integrator_blocks >= 0:
+            _poll_until(comparator_drained, DRAIN_TIMEOUT_S, stop)
+            _poll_until(recorder_drained, DRAIN_TIMEOUT_S, stop)
     finally:
         # producers first, then the recorder (it drains what is still in flight)
         for p in procs[:3]:
@@ -451,6 +452,17 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
     result.wall_time_s = time.monotonic() - t_wall
     _read_back(result)
     return result
+
+
+def _poll_until(cond, timeout_s: float, stop: threading.Event | None = None,
+                period_s: float = 0.05) -> bool:
+    """Poll ``cond()`` until it holds, ``timeout_s`` passes or ``stop`` is set."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
+        if cond():
+            return True
+        time.sleep(period_s)
+    return False
 
 
 def _wait_prediction(monitor: _Monitor, speed: float, check, stop: threading.Event) -> None:
