@@ -113,3 +113,70 @@ def ros_node(request, ros_domain_id):
         executor.remove_node(node)
         node.destroy_node()
         rclpy.shutdown(context=ctx)
+
+
+class NodeProcesses:
+    """Twin nodes as separate processes (``python -m rotor_twin.nodes.<module>``) on the
+    test's domain, each in its own process group; what is still running at teardown is
+    stopped (SIGINT, then SIGKILL)."""
+
+    def __init__(self) -> None:
+        self.procs: list = []
+        self.params_file = None  # default --params-file for start()
+
+    def start(self, module: str, log, *params: str, params_file=None):
+        import subprocess
+        import sys
+
+        cmd = [sys.executable, "-m", f"rotor_twin.nodes.{module}", "--ros-args"]
+        params_file = params_file or self.params_file
+        if params_file is not None:
+            cmd += ["--params-file", str(params_file)]
+        for p in params:
+            cmd += ["-p", p]
+        env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
+        proc = subprocess.Popen(cmd, stdout=open(log, "wb"), stderr=subprocess.STDOUT,
+                                env=env, start_new_session=True)
+        self.procs.append(proc)
+        return proc
+
+    @staticmethod
+    def stop(proc) -> None:
+        """SIGINT to the process group, SIGKILL if it has not ended after 20 s."""
+        import signal
+        import subprocess
+
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
+
+    @staticmethod
+    def wait(cond, timeout: float, what: str, period: float = 0.02) -> None:
+        """Wait until ``cond()`` holds; fail naming ``what`` after ``timeout`` s."""
+        import time
+
+        ev = threading.Event()
+        deadline = time.monotonic() + timeout
+        while not cond():
+            if time.monotonic() > deadline:
+                raise AssertionError(f"timed out waiting for {what}")
+            ev.wait(period)
+
+    def stop_all(self) -> None:
+        for proc in self.procs:
+            self.stop(proc)
+
+
+@pytest.fixture
+def node_processes():
+    """Start twin nodes in separate processes; all are stopped at teardown."""
+    procs = NodeProcesses()
+    try:
+        yield procs
+    finally:
+        procs.stop_all()
+

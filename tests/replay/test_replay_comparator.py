@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import math
 import os
-import signal
 import subprocess
 import sys
 import threading
@@ -32,17 +31,10 @@ steps:
 """
 
 
-def _stop(p: subprocess.Popen) -> None:
-    if p.poll() is None:
-        os.killpg(p.pid, signal.SIGINT)
-        try:
-            p.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(p.pid, signal.SIGKILL)
-            p.wait()
 
 
-def test_replay_into_a_fresh_comparator_reproduces_the_live_flags(tmp_path, ros_node):
+def test_replay_into_a_fresh_comparator_reproduces_the_live_flags(tmp_path, ros_node,
+                                                                 node_processes):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
     from rotor_twin.nodes.launch import launch
     from rotor_twin.nodes.scenario import load_scenario
@@ -62,16 +54,11 @@ def test_replay_into_a_fresh_comparator_reproduces_the_live_flags(tmp_path, ros_
         QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_ALL))
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
-    comparator = subprocess.Popen(
-        [sys.executable, "-m", "rotor_twin.nodes.comparator", "--ros-args", "--params-file",
-         str(CONFIG), "-p", "use_sim_time:=true"],
-        stdout=open(tmp_path / "comparator.log", "wb"), stderr=subprocess.STDOUT, env=env,
-        start_new_session=True)
+    comparator = node_processes.start("comparator", tmp_path / "comparator.log",
+                                      "use_sim_time:=true", params_file=CONFIG)
     try:
-        deadline = time.monotonic() + 60
-        while ros_node.count_subscribers("/rotor/probes") < 1:
-            assert time.monotonic() < deadline, "fresh comparator did not subscribe"
-            threading.Event().wait(0.05)
+        node_processes.wait(lambda: ros_node.count_subscribers("/rotor/probes") >= 1, 60,
+                            "the fresh comparator to subscribe")
         rep = subprocess.run(
             [sys.executable, "-m", "rotor_twin.cli.main", "replay", str(live.bag_dir),
              "--topics", "/rotor/probes", "/rotor/prediction", "/rotor/speed_command",
@@ -83,7 +70,7 @@ def test_replay_into_a_fresh_comparator_reproduces_the_live_flags(tmp_path, ros_
         while len(replayed) < len(live_flags) and time.monotonic() < deadline:
             threading.Event().wait(0.1)
     finally:
-        _stop(comparator)
+        node_processes.stop(comparator)
 
     got = [(r.kind, bool(r.active), r.onset.sec + 1e-9 * r.onset.nanosec,
             r.header.stamp.sec + 1e-9 * r.header.stamp.nanosec) for r in replayed]

@@ -8,10 +8,6 @@ from __future__ import annotations
 
 import os
 import signal
-import subprocess
-import sys
-import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -71,49 +67,31 @@ def test_comparator_flags_injected_rub_and_crack_and_nothing_healthy(tmp_path,
     assert [(r.kind, r.active) for r in recorded] == [(f.kind, f.active) for f in flags]
 
 
-def _node(module: str, log: Path, *params: str) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", f"rotor_twin.nodes.{module}", "--ros-args",
-           "--params-file", str(CONFIG)]
-    for p in params:
-        cmd += ["-p", p]
-    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
-    return subprocess.Popen(cmd, stdout=open(log, "wb"), stderr=subprocess.STDOUT, env=env,
-                            start_new_session=True)
 
 
-def _wait(cond, timeout: float, what: str) -> None:
-    ev = threading.Event()
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        ev.wait(0.05)
 
 
-def test_recorder_killed_leaves_bag_readable_up_to_last_chunk(tmp_path, recorder_domain):
+def test_recorder_killed_leaves_bag_readable_up_to_last_chunk(tmp_path, recorder_domain,
+                                                              node_processes):
+    nodes = node_processes
+    nodes.params_file = CONFIG
     from rotor_twin.io.bag_reader import open_bag
 
     bag_dir = tmp_path / "bag"
-    rec = _node("recorder", tmp_path / "recorder.log", f"bag_dir:={bag_dir}",
+    rec = nodes.start("recorder", tmp_path / "recorder.log", f"bag_dir:={bag_dir}",
                 "topics:=['/rotor/probes']")
-    integ = _node("integrator", tmp_path / "integrator.log", "mode:=fast",
+    integ = nodes.start("integrator", tmp_path / "integrator.log", "mode:=fast",
                   "max_real_time_factor:=2.0", "wait_for_subscribers:=1")
     try:
         mcap = bag_dir / "bag_0.mcap"
         # wait until several chunks are on disk (the file grows chunk by chunk)
-        _wait(lambda: mcap.exists() and mcap.stat().st_size > 400_000, 120,
+        nodes.wait(lambda: mcap.exists() and mcap.stat().st_size > 400_000, 120,
               "the recorder to write chunks")
         os.killpg(rec.pid, signal.SIGKILL)
         rec.wait(timeout=10)
     finally:
         for p in (integ, rec):
-            if p.poll() is None:
-                os.killpg(p.pid, signal.SIGINT)
-                try:
-                    p.wait(timeout=20)
-                except subprocess.TimeoutExpired:
-                    os.killpg(p.pid, signal.SIGKILL)
-                    p.wait()
+            nodes.stop(p)
     assert rec.returncode == -signal.SIGKILL
     with open_bag(bag_dir) as bag:
         assert bag.truncated

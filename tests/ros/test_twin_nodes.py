@@ -3,12 +3,6 @@
 from __future__ import annotations
 
 import math
-import os
-import signal
-import subprocess
-import sys
-import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -20,36 +14,15 @@ ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config" / "twin.yaml"
 
 
-def _node(module: str, log: Path, *params: str) -> subprocess.Popen:
-    cmd = [sys.executable, "-m", f"rotor_twin.nodes.{module}", "--ros-args",
-           "--params-file", str(CONFIG)]
-    for p in params:
-        cmd += ["-p", p]
-    env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
-    return subprocess.Popen(cmd, stdout=open(log, "wb"), stderr=subprocess.STDOUT, env=env,
-                            start_new_session=True)
 
 
-def _stop(proc: subprocess.Popen) -> None:
-    if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGINT)
-        try:
-            proc.wait(timeout=20)
-        except subprocess.TimeoutExpired:
-            os.killpg(proc.pid, signal.SIGKILL)
-            proc.wait()
 
 
-def _wait(cond, timeout: float, what: str) -> None:
-    ev = threading.Event()
-    deadline = time.monotonic() + timeout
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        ev.wait(0.02)
 
 
-def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path):
+def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path, node_processes):
+    nodes = node_processes
+    nodes.params_file = CONFIG
     from rotor_twin.nodes import common
     from std_msgs.msg import Float64
 
@@ -63,34 +36,34 @@ def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path):
                                  common.LATCHED_SUB_QOS)
     ros_node.create_subscription(Float64, common.SPEED_COMMAND_TOPIC,
                                  lambda m: commands.append(m.data), common.LATCHED_QOS)
-    integ = _node("integrator", tmp_path / "integrator.log", "mode:=fast",
+    integ = nodes.start("integrator", tmp_path / "integrator.log", "mode:=fast",
                   "max_real_time_factor:=2.0", "initial_speed_rad_s:=300.0")
-    steady = _node("steady_state", tmp_path / "steady.log")
+    steady = nodes.start("steady_state", tmp_path / "steady.log")
     try:
         client = ros_node.create_client(SetSpeed, common.SET_SPEED_SERVICE)
         assert client.wait_for_service(timeout_sec=60.0), (tmp_path / "integrator.log").read_text()
-        _wait(lambda: preds and commands and len(blocks) > 20, 60.0, "first prediction")
+        nodes.wait(lambda: preds and commands and len(blocks) > 20, 60.0, "first prediction")
         assert commands == [300.0] and preds[-1].speeds_rad_s[0] == pytest.approx(300.0)
 
         def call(target, ramp=0.0):
             fut = client.call_async(SetSpeed.Request(target_rad_s=target, ramp_rad_s2=ramp))
-            _wait(fut.done, 30.0, "set_speed answer")
+            nodes.wait(fut.done, 30.0, "set_speed answer")
             return fut.result()
 
         for bad, word in ((math.nan, "finite"), (-5.0, ">= 0"), (1500.0, "maximum")):
             res = call(bad)
             assert not res.accepted and word in res.reason
         n_pred, n_cmd, n_blk = len(preds), len(commands), len(blocks)
-        _wait(lambda: len(blocks) > n_blk + 30, 30.0, "blocks after refusals")
+        nodes.wait(lambda: len(blocks) > n_blk + 30, 30.0, "blocks after refusals")
         assert len(commands) == n_cmd and len(preds) == n_pred
         assert all(np.allclose(b.speed_rad_s, 300.0) for b in blocks[n_blk:])
 
         # accepted: 300 -> 320 at 40 rad/s^2 (0.5 s of simulated time)
         res = call(320.0, 40.0)
         assert res.accepted and res.reason == "" and res.current_rad_s == pytest.approx(300.0)
-        _wait(lambda: preds[-1].speeds_rad_s[0] == pytest.approx(320.0), 60.0,
+        nodes.wait(lambda: preds[-1].speeds_rad_s[0] == pytest.approx(320.0), 60.0,
               "prediction for 320 rad/s")
-        _wait(lambda: blocks[-1].speed_rad_s[-1] == 320.0, 30.0, "speed at 320 rad/s")
+        nodes.wait(lambda: blocks[-1].speed_rad_s[-1] == 320.0, 30.0, "speed at 320 rad/s")
         t = np.concatenate([common.stamp_s(b.header.stamp)
                             + np.arange(b.samples_per_probe) / b.sample_rate_hz for b in blocks])
         w = np.concatenate([np.asarray(b.speed_rad_s) for b in blocks])
@@ -100,8 +73,8 @@ def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path):
         assert commands[-1] == 320.0
         assert preds[-1].converged and len(preds[-1].probes) == 4
     finally:
-        _stop(integ)
-        _stop(steady)
+        nodes.stop(integ)
+        nodes.stop(steady)
 
 
 def test_launch_healthy_run_records_everything_and_flags_nothing(tmp_path,
