@@ -14,12 +14,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rotor_twin.analysis.oil_whirl import film_matrices, whirl_threshold
 from rotor_twin.diagnosis.comparator import Comparator, ComparatorConfig
 from rotor_twin.diagnosis.features import SyncPrediction, extract_features
 from rotor_twin.faults import build_faults
 from rotor_twin.model.assembly import load_model
 from rotor_twin.solvers.time_response import interface_deflection, simulate
-from scipy.optimize import brentq
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "two_span.yaml"
 FIRST_CRITICAL = 429.04
@@ -32,26 +32,8 @@ def case():
     return model, oil, model.without_bearings([oil.replaces_bearing])
 
 
-def film_matrices(lin, oil, speed):
-    """K and C + ΩG of the rotor with the film's linearised coefficients."""
-    K = lin.K.copy()
-    C = lin.C + lin.gyroscopic(speed)
-    k, c = oil.linearised(speed)
-    d = np.asarray(oil.dofs)
-    K[np.ix_(d, d)] += k
-    C[np.ix_(d, d)] += c
-    return K, C
-
-
 def threshold(lin, oil):
-    def growth(s):
-        K, C = film_matrices(lin, oil, s)
-        n = K.shape[0]
-        Minv = np.linalg.inv(lin.M)
-        A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
-        return np.linalg.eigvals(A).real.max()
-
-    return brentq(growth, 300.0, 1000.0, xtol=0.5)
+    return whirl_threshold(lin, oil, 300.0, 1000.0, xtol=0.5)[0]
 
 
 def prediction(lin, oil, speed, node):

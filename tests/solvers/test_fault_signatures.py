@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 import yaml
 from rotor_twin.analysis.campbell import campbell
+from rotor_twin.analysis.oil_whirl import whirl_threshold
 from rotor_twin.faults import build_faults
 from rotor_twin.model.assembly import load_model
 from rotor_twin.signals.order_tracking import (
@@ -21,7 +22,6 @@ from rotor_twin.signals.order_tracking import (
     waterfall,
 )
 from rotor_twin.solvers.time_response import interface_deflection, simulate
-from scipy.optimize import brentq
 
 SPR = 50
 CONFIG = Path(__file__).resolve().parents[2] / "config"
@@ -91,33 +91,12 @@ def oil_setup(model):
     return oil, model.without_bearings([oil.replaces_bearing])
 
 
-def least_stable_eigenvalue(lin, oil, speed):
-    """Rightmost eigenvalue of the model with the film's linearised K, C."""
-    K = lin.K.copy()
-    C = lin.C + lin.gyroscopic(speed)
-    k, c = oil.linearised(speed)
-    d = np.asarray(oil.dofs)
-    K[np.ix_(d, d)] += k
-    C[np.ix_(d, d)] += c
-    n = K.shape[0]
-    Minv = np.linalg.inv(lin.M)
-    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
-    lam = np.linalg.eigvals(A)
-    return lam[np.argmax(lam.real)]
-
-
 @pytest.fixture(scope="module")
 def oil_threshold(two_span):
     """Onset speed of oil whirl from the linearised film coefficients and the rotor
     model's eigenvalues (independent of the time integration), and the whirl ratio there."""
     oil, lin = oil_setup(two_span)
-    grid = np.linspace(300.0, 1000.0, 15)
-    re = np.array([least_stable_eigenvalue(lin, oil, s).real for s in grid])
-    k = int(np.argmax(re > 0))
-    assert re[0] < 0 < re[k]
-    th = brentq(lambda s: least_stable_eigenvalue(lin, oil, s).real, grid[k - 1], grid[k],
-                xtol=0.1)
-    return th, abs(least_stable_eigenvalue(lin, oil, th).imag) / th
+    return whirl_threshold(lin, oil, 300.0, 1000.0)
 
 
 @pytest.fixture(scope="module")
