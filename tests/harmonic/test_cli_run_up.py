@@ -77,7 +77,9 @@ def test_run_up_floquet_steps_converged(dual_rotor):
     m2, objs = resolve_faults(dual_rotor, ["partial_rub"])
     hs = for_model(m2.speed_ratios, 3)
     n = stability_steps(hs)
-    assert n == 2048  # 4 samples per AFT point over the 7 outer revolutions (4·7·64)
+    # 4 samples per AFT point over the 7 outer revolutions (4·7·64); the default 1-D set
+    # takes the count of the torus it was collapsed from
+    assert n == 2048
     prob = problem_for(m2, objs, hs)
     sol = prob.solve(250.0, stability=False)
     fine = floquet_stability(prob, sol, 4 * n).max_modulus

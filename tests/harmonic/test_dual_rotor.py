@@ -1,4 +1,4 @@
-"""Dual rotor (paper case B): multi-frequency HB on the torus.
+"""Dual rotor (paper case B): multi-frequency HB on the torus and on one base ω1/5.
 
 The case file's partial-rub contact stiffness (1e9 N/m, an assumption) gives no
 bounded periodic response at ω1 = 100 rad/s with the other assumptions (Newmark
@@ -78,3 +78,29 @@ def test_against_full_newmark_at_100(dual_rotor):
             # 400 steps/rev, 5.9 % at 1600); only a loose check here
             k2 = sol.hset.position([0, 2])
             assert abs(X[k2]) == pytest.approx(abs(lines[k2]), rel=0.15)
+
+
+def test_steady_state_default_one_frequency_set_agrees_with_the_torus(dual_rotor):
+    """The default set for 1 : 1.4 is the 1-D one (base ω1/5); ``torus=True`` the
+    64 x 64 box. Matched by their (l1, l2) labels, the leading lines at the
+    paper's output node and the orbit agree within 2 % (the torus grid's aliasing,
+    docs/harmonic-balance.md); the run-up's Floquet steps are the same."""
+    from rotor_twin.solvers.harmonic_balance.api import stability_steps
+
+    _, objs = resolve_faults(dual_rotor, ["partial_rub"], SOFT)
+    s1 = steady_state(dual_rotor, 100.0, objs, stability=False)
+    s2 = steady_state(dual_rotor, 100.0, objs, stability=False, torus=True)
+    assert s1.hset.n_base == 1 and s1.hset.n_harmonics == 25 and s1.hset.is_collapsed
+    assert s2.hset == box((3, 3), (1.0, 1.4))
+    assert stability_steps(s1.hset) == stability_steps(s2.hset)
+    order = [s1.hset.label_position(li) for li in s2.hset.multi_indices]
+    np.testing.assert_allclose(s1.frequencies[order], s2.frequencies, rtol=1e-12)
+    dof = dual_rotor.dof_index(4, "x")
+    X1, X2 = s1.harmonics([dof])[order, 0], s2.harmonics([dof])[:, 0]
+    assert np.abs(s2.F_nl).max() > 10.0  # in contact
+    lead = np.argsort(-np.abs(X2))[:2]
+    assert {tuple(s2.hset.indices[k]) for k in lead} == {(1, 0), (0, 1)}  # ω1, ω2
+    for k in lead:
+        assert abs(X1[k]) == pytest.approx(abs(X2[k]), rel=2e-2)
+    i4 = dual_rotor.node_index(4)
+    assert s1.max_radius(i4) == pytest.approx(s2.max_radius(i4), rel=2e-2)

@@ -34,3 +34,30 @@ def test_run_up_converges_and_matches_newmark_cms20(dual_rotor):
         for k in np.argsort(-np.abs(L))[:2]:
             assert abs(X[k]) == pytest.approx(abs(L[k]), rel=2e-2)
         assert p.amplitude == pytest.approx(sol.max_radius(i4))
+
+
+def test_waterfall_reads_rotor_lines_by_label_in_both_sets(dual_rotor):
+    """The 3-D spectrum colours each rotor's 1× line and names the strongest
+    combination terms from the (l1, l2) labels, whether the run-up ran on the
+    default one-frequency set or on the torus. (Which combination terms are the
+    strongest differs: the torus grid's aliasing inflates 3ω2−2ω1 = 220 rad/s,
+    next to the 218 rad/s mode, about 4x.)"""
+    import matplotlib.pyplot as plt
+    from rotor_twin.plots.frequency import plot_waterfall
+
+    speeds = np.array([100.0, 101.0])
+    content = []
+    for torus in (False, True):
+        br = run_up(dual_rotor, speeds, ["partial_rub"], node=4, torus=torus)
+        assert br.points[0].solution.hset.is_collapsed is not torus
+        fig = plot_waterfall(br, br.extra_model.node_index(4), n_named=3,
+                             rotor_names=["inner (ω1)", "outer (ω2)"])
+        ax = fig.axes[0]
+        legend = [t.get_text() for t in ax.get_legend().get_texts()]
+        names = [t.get_text() for t in ax.texts]
+        plt.close(fig)
+        assert "1× inner (ω1)" in legend and "1× outer (ω2)" in legend
+        terms = set(br.points[0].solution.hset.term_names()) - {"0", "ω1", "ω2"}
+        assert len(set(names)) == 3 and set(names) <= terms
+        content.append(legend)
+    assert content[0] == content[1]

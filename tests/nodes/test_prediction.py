@@ -54,3 +54,18 @@ def test_prediction_cache_per_speed(model):
     b = pred.predict(300.0)
     assert not a.cached and b.cached
     np.testing.assert_array_equal(a.amplitudes, b.amplitudes)
+
+
+def test_dual_rotor_prediction_indexes_harmonics_on_the_rotor_speeds(dual_rotor):
+    # solved on the default one-frequency set (base ω1/5); the message still carries
+    # (l1, l2) on (ω1, ω2), so the comparator's (1, 0) finds ω1 as with the torus
+    pred = SteadyStatePredictor(dual_rotor, n_harmonics=3, faults=["partial_rub"])
+    p = pred.predict(100.0)
+    assert p.converged and p.harmonic_indices.shape == (25, 2)
+    assert "1-D" in p.message
+    np.testing.assert_allclose(p.harmonic_frequencies_rad_s,
+                               p.harmonic_indices @ p.speeds_rad_s, atol=1e-9)
+    rows = {tuple(r): h for h, r in enumerate(p.harmonic_indices)}
+    assert {(0, 0), (1, 0), (0, 1), (2, -1)} <= set(rows)
+    # the ω2 (outer rotor) line is the largest, as on the torus (tests/harmonic)
+    assert np.argmax(np.abs(p.amplitudes[0])) == rows[(0, 1)]

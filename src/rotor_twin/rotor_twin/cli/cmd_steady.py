@@ -5,6 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 
+import numpy as np
+
 from rotor_twin.cli.common import (
     add_case_argument,
     add_speed_arguments,
@@ -24,6 +26,12 @@ def add_hb_arguments(p: argparse.ArgumentParser) -> None:
                    help="base frequency Ω/S for sub-harmonic solutions (default 1)")
     p.add_argument("--sum-limit", type=int, default=None, metavar="S",
                    help="multi-frequency: keep only Σ|l_i| <= S (diamond)")
+    p.add_argument("--torus", action="store_true",
+                   help="several rotor speeds: solve on the multi-frequency torus (l1, l2) "
+                        "of the rotor speeds. Default for commensurate speed ratios "
+                        "(ω2/ω1 = 7/5): the equivalent one-frequency set with base ω_b "
+                        "(ω1/5), the same harmonics, cheaper; output is labelled (l1, l2) "
+                        "either way")
     p.add_argument("--fault", action="append", metavar="NAME",
                    help="fault from the rotor file to switch on (repeatable; default: all)")
 
@@ -35,9 +43,12 @@ def harmonic_set_from_args(args, model):
         raise UserError(f"--harmonics must be 1..64, got {args.harmonics}")
     if args.subharmonic < 1 or args.subharmonic > 8:
         raise UserError(f"--subharmonic must be 1..8, got {args.subharmonic}")
+    if args.torus and len(set(np.round(model.speed_ratios, 12))) < 2:
+        raise UserError(f"--torus needs several rotor speeds; {model.source} has one "
+                        "speed ratio (a one-frequency set)")
     try:
         return for_model(model.speed_ratios, args.harmonics, args.subharmonic,
-                         sum_limit=args.sum_limit)
+                         sum_limit=args.sum_limit, torus=args.torus)
     except ValueError as exc:
         raise UserError(str(exc)) from None
 

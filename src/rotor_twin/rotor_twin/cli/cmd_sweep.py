@@ -102,11 +102,13 @@ def failure_bands(branch) -> list[dict]:
 def _choose_method(args, hset) -> str:
     if args.method != "auto":
         return args.method
-    return "run-up" if hset.n_base > 1 else "arc-length"
+    # several rotor speeds, on the torus or collapsed to one base frequency
+    return "run-up" if len(hset.multi_base_ratios) > 1 else "arc-length"
 
 
 def run(args) -> int:
     from rotor_twin.solvers.harmonic_balance.api import run_up, sweep
+    from rotor_twin.solvers.harmonic_balance.results import harmonics_json
 
     model = load_case(args.case)
     for w in (args.speed_from, args.speed_to):
@@ -151,7 +153,8 @@ def run(args) -> int:
            "method": method, "amplitude": "max orbit radius over a period (m, 0-peak)",
            "stability_computed": stability, "wall_time_s": wall,
            "speed_ratios": [float(r) for r in model.speed_ratios],
-           "harmonics": [[int(v) for v in li] for li in hset.indices],
+           "harmonic_set": hset.label,
+           "harmonics": harmonics_json(hset),
            "branches": [_branch_dict(b, method) for b in branches]}
     if args.json or not (args.plot or args.waterfall):
         write_json(out, args.json)

@@ -115,7 +115,9 @@ def harmonic_balance_steady_state(model: RotorModel, speed_ref: float, faults: l
         speed_ref_rad_s=float(speed_ref),
         speeds_rad_s=model.speeds(speed_ref),
         harmonic_frequencies_rad_s=np.asarray(sol.frequencies, float),
-        harmonic_indices=np.asarray(sol.hset.indices, dtype=int).reshape(len(H), -1),
+        # multi-frequency index per term (l1, l2 on the rotor speeds for a dual rotor),
+        # also when the solver ran the equivalent one-frequency set
+        harmonic_indices=np.asarray(sol.hset.multi_indices, dtype=int).reshape(len(H), -1),
         probe_names=[p.name for p in model.probes],
         amplitudes=P @ H.T,
         orbit_x=q[:, 0],
@@ -123,7 +125,7 @@ def harmonic_balance_steady_state(model: RotorModel, speed_ref: float, faults: l
         stable=bool(sol.stable) if sol.stable is not None else True,
         converged=bool(sol.converged),
         solve_time_s=time.perf_counter() - t,
-        message=f"harmonic balance, {len(H)} harmonics, Floquet: "
+        message=f"harmonic balance, {len(H)} harmonics ({sol.hset.label}), Floquet: "
                 f"{sol.stability.kind if sol.stability else 'not computed'}",
     )
 

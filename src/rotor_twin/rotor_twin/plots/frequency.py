@@ -115,7 +115,7 @@ def harmonic_semi_axes(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
 def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
                    title: str = "", component: str = "major", floor: float = 2e-3,
                    speed_label: str = "speed Ω", rotor_names: list[str] | None = None,
-                   include_mean: bool = False):
+                   include_mean: bool = False, n_named: int = 4):
     """Three-dimensional spectrum over a sweep (the paper's Fig. 4(c)).
 
     For each converged point, a vertical line per harmonic term ``l·ω`` at
@@ -123,8 +123,12 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
     ``component`` "major" (major semi-axis of that harmonic's orbit ellipse,
     direction-free), "x" or "y" (|X_l|, |Y_l|). The 1× lines of each rotor
     (``l`` a unit vector of the rotor index) get their own colour; all other
-    combination terms are black. Lines below ``floor`` × the largest are left
-    out; the mean (ν = 0) only with ``include_mean``. Returns the figure.
+    combination terms are black, the ``n_named`` strongest of them named at their
+    peak ("ω2−ω1", "2ω1−ω2"). Terms are identified by their multi-frequency index
+    (:attr:`HarmonicSet.multi_indices`), so a dual rotor solved on the torus or on
+    the equivalent one-frequency set is labelled alike. Lines below ``floor`` ×
+    the largest are left out; the mean (ν = 0) only with ``include_mean``. Returns
+    the figure.
     """
     from mpl_toolkits.mplot3d.art3d import Line3DCollection
 
@@ -139,8 +143,8 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
             fig.savefig(path, dpi=130)
         return fig
     hs = pts[0].solution.hset
-    ones = [int(np.flatnonzero((hs.indices == r).all(axis=1))[0])
-            if (hs.indices == r).all(axis=1).any() else -1 for r in hs.rotor_index]
+    ones = hs.rotor_lines()
+    term = hs.term_names()
     names = rotor_names or [f"rotor {j + 1}" for j in range(len(ones))]
     colors = ["C3", "C0", "C2", "C1"]
     groups: dict[int, list] = {-1: []}
@@ -153,12 +157,17 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
         A = {"major": harmonic_semi_axes(X, Y), "x": np.abs(X), "y": np.abs(Y)}[component]
         rows.append((s.speed, s.frequencies, A * 1e6))
         amax = max(amax, float(A[0 if include_mean else slice(1, None)].max()) * 1e6)
+    peaks: dict[int, tuple[float, float, float]] = {}  # combination term -> (A, w, ν)
     for w, f, A in rows:
         for i in range(0 if include_mean else 1, len(f)):
             if A[i] <= floor * amax:
                 continue
             g = ones.index(i) if i in ones else -1
             groups[g].append([(w, f[i], 0.0), (w, f[i], A[i])])
+            if g == -1 and i > 0 and A[i] > peaks.get(i, (0.0,))[0]:
+                peaks[i] = (float(A[i]), float(w), float(f[i]))
+    for i, (a, w, nu) in sorted(peaks.items(), key=lambda kv: -kv[1][0])[:n_named]:
+        ax.text(w, nu, a * 1.03, term[i], fontsize=8)
     if groups[-1]:
         ax.add_collection3d(Line3DCollection(groups[-1], colors="k", linewidths=1.0,
                                              label=f"combination terms l·ω (> {floor:.1%} of max)"))

@@ -60,19 +60,23 @@ def problem_for(model, faults: list, hset: HarmonicSet) -> HarmonicBalanceProble
 
 def steady_state(model, speed: float, faults: Sequence | None = None, harmonics: int = 3,
                  subharmonic: int = 1, hset: HarmonicSet | None = None,
-                 stability: bool = True, use_cache: bool = True) -> PeriodicSolution:
+                 stability: bool = True, use_cache: bool = True,
+                 torus: bool = False) -> PeriodicSolution:
     """Steady state at reference speed ``speed`` (rad/s).
 
     ``faults``: fault names (switched on) or objects; None = the file's active
     faults. ``harmonics``: H per base frequency (box limit for several
-    rotor speeds). Solutions are cached per speed and warm-start neighbours.
-    Raises ``ConvergenceError`` (speed, residual) when Newton fails.
+    rotor speeds). ``hset`` None: :func:`for_model`'s set, for commensurate rotor
+    speeds the one-frequency equivalent of the box (labels (l1, l2) kept) unless
+    ``torus`` (ignored when ``hset`` is given). Solutions are cached per speed and
+    warm-start neighbours. Raises ``ConvergenceError`` (speed, residual) when
+    Newton fails.
     """
     model2, objs = resolve_faults(model, faults)
     if not objs:
         raise ValueError("steady_state needs at least one active fault; the linear "
                          "response is model-level (unbalance response)")
-    hs = hset or for_model(model2.speed_ratios, harmonics, subharmonic)
+    hs = hset or for_model(model2.speed_ratios, harmonics, subharmonic, torus=torus)
     prob = problem_for(model2 if model2 is not model else model, objs, hs)
     pkey = (id(prob), round(float(speed), 9))
     if use_cache and pkey in _SOLUTIONS:
@@ -102,12 +106,13 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
 def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = None, *,
           node: str | int | None = None, harmonics: int = 3, hset: HarmonicSet | None = None,
           overrides: dict | None = None, options: ContinuationOptions | None = None,
-          progress: bool = False, label: str = "") -> Branch:
-    """Amplitude–speed branch by pseudo-arclength continuation (through folds)."""
+          progress: bool = False, label: str = "", torus: bool = False) -> Branch:
+    """Amplitude–speed branch by pseudo-arclength continuation (through folds).
+    ``torus``: as in :func:`steady_state`."""
     model2, objs = resolve_faults(model, faults, overrides)
     if not objs:
         raise ValueError("sweep needs at least one active fault")
-    hs = hset or for_model(model2.speed_ratios, harmonics)
+    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
     prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model2), objs, hs)
     if node is None:
         node_i = int(objs[0].dofs[0]) // 4
@@ -136,9 +141,16 @@ def stability_steps(hset: HarmonicSet) -> int:
     largest multiplier is off by up to 6x (230 rad/s: 6.4 against 0.949) and
     flips between "fold", "period doubling" and "Neimark–Sacker" from speed to
     speed; with 2048 steps it agrees with 8192 to 2e-3 over 160–341 rad/s.
+
+    A collapsed one-frequency set gets the steps of the torus it came from: the
+    monodromy samples the solution in time, so the steps that resolve the contact
+    events do not depend on how the harmonics are indexed (the 1-D AFT grid, 2048
+    samples, would give 8192).
     """
     from rotor_twin.solvers.harmonic_balance.results import commensurate_or_ones
 
+    if hset.origin is not None:
+        return stability_steps(hset.origin)
     k = commensurate_or_ones(hset)
     nmax = int(np.abs(hset.indices @ k).max())
     revs = max(int(kj) * int(g) for kj, g in zip(k, hset.grid, strict=True))
@@ -149,16 +161,18 @@ def stability_steps(hset: HarmonicSet) -> int:
 def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
            node: str | int | None = None, harmonics: int = 3, hset: HarmonicSet | None = None,
            overrides: dict | None = None, stability: bool = False, progress: bool = False,
-           label: str = "", n_stability_steps: int | None = None) -> Branch:
+           label: str = "", n_stability_steps: int | None = None,
+           torus: bool = False) -> Branch:
     """Amplitude–speed curve at fixed speeds (warm-started, in the given order):
     the robust choice where the branch has many folds (the dual rotor's
     partial rub); unconverged speeds are listed in ``Branch.failures``.
     ``stability``: Floquet multipliers of every converged point with
-    ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`)."""
+    ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`).
+    ``torus``: as in :func:`steady_state`."""
     model2, objs = resolve_faults(model, faults, overrides)
     if not objs:
         raise ValueError("run_up needs at least one active fault")
-    hs = hset or for_model(model2.speed_ratios, harmonics)
+    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
     prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model2), objs, hs)
     node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
     lab = model2.node_labels[node_i]

@@ -9,6 +9,12 @@ angle on the torus is ``θ_j = rotor_index[j] · θ``.
 Only one of ``l`` and ``−l`` is kept (the half-plane rule ``l·ω ≥ 0``; ties at
 ``l·ω = 0`` are broken by the sign of the first non-zero entry), and ``l = 0``
 (the mean) is always the first harmonic.
+
+A multi-frequency set on commensurate rotor speeds can be solved as a periodic
+one on a single base ω_b (:func:`collapse_to_one_frequency`; the dual rotor's
+1 : 1.4 = 5 : 7 gives ω_b = ω1/5, term ``n = 5 l1 + 7 l2``). Such a set keeps,
+per term, the multi-frequency label ``l`` it came from (``labels``, on the base of
+``origin``), so results still read ω1, ω2, 2ω1 − ω2: :attr:`HarmonicSet.multi_indices`.
 """
 
 from __future__ import annotations
@@ -38,13 +44,20 @@ def aft_samples(max_index: int, oversampling: int = 8, minimum: int = 16) -> int
 
 @dataclass(frozen=True)
 class HarmonicSet:
-    """Harmonic index set on ``r`` base frequencies ``base_ratios · Ω_ref``."""
+    """Harmonic index set on ``r`` base frequencies ``base_ratios · Ω_ref``.
+
+    ``labels`` / ``origin`` (collapsed sets only): ``origin`` is the multi-frequency
+    set this one was collapsed from and ``labels[h]`` the index vector of term h on
+    ``origin``'s base (a row of ``origin.indices``); None for plain sets.
+    """
 
     base_ratios: np.ndarray  # (r,)
     indices: np.ndarray  # (n_h, r) int, indices[0] == 0
     rotor_index: np.ndarray  # (n_rotors, r) int
     grid: tuple[int, ...]  # AFT samples per dimension
     label: str = ""
+    labels: np.ndarray | None = None  # (n_h, r0) int on origin's base, or None
+    origin: HarmonicSet | None = field(default=None, repr=False)
     _key: tuple = field(default=(), repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -65,9 +78,31 @@ class HarmonicSet:
             if g < need:
                 raise ValueError(f"AFT grid {g} in dimension {d} is too coarse for "
                                  f"index {need // 2} (need >= {need})")
+        self._check_labels()
         key = (tuple(self.base_ratios), idx.tobytes(), tuple(self.grid),
-               self.rotor_index.tobytes())
+               self.rotor_index.tobytes(),
+               None if self.labels is None else (self.labels.tobytes(), self.origin._key))
         object.__setattr__(self, "_key", key)
+
+    def _check_labels(self) -> None:
+        if (self.labels is None) != (self.origin is None):
+            raise ValueError("labels and origin go together (both or neither)")
+        if self.labels is None:
+            return
+        o = self.origin
+        lab = np.asarray(self.labels, dtype=int).reshape(len(self.indices), o.n_base)
+        object.__setattr__(self, "labels", lab)
+        scale = max(1.0, float(np.abs(o.base_ratios).max()))
+        if not np.allclose(lab @ o.base_ratios, self.frequency_ratios(), rtol=0,
+                           atol=1e-9 * scale * max(1, int(np.abs(lab).max()))):
+            raise ValueError("labels must give the same frequencies as the indices")
+        if not np.allclose(o.rotor_index @ o.base_ratios,
+                           self.rotor_index @ self.base_ratios, rtol=0, atol=1e-9 * scale):
+            raise ValueError("origin and set disagree on the rotor speeds")
+        known = {tuple(r) for r in o.indices}
+        bad = [tuple(r) for r in lab if tuple(r) not in known]
+        if bad:
+            raise ValueError(f"labels {bad[:3]} are not terms of the origin set")
 
     # --- sizes ------------------------------------------------------------
     @property
@@ -82,6 +117,65 @@ class HarmonicSet:
     @property
     def n_samples(self) -> int:
         return int(np.prod(self.grid))
+
+    @property
+    def is_collapsed(self) -> bool:
+        """True for a multi-frequency set solved on one common base (has labels)."""
+        return self.labels is not None
+
+    @property
+    def n_merged(self) -> int:
+        """Terms of ``origin`` that coincided in frequency with a kept one (0 if none)."""
+        return 0 if self.origin is None else self.origin.n_harmonics - self.n_harmonics
+
+    # --- multi-frequency view -------------------------------------------------
+    @property
+    def multi_indices(self) -> np.ndarray:
+        """Multi-frequency index of every term (n_h, r0) on :attr:`multi_base_ratios`:
+        ``labels`` for a collapsed set, else ``indices``. For :func:`for_model`'s sets
+        these are the (l1, l2) on the rotor speeds (ω1, ω2) of a dual rotor."""
+        return self.indices if self.labels is None else self.labels
+
+    @property
+    def multi_base_ratios(self) -> np.ndarray:
+        """Base frequencies / Ω_ref of :attr:`multi_indices` (r0,)."""
+        return self.base_ratios if self.origin is None else self.origin.base_ratios
+
+    @property
+    def multi_rotor_index(self) -> np.ndarray:
+        """Each rotor's speed as a multi-frequency index (n_rotors, r0)."""
+        return self.rotor_index if self.origin is None else self.origin.rotor_index
+
+    def label_position(self, label) -> int:
+        """Row of the term with multi-frequency index ``label`` (KeyError if absent)."""
+        target = np.atleast_1d(np.asarray(label, dtype=int))
+        ml = self.multi_indices
+        if target.shape != (ml.shape[1],):
+            raise KeyError(f"harmonic {tuple(target)}: need {ml.shape[1]} indices")
+        hit = np.flatnonzero(np.all(ml == target, axis=1))
+        if not hit.size:
+            raise KeyError(f"harmonic {tuple(target)} not in the set")
+        return int(hit[0])
+
+    def rotor_lines(self) -> list[int]:
+        """Row of each rotor's 1× line (its speed), or −1 if not in the set."""
+        out = []
+        for r in self.multi_rotor_index:
+            try:
+                out.append(self.label_position(r))
+            except KeyError:
+                out.append(-1)
+        return out
+
+    def term_names(self, symbols: list[str] | None = None) -> list[str]:
+        """Readable name of every term: "0" (mean), "ω1", "2ω1−ω2" on several base
+        frequencies (``symbols`` default ω1, ω2, ...); "Ω", "3Ω", "Ω/2" on one."""
+        ml = self.multi_indices
+        if ml.shape[1] == 1 and symbols is None:
+            s = int(self.multi_rotor_index.max()) if self.multi_rotor_index.size else 1
+            return [_fraction_name(int(k), max(s, 1)) for k in ml[:, 0]]
+        sym = symbols or [f"ω{d + 1}" for d in range(ml.shape[1])]
+        return [_combination_name(row, sym) for row in ml]
 
     def frequency_ratios(self) -> np.ndarray:
         """ν_l / Ω_ref for every harmonic (n_h,)."""
@@ -104,6 +198,25 @@ class HarmonicSet:
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, HarmonicSet) and self._key == other._key
+
+
+def _combination_name(row, symbols: list[str]) -> str:
+    """``(−1, 2)`` -> "2ω2−ω1": positive terms first, so a name never starts with −."""
+    pairs = [(int(k), sym) for k, sym in zip(row, symbols, strict=True) if k]
+    parts = []
+    for k, sym in sorted(pairs, key=lambda p: p[0] < 0):
+        mag = "" if abs(k) == 1 else str(abs(k))
+        sign = "−" if k < 0 else ("+" if parts else "")
+        parts.append(f"{sign}{mag}{sym}")
+    return "".join(parts) or "0"
+
+
+def _fraction_name(k: int, s: int) -> str:
+    f = Fraction(k, s)
+    if f == 0:
+        return "0"
+    num = "" if f.numerator == 1 else str(f.numerator)
+    return f"{num}Ω" + (f"/{f.denominator}" if f.denominator > 1 else "")
 
 
 def _half_plane(indices: list[tuple[int, ...]], ratios: np.ndarray) -> list[tuple[int, ...]]:
@@ -187,23 +300,53 @@ def _commensurate(ratios: tuple, max_denominator: int) -> tuple[float, tuple]:
 def collapse_to_one_frequency(hset: HarmonicSet, max_denominator: int = 12,
                               oversampling: int = 32) -> HarmonicSet:
     """The same response seen as periodic with base ω_b (commensurate ratios):
-    index n = m·l for each l of ``hset``; coinciding frequencies merge. The
-    default grid (32n+1 -> 1024 samples for the 25-term dual-rotor set) resolves
-    a 5° smoothed partial-rub arc edge; 256 and 512 samples leave Newton stalled."""
+    index n = m·l for each l of ``hset``. The default grid (32n+1 -> 2048 samples
+    for the 25-term dual-rotor set, n ≤ 36) resolves a 5° smoothed partial-rub arc
+    edge; 256 and 512 samples leave Newton stalled.
+
+    Each term keeps its multi-frequency label l (``labels``, ``origin = hset``).
+    Terms of ``hset`` with the same frequency merge into one (R ≥ 5 for 1 : 1.4:
+    l and l ± (7, −5)); the kept label is the lowest-order one (smallest Σ|l_i|,
+    then the first in ``hset``), the count is :attr:`HarmonicSet.n_merged` and the
+    set's label says so."""
     base, m = commensurate_base(hset.base_ratios, max_denominator)
-    n = sorted({int(v) for v in hset.indices @ m})
-    if n[0] != 0 or any(v < 0 for v in n):
+    origin = hset.origin if hset.origin is not None else hset
+    src = hset.multi_indices
+    n_all = hset.indices @ m
+    if np.any(n_all < 0):
         raise ValueError("collapsed indices must be >= 0")
+    best: dict[int, int] = {}
+    for h, n in enumerate(n_all):
+        n = int(n)
+        if n not in best or int(np.abs(src[h]).sum()) < int(np.abs(src[best[n]]).sum()):
+            best[n] = h
+    n = sorted(best)
+    if n[0] != 0:
+        raise ValueError("collapsed indices must start at the mean n = 0")
+    merged = len(n_all) - len(n)
+    lab = f"{hset.label} as 1-D base {base:g}Ω"
+    if merged:
+        lab += f" ({merged} coinciding terms merged)"
     return HarmonicSet(np.array([base]), np.array(n).reshape(-1, 1),
                        (hset.rotor_index @ m).reshape(-1, 1),
-                       (aft_samples(max(n), oversampling),),
-                       label=f"{hset.label} as 1-D base {base:g}Ω")
+                       (aft_samples(max(n), oversampling),), label=lab,
+                       labels=src[[best[k] for k in n]], origin=origin)
 
 
 def for_model(speed_ratios, n_harmonics: int = 3, subharmonic: int = 1,
-              sum_limit: int | None = None, oversampling: int | None = None) -> HarmonicSet:
-    """Default set for a model: 1-D if all rotors share one speed ratio, else a
-    box on each rotor's speed."""
+              sum_limit: int | None = None, oversampling: int | None = None,
+              torus: bool = False) -> HarmonicSet:
+    """Default set for a model.
+
+    One speed ratio for all rotors: ``k·Ω/s``, k = 0..H. Several: the box
+    ``|l_i| ≤ H`` on the rotor speeds. If those are commensurate (denominators ≤ 12,
+    e.g. 1 : 1.4 = 5 : 7) the box is solved as the equivalent one-frequency set on
+    the common base ω_b (:func:`collapse_to_one_frequency`: the same harmonics,
+    labelled by their (l1, l2), about 3x cheaper for the dual rotor) unless
+    ``torus`` is True or the 1-D AFT grid would be larger than the torus grid;
+    incommensurate speeds always get the torus. ``oversampling``: AFT rule of the
+    returned set (default 16 on the torus, 32 on the 1-D set).
+    """
     ratios = np.asarray(speed_ratios, float)
     distinct = np.unique(np.round(ratios, 12))
     if len(distinct) == 1:
@@ -217,5 +360,17 @@ def for_model(speed_ratios, n_harmonics: int = 3, subharmonic: int = 1,
     rot = np.zeros((len(ratios), len(distinct)), dtype=int)
     for j, r in enumerate(np.round(ratios, 12)):
         rot[j, pos[r]] = 1
-    return box([n_harmonics] * len(distinct), distinct, rotor_index=rot,
-               sum_limit=sum_limit, oversampling=oversampling or 16)
+    limits = [n_harmonics] * len(distinct)
+
+    def on_torus(over: int | None) -> HarmonicSet:
+        return box(limits, distinct, rotor_index=rot, sum_limit=sum_limit,
+                   oversampling=over or 16)
+
+    if torus:
+        return on_torus(oversampling)
+    full = on_torus(None)  # the collapsed set's origin keeps the torus' own grid rule
+    try:
+        one = collapse_to_one_frequency(full, oversampling=oversampling or 32)
+    except ValueError:  # incommensurate (quasi-periodic): only the torus
+        return on_torus(oversampling)
+    return one if one.n_samples <= full.n_samples else on_torus(oversampling)

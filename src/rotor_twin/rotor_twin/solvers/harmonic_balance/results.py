@@ -92,12 +92,14 @@ class PeriodicSolution:
         return float(np.hypot(q[:, 0], q[:, 1]).max())
 
     def to_dict(self, model=None, nodes: list[str] | None = None) -> dict:
-        """JSON-ready summary (the CLI ``steady`` format)."""
+        """JSON-ready summary (the CLI ``steady`` format). ``harmonics[h]["index"]``
+        is the multi-frequency index (l1, l2 on the rotor speeds for a dual rotor)
+        whichever set was solved; a collapsed one-frequency set adds its
+        ``base_index`` n (ν = n ω_b)."""
         out = {
             "speed": self.speed,
-            "harmonics": [{"frequency_rad_s": float(f), "index": [int(v) for v in li]}
-                          for f, li in zip(self.frequencies, self.hset.indices,
-                                                           strict=True)],
+            "harmonic_set": self.hset.label,
+            "harmonics": harmonics_json(self.hset, self.frequencies),
             "nodes": {},
             "stable": self.stable,
             "stability_kind": None if self.stability is None else self.stability.kind,
@@ -118,6 +120,19 @@ class PeriodicSolution:
                     "max_radius": self.max_radius(i),
                 }
         return out
+
+
+def harmonics_json(hset: HarmonicSet, frequencies: np.ndarray | None = None) -> list[dict]:
+    """Per term: ``index`` (multi-frequency, :attr:`HarmonicSet.multi_indices`), the
+    ``base_index`` of a collapsed set, and ``frequency_rad_s`` if given."""
+    out = []
+    for h, li in enumerate(hset.multi_indices):
+        d = {} if frequencies is None else {"frequency_rad_s": float(frequencies[h])}
+        d["index"] = [int(v) for v in li]
+        if hset.is_collapsed:
+            d["base_index"] = int(hset.indices[h, 0])
+        out.append(d)
+    return out
 
 
 def commensurate_or_ones(hset: HarmonicSet) -> np.ndarray:
