@@ -201,14 +201,15 @@ def dual_run_up():
     from rotor_twin.solvers.harmonic_balance.api import run_up
 
     print("\n=== Fig. 4(b) in kind: dual rotor run-up ω1 = 50–350 rad/s, node 4, 25 terms ===")
-    run_up(m, np.linspace(99.0, 101.0, 3), ["partial_rub"], node=4)  # warm
-    for n in (101, 201):
-        t0 = time.perf_counter()
-        br = run_up(m, np.linspace(50.0, 350.0, n), ["partial_rub"], node=4)
-        t = time.perf_counter() - t0
-        miss = [round(f["speed"], 1) for f in br.failures]
-        print(f"{n} fixed speeds: {len(br.points)} converged in {t:.2f} s "
-              f"({t / n * 1e3:.1f} ms/speed); unconverged ({len(miss)}): {miss}")
+    for torus, name in ((False, "1-D base ω1/5 (default)"), (True, "2-D torus 64²")):
+        run_up(m, np.linspace(99.0, 101.0, 3), ["partial_rub"], node=4, torus=torus)  # warm
+        for n in (101, 201):
+            t0 = time.perf_counter()
+            br = run_up(m, np.linspace(50.0, 350.0, n), ["partial_rub"], node=4, torus=torus)
+            t = time.perf_counter() - t0
+            miss = [round(f["speed"], 1) for f in br.failures]
+            print(f"{name}, {n} fixed speeds: {len(br.points)} converged in {t:.2f} s "
+                  f"({t / n * 1e3:.1f} ms/speed); unconverged ({len(miss)}): {miss}")
 
 
 def sweeps():
