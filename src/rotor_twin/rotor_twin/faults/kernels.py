@@ -30,9 +30,18 @@ N_LOCAL = {KIND_RUB: 2, KIND_PARTIAL_RUB: 2, KIND_CRACK: 8, KIND_OIL_FILM: 2}
 
 # --- rub parameter layout (shared by full and partial rub) -----------------
 RUB_KC, RUB_DELTA, RUB_MU, RUB_RADIUS, RUB_CC, RUB_VEPS, RUB_ARC0, RUB_ARCW, RUB_EDGE = range(9)
-RUB_NPARAMS = 9
+# RUB_CELL: duration (s) of the quadrature cell around the instant, set by the
+# harmonic balance's AFT only (0: the window at the instant, time stepping)
+RUB_CELL = 9
+RUB_NPARAMS = 10
 
 TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True, inline="always")
+def _wrap(angle):
+    """``angle % 2π`` without the float modulo (4x faster in compiled loops)."""
+    return angle - TWO_PI * math.floor(angle / TWO_PI)
 
 
 @njit(cache=True, inline="always")
@@ -50,7 +59,7 @@ def in_arc(x, y, arc_start, arc_width):
     """True if the whirl angle atan2(y, x) lies in [arc_start, arc_start + arc_width]
     (radians, counted from x toward y, wrapping through 0)."""
     phi = math.atan2(y, x)
-    d = (phi - arc_start) % TWO_PI
+    d = _wrap(phi - arc_start)
     return d <= arc_width
 
 
@@ -146,8 +155,8 @@ def arc_window(x, y, arc_start, arc_width, edge):
     if arc_width >= TWO_PI:
         return 1.0, 0.0, 0.0
     if edge <= 0.0:
-        return (1.0 if (phi - arc_start) % TWO_PI <= arc_width else 0.0), 0.0, 0.0
-    d = (phi - arc_start + 0.5 * edge) % TWO_PI
+        return (1.0 if _wrap(phi - arc_start) <= arc_width else 0.0), 0.0, 0.0
+    d = _wrap(phi - arc_start + 0.5 * edge)
     if d < edge:
         t = d / edge
         sgn = 1.0
@@ -164,6 +173,106 @@ def arc_window(x, y, arc_start, arc_width, edge):
 
 
 @njit(cache=True, inline="always")
+def _window_derivatives(d, width, edge):
+    """w and its first four derivatives in φ at ``d = φ − arc_start + edge/2``
+    (any real d; the window of :func:`arc_window`, ``edge > 0``)."""
+    d = _wrap(d)
+    if d < edge:
+        t = d / edge
+        sgn = 1.0
+    elif d <= width:
+        return 1.0, 0.0, 0.0, 0.0, 0.0
+    elif d < width + edge:
+        t = (width + edge - d) / edge
+        sgn = -1.0
+    else:
+        return 0.0, 0.0, 0.0, 0.0, 0.0
+    u = t * (1.0 - t)
+    ie = 1.0 / edge
+    return (t * t * t * (10.0 - 15.0 * t + 6.0 * t * t), sgn * 30.0 * u * u * ie,
+            60.0 * u * (1.0 - 2.0 * t) * ie * ie,
+            sgn * (60.0 - 360.0 * t + 360.0 * t * t) * ie * ie * ie,
+            (720.0 * t - 360.0) * ie * ie * ie * ie)
+
+
+@njit(cache=True, inline="always")
+def _window_value(d, width, edge):
+    """w at ``d`` (edge >= 0; edge 0: the indicator of [0, width])."""
+    if edge > 0.0:
+        return _window_derivatives(d, width, edge)[0]
+    return 1.0 if _wrap(d) <= width else 0.0
+
+
+@njit(cache=True, inline="always")
+def _window_integral(d, width, edge):
+    """Antiderivative ``W(d) = ∫_0^d w``, unwrapped over whole turns (W grows by
+    ``width`` per turn): the quintic's integral ``P(t) = 5t⁴/2 − 3t⁵ + t⁶``."""
+    turns = math.floor(d / TWO_PI)
+    d = d - turns * TWO_PI
+    base = turns * width
+    if edge <= 0.0:
+        return base + min(d, width)
+    if d < edge:
+        t = d / edge
+        return base + edge * t * t * t * t * (2.5 - 3.0 * t + t * t)
+    if d <= width:
+        return base + d - 0.5 * edge
+    if d < width + edge:
+        t = (width + edge - d) / edge
+        return base + width - edge * t * t * t * t * (2.5 - 3.0 * t + t * t)
+    return base + width
+
+
+@njit(cache=True, inline="always")
+def arc_window_cell(x, y, phidot, cell, arc_start, arc_width, edge):
+    """The stator-arc window averaged over a quadrature cell of ``cell`` seconds
+    in which the whirl angle moves linearly, φ(τ) = φ + φ̇ τ, |τ| ≤ cell/2:
+
+        w̄ = (1/Δ) ∫ w(φ + s) ds over |s| ≤ Δ/2,  Δ = φ̇ · cell,
+
+    exact through the window's antiderivative, so a 5° edge crossed within one
+    AFT sample still contributes its true share (a point sample either misses
+    it or weighs it a whole cell). Returns ``(w̄, ∂w̄/∂φ, ∂w̄/∂Δ, m̄, ∂m̄/∂φ,
+    ∂m̄/∂Δ)`` with m̄ the cell average of w' (= ∂w̄/∂φ), for the edge force.
+    Below |Δ| = 10⁻³·edge the Taylor series of the averages are used (the
+    difference quotients would cancel)."""
+    phi = math.atan2(y, x)
+    if arc_width >= TWO_PI:
+        return 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    d = _wrap(phi - arc_start + 0.5 * edge)
+    delta = phidot * cell
+    if edge > 0.0 and abs(delta) < 1e-3 * edge:
+        w0, w1, w2, w3, w4 = _window_derivatives(d, arc_width, edge)
+        d2 = delta * delta / 24.0
+        return (w0 + w2 * d2, w1 + w3 * d2, w2 * delta / 12.0, w1 + w3 * d2, w2 + w4 * d2,
+                w3 * delta / 12.0)
+    if edge <= 0.0 and abs(delta) < 1e-12:
+        return _window_value(d, arc_width, 0.0), 0.0, 0.0, 0.0, 0.0, 0.0
+    dp = d + 0.5 * delta
+    dm = d - 0.5 * delta
+    if abs(delta) < min(arc_width - edge, TWO_PI - arc_width - edge):
+        # the whole cell on one flat part of the window: exactly 1 or 0
+        up, um = _wrap(dp), _wrap(dm)
+        if edge <= up <= arc_width and edge <= um <= arc_width:
+            return 1.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        if up >= arc_width + edge and um >= arc_width + edge:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    idl = 1.0 / delta
+    wb = (_window_integral(dp, arc_width, edge) - _window_integral(dm, arc_width, edge)) * idl
+    if edge > 0.0:
+        wp, wp1 = _window_derivatives(dp, arc_width, edge)[:2]
+        wm, wm1 = _window_derivatives(dm, arc_width, edge)[:2]
+    else:
+        wp, wp1 = _window_value(dp, arc_width, 0.0), 0.0
+        wm, wm1 = _window_value(dm, arc_width, 0.0), 0.0
+    a1 = (wp - wm) * idl
+    a2 = (0.5 * (wp + wm) - wb) * idl
+    b1 = (wp1 - wm1) * idl
+    b2 = (0.5 * (wp1 + wm1) - a1) * idl
+    return wb, a1, a2, a1, b1, b2
+
+
+@njit(cache=True, inline="always")
 def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     """Partial rub: the contact potential ``V = w(φ) kc (r − δ)²/2`` windowed by
     the stator arc (``arc_window``), plus the windowed damping and friction.
@@ -175,6 +284,9 @@ def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     slides into the arc already penetrated); without it a radial force switched
     on by the angle pumps energy ``kc (r − δ)²/2`` into every orbit entering the
     arc at depth. Exact Jacobians (``∂φ/∂q = (−y, x)/r²``)."""
+    if params[RUB_CELL] > 0.0:
+        _partial_rub_cell(params, q, qd, theta, speed, f, J, Jd)
+        return
     x = q[0]
     y = q[1]
     w, w1, w2 = arc_window(x, y, params[RUB_ARC0], params[RUB_ARCW], params[RUB_EDGE])
@@ -215,6 +327,80 @@ def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     J[0, 1] += -h - y * hy
     J[1, 0] += h + x * hx
     J[1, 1] += x * hy
+
+
+@njit(cache=True, inline="always")
+def _partial_rub_cell(params, q, qd, theta, speed, f, J, Jd):
+    """``partial_rub_eval`` with the window averaged over the AFT cell
+    (``arc_window_cell``, cell = params[RUB_CELL] s): ``f = w̄ f_rub + h̄ (−y, x)``,
+    ``h̄ = m̄ kc (r − δ)²/(2r²)``. w̄ and m̄ depend on φ and on the whirl rate
+    ``φ̇ = (x ẏ − y ẋ)/r²``, so ∂f/∂q' gains the terms through φ̇. Exact Jacobians."""
+    x = q[0]
+    y = q[1]
+    xd = qd[0]
+    yd = qd[1]
+    r2 = x * x + y * y
+    if r2 <= params[RUB_DELTA] * params[RUB_DELTA]:
+        _zero(f, J, Jd)
+        return
+    ir2 = 1.0 / r2
+    phidot = (x * yd - y * xd) * ir2
+    cell = params[RUB_CELL]
+    edge = params[RUB_EDGE]
+    wb, a1, a2, mb, b1, b2 = arc_window_cell(x, y, phidot, cell, params[RUB_ARC0],
+                                             params[RUB_ARCW], edge)
+    if wb == 0.0 and a1 == 0.0 and a2 == 0.0:
+        _zero(f, J, Jd)
+        return
+    rub_eval(params, q, qd, theta, speed, f, J, Jd)
+    if f[0] == 0.0 and f[1] == 0.0:  # no contact force (r ≤ δ or Fn ≤ 0)
+        return
+    if wb == 1.0 and a1 == 0.0 and a2 == 0.0:
+        return
+    # gradients of φ and φ̇
+    phx = -y * ir2
+    phy = x * ir2
+    pdx = (yd - 2.0 * x * phidot) * ir2
+    pdy = (-xd - 2.0 * y * phidot) * ir2
+    pdxd = -y * ir2
+    pdyd = x * ir2
+    c2 = a2 * cell
+    wx = a1 * phx + c2 * pdx
+    wy = a1 * phy + c2 * pdy
+    wxd = c2 * pdxd
+    wyd = c2 * pdyd
+    for i in range(2):
+        fi = f[i]
+        J[i, 0] = wb * J[i, 0] + fi * wx
+        J[i, 1] = wb * J[i, 1] + fi * wy
+        Jd[i, 0] = wb * Jd[i, 0] + fi * wxd
+        Jd[i, 1] = wb * Jd[i, 1] + fi * wyd
+        f[i] = wb * fi
+    if edge <= 0.0:
+        return
+    # edge term e = h̄ (−y, x), h̄ = m̄ U / r², U = kc (r − δ)²/2
+    kc = params[RUB_KC]
+    r = math.sqrt(r2)
+    pen = r - params[RUB_DELTA]
+    U = 0.5 * kc * pen * pen
+    g = U * ir2
+    h = mb * g
+    cg = kc * pen / r * ir2 - 2.0 * U * ir2 * ir2  # ∇(U/r²) = cg (x, y)
+    e2 = b2 * cell
+    hx = (b1 * phx + e2 * pdx) * g + mb * cg * x
+    hy = (b1 * phy + e2 * pdy) * g + mb * cg * y
+    hxd = e2 * pdxd * g
+    hyd = e2 * pdyd * g
+    f[0] += -y * h
+    f[1] += x * h
+    J[0, 0] += -y * hx
+    J[0, 1] += -h - y * hy
+    J[1, 0] += h + x * hx
+    J[1, 1] += x * hy
+    Jd[0, 0] += -y * hxd
+    Jd[0, 1] += -y * hyd
+    Jd[1, 0] += x * hxd
+    Jd[1, 1] += x * hyd
 
 
 # --- breathing crack --------------------------------------------------------

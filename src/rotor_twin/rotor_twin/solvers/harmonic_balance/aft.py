@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from rotor_twin.faults.kernels import fault_eval
+from rotor_twin.faults.kernels import KIND_PARTIAL_RUB, RUB_CELL, fault_eval
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
 
 
@@ -68,6 +68,7 @@ class AFT:
         self._axes = tuple(range(self.r))
         # one base frequency: real FFTs and half spectra (False: the generic n-D path)
         self.real_fft = self.r == 1
+        self.cell_average = True  # 1-D: window averages over the sample cells
         if self.r == 1:
             n = idx[:, 0]
             self._n1 = n
@@ -75,6 +76,15 @@ class AFT:
             for name, k in (("diff", n[:, None] - n[None, :]), ("sum", n[:, None] + n[None, :])):
                 k = (k + self.n_samples // 2) % self.n_samples - self.n_samples // 2
                 self._spec_idx[name] = (np.abs(k), k < 0)
+
+    def cell_time(self, speed: float) -> float:
+        """Duration (s) of the quadrature cell around each sample: one base period
+        over N for a single base frequency with ``cell_average`` on, else 0 (the
+        torus grid is sampled pointwise)."""
+        if not (self.cell_average and self.r == 1):
+            return 0.0
+        w = abs(float(self.hset.base_ratios[0]) * speed)
+        return 2.0 * np.pi / (w * self.n_samples) if w > 0 else 0.0
 
     # --- transforms -------------------------------------------------------
     def to_time(self, Q: np.ndarray) -> np.ndarray:
@@ -232,11 +242,14 @@ def _kernel_into(kind, params, q, qd, loc, theta, spin, f, J, D, jacobian):
 
 
 def evaluate_faults(layout: FaultLayout, hset: HarmonicSet, q: np.ndarray, qd: np.ndarray,
-                    theta_base: np.ndarray, speed: float, jacobian: bool = True):
+                    theta_base: np.ndarray, speed: float, jacobian: bool = True,
+                    cell_dt: float = 0.0):
     """Fault forces (N, n_nl) and, if asked, Jacobians (N, n_nl, n_nl) at instants
     given by base-frequency angles ``theta_base`` (N, r) and reference speed.
     Faults with a compiled kernel (``kind_code``) run in one compiled pass;
-    others (any object with ``evaluate``) through their ``evaluate``."""
+    others (any object with ``evaluate``) through their ``evaluate``.
+    ``cell_dt`` > 0 (s): the partial rub's arc window is averaged over the AFT
+    cell of that duration around each instant (:func:`kernels.arc_window_cell`)."""
     N = q.shape[0]
     n = layout.n
     f = np.zeros((N, n))
@@ -252,7 +265,11 @@ def evaluate_faults(layout: FaultLayout, hset: HarmonicSet, q: np.ndarray, qd: n
         code = int(getattr(fault, "kind_code", 0) or 0)
         if code > 0 and isinstance(getattr(fault, "params", None), np.ndarray):
             dummy = np.empty((0, 0, 0))
-            _kernel_into(code, fault.params, qc, qdc, np.asarray(loc, dtype=np.int64), theta,
+            params = fault.params
+            if cell_dt > 0.0 and code == KIND_PARTIAL_RUB:
+                params = params.copy()
+                params[RUB_CELL] = cell_dt
+            _kernel_into(code, params, qc, qdc, np.asarray(loc, dtype=np.int64), theta,
                          spin, f, J if jacobian else dummy, Dm if jacobian else dummy,
                          jacobian)
             continue

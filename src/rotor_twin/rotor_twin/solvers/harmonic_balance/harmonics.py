@@ -185,11 +185,14 @@ def _commensurate(ratios: tuple, max_denominator: int) -> tuple[float, tuple]:
 
 
 def collapse_to_one_frequency(hset: HarmonicSet, max_denominator: int = 12,
-                              oversampling: int = 32) -> HarmonicSet:
+                              oversampling: int = 6) -> HarmonicSet:
     """The same response seen as periodic with base ω_b (commensurate ratios):
     index n = m·l for each l of ``hset``; coinciding frequencies merge. The
-    default grid (32n+1 -> 1024 samples for the 25-term dual-rotor set) resolves
-    a 5° smoothed partial-rub arc edge; 256 and 512 samples leave Newton stalled."""
+    default grid (6n+1 -> 256 samples for the 25-term dual-rotor set, n ≤ 36)
+    relies on the AFT's cell-averaged arc window (``AFT.cell_time``): with it,
+    256 samples give the harmonics of the dual rotor's partial rub to 7e-4 of
+    a 16384-sample reference, where point samples needed 2048 (at 256–512 Newton
+    stalled on the under-resolved 5° edges; docs/harmonic-balance.md)."""
     base, m = commensurate_base(hset.base_ratios, max_denominator)
     n = sorted({int(v) for v in hset.indices @ m})
     if n[0] != 0 or any(v < 0 for v in n):

@@ -1,0 +1,161 @@
+"""The harmonic-balance residual for one base frequency in a few compiled passes.
+
+Same equations as :class:`aft.AFT` + ``HarmonicBalanceProblem.residual`` (real
+FFTs, half spectra), without the Python-level glue that dominates small
+problems (the dual rotor: 25 terms on 2 fault DOFs, 256 AFT samples): per
+residual one compiled packing of the unknowns into the half spectra of q and
+q', one inverse real FFT, one compiled pass of all fault kernels writing
+``[f, ∂f/∂q, ∂f/∂q']`` as columns of one array, one forward real FFT of all
+columns and one compiled residual. The Jacobian is assembled from the same
+spectra on demand (:func:`aft.real_jacobian_1d`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from rotor_twin.faults.kernels import KIND_PARTIAL_RUB, RUB_CELL, fault_eval
+from rotor_twin.solvers.harmonic_balance.aft import real_jacobian_1d
+
+
+@njit(cache=True)
+def _half_spectra(z, n1, nu, m, n_half, n_samples):
+    """Half spectra (scaled by N for irfft) of q and q' from the packed unknowns
+    ``z = [Re Q (all terms), Im Q (terms ≥ 1)]``: (n_half, 2m) complex."""
+    nh = n1.shape[0]
+    hm = nh * m
+    S = np.zeros((n_half, 2 * m), dtype=np.complex128)
+    for i in range(m):
+        S[0, i] = z[i] * n_samples
+    for h in range(1, nh):
+        k = n1[h]
+        for i in range(m):
+            qh = complex(z[h * m + i], z[hm + (h - 1) * m + i])
+            S[k, i] = 0.5 * n_samples * qh
+            S[k, m + i] = 0.5 * n_samples * 1j * nu[h] * qh
+    return S
+
+
+@njit(cache=True)
+def _fault_fields(codes, params, locs, n_loc, thetas, spins, x, m):
+    """All faults at all samples: columns ``[f (m), ∂f/∂q (m·m), ∂f/∂q' (m·m)]``
+    (row-major blocks), from displacement/velocity samples ``x = [q, q']``."""
+    N = x.shape[0]
+    out = np.zeros((N, m + 2 * m * m))
+    mm = m * m
+    for fi in range(codes.shape[0]):
+        n = n_loc[fi]
+        a = np.empty(n)
+        b = np.empty(n)
+        c = np.empty(n)
+        d = np.empty((n, n))
+        e = np.empty((n, n))
+        p = params[fi]
+        for k in range(N):
+            for i in range(n):
+                a[i] = x[k, locs[fi, i]]
+                b[i] = x[k, m + locs[fi, i]]
+            fault_eval(codes[fi], p, a, b, thetas[fi, k], spins[fi], c, d, e)
+            for i in range(n):
+                li = locs[fi, i]
+                out[k, li] += c[i]
+                for j in range(n):
+                    lj = locs[fi, j]
+                    out[k, m + li * m + lj] += d[i, j]
+                    out[k, m + mm + li * m + lj] += e[i, j]
+    return out
+
+
+@njit(cache=True)
+def _residual(z, spec, n1, Zc, Qlin, factor, m, n_samples):
+    """Packed residual ``Z_c (Q − Q_L) + ε F`` and the force amplitudes F from
+    the forward half spectra ``spec`` (unscaled rfft) of the fault fields."""
+    nh = n1.shape[0]
+    hm = nh * m
+    F = np.empty((nh, m), dtype=np.complex128)
+    for i in range(m):
+        F[0, i] = spec[0, i].real / n_samples * factor
+    for h in range(1, nh):
+        for i in range(m):
+            F[h, i] = spec[n1[h], i] * (2.0 / n_samples) * factor
+    r = np.empty(2 * hm - m)
+    for h in range(nh):
+        for i in range(m):
+            acc = F[h, i]
+            for j in range(m):
+                if h == 0:
+                    qj = complex(z[j], 0.0)
+                else:
+                    qj = complex(z[h * m + j], z[hm + (h - 1) * m + j])
+                acc += Zc[h, i, j] * (qj - Qlin[h, j])
+            r[h * m + i] = acc.real
+            if h > 0:
+                r[hm + (h - 1) * m + i] = acc.imag
+    return r, F
+
+
+class CompiledResidual:
+    """Residual and lazy Jacobian of a one-base-frequency problem whose faults
+    all have compiled kernels; built once per problem (grid angles, packed
+    parameters), the speed enters per call."""
+
+    def __init__(self, problem):
+        hset, layout, aft = problem.hset, problem.layout, problem.aft
+        self.aft = aft
+        self.m = layout.n
+        self.n1 = np.ascontiguousarray(aft._n1, dtype=np.int64)
+        self.n_samples = aft.n_samples
+        self.n_half = self.n_samples // 2 + 1
+        faults = [f for f in layout.faults if getattr(f, "active", True)]
+        locs = [loc for f, loc in zip(layout.faults, layout.local, strict=True)
+                if getattr(f, "active", True)]
+        nmax = max([len(loc) for loc in locs] + [1])
+        npar = max([len(f.params) for f in faults] + [1])
+        self.codes = np.array([int(f.kind_code) for f in faults], dtype=np.int64)
+        self.params = np.zeros((len(faults), npar))
+        for i, f in enumerate(faults):
+            self.params[i, : len(f.params)] = f.params
+        self.locs = np.zeros((len(faults), nmax), dtype=np.int64)
+        self.n_loc = np.array([len(loc) for loc in locs], dtype=np.int64)
+        for i, loc in enumerate(locs):
+            self.locs[i, : len(loc)] = loc
+        rot = [int(getattr(f, "rotor", 0)) for f in faults]
+        self.thetas = np.ascontiguousarray(
+            np.stack([aft.theta @ hset.rotor_index[j] for j in rot]) if faults
+            else np.zeros((0, self.n_samples)))
+        self.spin_ratio = np.array([float(hset.rotor_index[j] @ hset.base_ratios) for j in rot])
+        self.cell = np.array([f.kind_code == KIND_PARTIAL_RUB for f in faults])
+
+    @staticmethod
+    def applicable(problem) -> bool:
+        """One base frequency and every active fault with a compiled kernel."""
+        faults = [f for f in problem.layout.faults if getattr(f, "active", True)]
+        return problem.aft.r == 1 and bool(faults) and all(
+            int(getattr(f, "kind_code", 0) or 0) > 0
+            and isinstance(getattr(f, "params", None), np.ndarray) for f in faults)
+
+    def __call__(self, z: np.ndarray, speed: float, lin, factor: float, jacobian: bool):
+        """``(r, jac, F)``: packed residual, a function giving its Jacobian, force amplitudes."""
+        nu = self.aft.hset.frequencies(speed)
+        S = _half_spectra(z, self.n1, nu, self.m, self.n_half, self.n_samples)
+        x = np.fft.irfft(S, n=self.n_samples, axis=0)
+        params = self.params
+        cell_dt = self.aft.cell_time(speed)
+        if cell_dt > 0.0 and self.cell.any():
+            params = params.copy()
+            params[self.cell, RUB_CELL] = cell_dt
+        fields = _fault_fields(self.codes, params, self.locs, self.n_loc, self.thetas,
+                               self.spin_ratio * speed, x, self.m)
+        spec = np.fft.rfft(fields, axis=0)
+        r, F = _residual(z, spec, self.n1, lin.Zc, lin.Q_lin_nl, factor, self.m,
+                         self.n_samples)
+        if not jacobian:
+            return r, None, F
+        m, N = self.m, self.n_samples
+
+        def jac():
+            X = (spec[:, m:] / N).reshape(self.n_half, 2, m, m)
+            return real_jacobian_1d(X, self.n1, nu, lin.Zc, factor, N)
+
+        return r, jac, F
