@@ -135,18 +135,29 @@ class CompiledResidual:
             int(getattr(f, "kind_code", 0) or 0) > 0
             and isinstance(getattr(f, "params", None), np.ndarray) for f in faults)
 
-    def __call__(self, z: np.ndarray, speed: float, lin, factor: float, jacobian: bool):
-        """``(r, jac, F)``: packed residual, a function giving its Jacobian, force amplitudes."""
+    def _at_speed(self, speed: float):
+        """Harmonic frequencies, kernel parameters (cell duration) and spin speeds
+        at ``speed``, kept for the last speed (Newton calls many times per speed)."""
+        hit = getattr(self, "_speed_state", None)
+        if hit is not None and hit[0] == speed:
+            return hit[1]
         nu = self.aft.hset.frequencies(speed)
-        S = _half_spectra(z, self.n1, nu, self.m, self.n_half, self.n_samples)
-        x = np.fft.irfft(S, n=self.n_samples, axis=0)
         params = self.params
         cell_dt = self.aft.cell_time(speed)
         if cell_dt > 0.0 and self.cell.any():
             params = params.copy()
             params[self.cell, RUB_CELL] = cell_dt
+        state = (nu, params, self.spin_ratio * speed)
+        self._speed_state = (speed, state)
+        return state
+
+    def __call__(self, z: np.ndarray, speed: float, lin, factor: float, jacobian: bool):
+        """``(r, jac, F)``: packed residual, a function giving its Jacobian, force amplitudes."""
+        nu, params, spins = self._at_speed(speed)
+        S = _half_spectra(z, self.n1, nu, self.m, self.n_half, self.n_samples)
+        x = np.fft.irfft(S, n=self.n_samples, axis=0)
         fields = _fault_fields(self.codes, params, self.locs, self.n_loc, self.thetas,
-                               self.spin_ratio * speed, x, self.m)
+                               spins, x, self.m)
         spec = np.fft.rfft(fields, axis=0)
         r, F = _residual(z, spec, self.n1, lin.Zc, lin.Q_lin_nl, factor, self.m,
                          self.n_samples)

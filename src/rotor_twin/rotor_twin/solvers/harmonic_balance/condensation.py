@@ -196,7 +196,11 @@ class CondensedLinearPart:
 
     @property
     def Q_lin_nl(self) -> np.ndarray:
-        return self.Q_lin[:, self.nl_dofs]
+        """Linear response at the fault DOFs (n_h, n_N), computed once."""
+        q = self.__dict__.get("_q_lin_nl")
+        if q is None:
+            q = self.__dict__["_q_lin_nl"] = np.ascontiguousarray(self.Q_lin[:, self.nl_dofs])
+        return q
 
     def recover(self, F_nl: np.ndarray, dofs: np.ndarray | None = None) -> np.ndarray:
         """Full-DOF harmonics ``Q = Q_L − H[:, N] F`` (paper Eq. (26)); (n_h, n_dofs)."""

@@ -186,7 +186,12 @@ class HarmonicBalanceProblem:
         return self.pack(dR + (Fp - Fm) / (2 * h))
 
     def force_scale(self, lin: CondensedLinearPart, F: np.ndarray | None = None) -> float:
-        s = np.abs(np.einsum("hij,hj->hi", lin.Zc, lin.Q_lin_nl)).max()
+        """Force scale of the relative residual: the largest linear (unbalance)
+        force on the fault DOFs, or the largest fault force."""
+        s = lin.__dict__.get("_force_scale")
+        if s is None:
+            s = lin.__dict__["_force_scale"] = float(
+                np.abs(np.einsum("hij,hj->hi", lin.Zc, lin.Q_lin_nl)).max())
         if F is not None:
             s = max(s, np.abs(F).max())
         return float(s) if s > 0 else 1.0
@@ -260,7 +265,8 @@ class HarmonicBalanceProblem:
                 dz = -_lu_solve(lu, r)
                 zn = z + dz
                 rn, jac_n, Fn = self.residual_lazy(zn, speed, True, lin)
-                if np.all(np.isfinite(rn)) and float(rn @ rn) <= opt.reuse_ratio**2 * n0:
+                nn = float(rn @ rn)  # NaN if any entry is not finite: fails the test
+                if nn <= opt.reuse_ratio**2 * n0:
                     z, r, F, jac_here = zn, rn, Fn, jac_n
                     res = np.abs(r).max() / scale
                     step = np.abs(dz).max() / max(np.abs(z).max(), 1e-300)
