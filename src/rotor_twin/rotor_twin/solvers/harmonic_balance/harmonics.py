@@ -298,11 +298,14 @@ def _commensurate(ratios: tuple, max_denominator: int) -> tuple[float, tuple]:
 
 
 def collapse_to_one_frequency(hset: HarmonicSet, max_denominator: int = 12,
-                              oversampling: int = 32) -> HarmonicSet:
+                              oversampling: int = 6) -> HarmonicSet:
     """The same response seen as periodic with base ω_b (commensurate ratios):
-    index n = m·l for each l of ``hset``. The default grid (32n+1 -> 2048 samples
-    for the 25-term dual-rotor set, n ≤ 36) resolves a 5° smoothed partial-rub arc
-    edge; 256 and 512 samples leave Newton stalled.
+    index n = m·l for each l of ``hset``. The default grid (6n+1 -> 256 samples
+    for the 25-term dual-rotor set, n ≤ 36) relies on the AFT's cell-averaged arc
+    window (``AFT.cell_time``): with it, 256 samples give the harmonics of the dual
+    rotor's partial rub to 7e-4 of a 16384-sample reference, where point samples
+    needed 2048 (at 256–512 Newton stalled on the under-resolved 5° edges;
+    docs/harmonic-balance.md).
 
     Each term keeps its multi-frequency label l (``labels``, ``origin = hset``).
     Terms of ``hset`` with the same frequency merge into one (R ≥ 5 for 1 : 1.4:
@@ -345,7 +348,8 @@ def for_model(speed_ratios, n_harmonics: int = 3, subharmonic: int = 1,
     labelled by their (l1, l2), about 3x cheaper for the dual rotor) unless
     ``torus`` is True or the 1-D AFT grid would be larger than the torus grid;
     incommensurate speeds always get the torus. ``oversampling``: AFT rule of the
-    returned set (default 16 on the torus, 32 on the 1-D set).
+    returned set (default 16 on the torus, 6 on the 1-D set, whose partial-rub arc
+    windows are cell-averaged).
     """
     ratios = np.asarray(speed_ratios, float)
     distinct = np.unique(np.round(ratios, 12))
@@ -370,7 +374,7 @@ def for_model(speed_ratios, n_harmonics: int = 3, subharmonic: int = 1,
         return on_torus(oversampling)
     full = on_torus(None)  # the collapsed set's origin keeps the torus' own grid rule
     try:
-        one = collapse_to_one_frequency(full, oversampling=oversampling or 32)
+        one = collapse_to_one_frequency(full, oversampling=oversampling or 6)
     except ValueError:  # incommensurate (quasi-periodic): only the torus
         return on_torus(oversampling)
     return one if one.n_samples <= full.n_samples else on_torus(oversampling)
