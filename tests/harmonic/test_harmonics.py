@@ -64,7 +64,7 @@ def test_dual_rotor_default_is_the_collapsed_box_labelled_by_torus_indices():
     h = for_model([1.0, 1.4], 3)
     assert h.n_base == 1 and h.n_harmonics == 25 and h.is_collapsed and h.n_merged == 0
     assert h == collapse_to_one_frequency(torus) and h.origin == torus
-    assert h.grid == (2048,) and torus.grid == (64, 64)
+    assert h.grid == (256,) and torus.grid == (64, 64)  # 1-D: cell-averaged arc windows
     # every term's label is the torus index of the same frequency, one-to-one
     assert {tuple(r) for r in h.multi_indices} == {tuple(r) for r in torus.indices}
     np.testing.assert_allclose(h.multi_indices @ np.array([1.0, 1.4]), h.frequency_ratios(),
