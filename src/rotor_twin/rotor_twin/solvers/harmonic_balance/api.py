@@ -7,7 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure
+from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure, ReducedStructure
 from rotor_twin.solvers.harmonic_balance.continuation import (
     ContinuationOptions,
     continue_branch,
@@ -44,13 +44,37 @@ def resolve_faults(model, faults: Sequence | None, overrides: dict | None = None
     return model, objs
 
 
-def problem_for(model, faults: list, hset: HarmonicSet) -> HarmonicBalanceProblem:
-    """A (cached) harmonic-balance problem for a model, fault objects and set."""
+def linear_structure(model, faults: list, n_modes: int | None = None) -> LinearStructure:
+    """The linear part HB condenses: the full FE model (``n_modes`` None, exact
+    condensation) or its Craig–Bampton model with ``n_modes`` fixed-interface
+    modes and the faults' DOFs as interface — built by the same
+    :func:`rotor_twin.solvers.time_response.reduce_model` as Newmark CMS-k, so
+    both solve the same reduced model. Raises ValueError for a bad ``n_modes``."""
+    if n_modes is None:
+        return LinearStructure.from_rotor_model(model)
+    from rotor_twin.solvers.time_response import reduce_model
+
+    if isinstance(n_modes, bool) or int(n_modes) != n_modes:
+        raise ValueError(f"n_modes must be an integer or None, got {n_modes!r}")
+    if not faults:
+        raise ValueError("a Craig–Bampton model for harmonic balance needs the faults "
+                         "(their DOFs are the interface)")
+    return ReducedStructure.from_reduced_model(reduce_model(model, list(faults),
+                                                            int(n_modes)),
+                                               list(model.dof_names))
+
+
+def problem_for(model, faults: list, hset: HarmonicSet, n_modes: int | None = None
+                ) -> HarmonicBalanceProblem:
+    """A (cached) harmonic-balance problem for a model, fault objects and set;
+    ``n_modes``: None = exact condensation of the full model, an int = HB on the
+    Craig–Bampton model with that many fixed-interface modes (see
+    :func:`linear_structure`)."""
     key = (id(model), tuple((f.kind_code, f.params.tobytes(), tuple(f.dofs), f.rotor)
-                            for f in faults), hset._key)
+                            for f in faults), hset._key, n_modes)
     prob = _PROBLEMS.get(key)
     if prob is None:
-        prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model), faults, hset)
+        prob = HarmonicBalanceProblem(linear_structure(model, faults, n_modes), faults, hset)
         prob.model = model
         _PROBLEMS[key] = prob
         if len(_PROBLEMS) > 16:
@@ -60,12 +84,16 @@ def problem_for(model, faults: list, hset: HarmonicSet) -> HarmonicBalanceProble
 
 def steady_state(model, speed: float, faults: Sequence | None = None, harmonics: int = 3,
                  subharmonic: int = 1, hset: HarmonicSet | None = None,
-                 stability: bool = True, use_cache: bool = True) -> PeriodicSolution:
+                 stability: bool = True, use_cache: bool = True,
+                 n_modes: int | None = None) -> PeriodicSolution:
     """Steady state at reference speed ``speed`` (rad/s).
 
     ``faults``: fault names (switched on) or objects; None = the file's active
     faults. ``harmonics``: H per base frequency (box limit for several
-    rotor speeds). Solutions are cached per speed and warm-start neighbours.
+    rotor speeds). ``n_modes``: None = exact condensation of the full model;
+    an int = the Craig–Bampton model with that many fixed-interface modes
+    (the model Newmark ``n_modes`` integrates). Solutions are cached per speed
+    and warm-start neighbours.
     Raises ``ConvergenceError`` (speed, residual) when Newton fails.
     """
     model2, objs = resolve_faults(model, faults)
@@ -73,7 +101,7 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
         raise ValueError("steady_state needs at least one active fault; the linear "
                          "response is model-level (unbalance response)")
     hs = hset or for_model(model2.speed_ratios, harmonics, subharmonic)
-    prob = problem_for(model2 if model2 is not model else model, objs, hs)
+    prob = problem_for(model2 if model2 is not model else model, objs, hs, n_modes)
     pkey = (id(prob), round(float(speed), 9))
     if use_cache and pkey in _SOLUTIONS:
         return _SOLUTIONS[pkey]
@@ -102,13 +130,14 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
 def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = None, *,
           node: str | int | None = None, harmonics: int = 3, hset: HarmonicSet | None = None,
           overrides: dict | None = None, options: ContinuationOptions | None = None,
-          progress: bool = False, label: str = "") -> Branch:
-    """Amplitude–speed branch by pseudo-arclength continuation (through folds)."""
+          progress: bool = False, label: str = "", n_modes: int | None = None) -> Branch:
+    """Amplitude–speed branch by pseudo-arclength continuation (through folds);
+    ``n_modes`` as in :func:`steady_state`."""
     model2, objs = resolve_faults(model, faults, overrides)
     if not objs:
         raise ValueError("sweep needs at least one active fault")
     hs = hset or for_model(model2.speed_ratios, harmonics)
-    prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model2), objs, hs)
+    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
     if node is None:
         node_i = int(objs[0].dofs[0]) // 4
     else:
@@ -149,17 +178,19 @@ def stability_steps(hset: HarmonicSet) -> int:
 def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
            node: str | int | None = None, harmonics: int = 3, hset: HarmonicSet | None = None,
            overrides: dict | None = None, stability: bool = False, progress: bool = False,
-           label: str = "", n_stability_steps: int | None = None) -> Branch:
+           label: str = "", n_stability_steps: int | None = None,
+           n_modes: int | None = None) -> Branch:
     """Amplitude–speed curve at fixed speeds (warm-started, in the given order):
     the robust choice where the branch has many folds (the dual rotor's
     partial rub); unconverged speeds are listed in ``Branch.failures``.
     ``stability``: Floquet multipliers of every converged point with
-    ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`)."""
+    ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`).
+    ``n_modes`` as in :func:`steady_state`."""
     model2, objs = resolve_faults(model, faults, overrides)
     if not objs:
         raise ValueError("run_up needs at least one active fault")
     hs = hset or for_model(model2.speed_ratios, harmonics)
-    prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model2), objs, hs)
+    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
     node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
     lab = model2.node_labels[node_i]
     br = fixed_speed_sweep(prob, speeds, lambda s: s.max_radius(node_i), stability=False,

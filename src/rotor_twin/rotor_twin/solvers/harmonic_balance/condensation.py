@@ -12,6 +12,12 @@ dynamic stiffness (Schur complement) ``Z_c = (H_NN)⁻¹`` and the linear
 harmonic; the results are cached per speed. The FE matrices are banded
 (after a reverse Cuthill–McKee ordering), so each harmonic costs one complex
 banded LU (LAPACK gbsv), O(n·b²), instead of a dense O(n³) factorisation.
+
+The structure may also be a Craig–Bampton model (:class:`ReducedStructure`,
+``q = Ψ u``, fault DOFs kept as physical interface coordinates): then the
+same condensation runs on the few reduced coordinates (a batched dense LU)
+and the recovery maps back to every physical DOF, ``Q = Ψ Q_u`` — the model
+Newmark CMS-k integrates, solved in the frequency domain.
 """
 
 from __future__ import annotations
@@ -25,6 +31,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
+from rotor_twin.solvers.harmonic_balance.small_solve import solve_dynamic
 
 
 @dataclass(frozen=True)
@@ -48,9 +55,27 @@ class LinearStructure:
     excitations: list[Excitation] = field(default_factory=list)
     dof_names: list[str] | None = None
 
+    condensation = "exact"  # label in results: the full model, condensed exactly
+
     @property
     def n_dof(self) -> int:
         return self.M.shape[0]
+
+    @property
+    def recovered_dof_names(self) -> list[str] | None:
+        """Names of the DOFs that :meth:`CondensedLinearPart.recover` returns."""
+        return self.dof_names
+
+    def positions(self, dofs) -> np.ndarray:
+        """Coordinates in this structure of physical DOFs (the identity here)."""
+        d = np.asarray(dofs, dtype=int)
+        if d.size and (d.min() < 0 or d.max() >= self.n_dof):
+            raise ValueError(f"DOFs must lie in 0..{self.n_dof - 1}, got {d.tolist()}")
+        return d
+
+    def recovery_rows(self, dofs=None) -> np.ndarray | None:
+        """Rows R with ``q[dofs] = R u`` (None: the coordinates are the DOFs)."""
+        return None
 
     def sparse_parts(self, speed: float):
         """CSR M, C + Σ Ω_j G_j and Σ ratio_j G_j (for ∂Z/∂Ω products)."""
@@ -97,12 +122,81 @@ class LinearStructure:
     def forces(self, hset: HarmonicSet, speed: float, derivative: bool = False) -> np.ndarray:
         """Excitation amplitudes per harmonic (n_h, n) (or their ∂/∂Ω_ref)."""
         f = np.zeros((hset.n_harmonics, self.n_dof), dtype=complex)
-        for e in self.excitations:
-            h = hset.position(hset.rotor_index[e.rotor])
+        rows = self._excitation_rows(hset)
+        for e, h in zip(self.excitations, rows, strict=True):
             p = e.speed_power
             scale = (p * speed ** (p - 1) if p else 0.0) if derivative else speed**p
             f[h] += scale * e.vector
         return f
+
+    def _excitation_rows(self, hset: HarmonicSet) -> list[int]:
+        """Harmonic position of each excitation (cached per harmonic set)."""
+        cache = self.__dict__.setdefault("_exc_rows", {})
+        key = (hset._key, len(self.excitations))
+        if key not in cache:
+            cache[key] = [hset.position(hset.rotor_index[e.rotor]) for e in self.excitations]
+        return cache[key]
+
+
+@dataclass
+class ReducedStructure(LinearStructure):
+    """A Craig–Bampton model as a linear structure: coordinates ``u`` with
+    ``q = Ψ u`` (:class:`rotor_twin.reduction.craig_bampton.ReducedModel`).
+
+    Fault DOFs (physical, global) map to their interface positions in ``u``
+    (:meth:`positions`); recovery returns physical DOFs of the full model."""
+
+    basis: np.ndarray | None = None  # Ψ, (n_full, n)
+    interface_dofs: np.ndarray | None = None  # physical DOFs kept in u
+    interface_positions: np.ndarray | None = None  # their indices in u
+    n_modes: int = 0
+    physical_dof_names: list[str] | None = None
+
+    @classmethod
+    def from_reduced_model(cls, reduced, physical_dof_names: list[str] | None = None
+                           ) -> ReducedStructure:
+        """``Mr, Kr, Cr, Gr`` with the unbalances ``Ur`` (force ratio_j² Ω² Ur_j at
+        Ω_j, the convention of :meth:`LinearStructure.from_rotor_model`)."""
+        ratios = np.asarray(reduced.speed_ratios, float)
+        exc = [Excitation(j, reduced.Ur[j] * ratios[j] ** 2, 2.0)
+               for j in range(len(ratios)) if np.any(reduced.Ur[j])]
+        k = int(reduced.n_modes)
+        pos = np.asarray(reduced.interface_positions, dtype=int)
+        iface = np.asarray(reduced.interface_dofs, dtype=int)
+        # Craig–Bampton order: the k modal coordinates first, then the interface
+        names = [f"mode{i + 1}" if i < k else f"u{i}" for i in range(reduced.n)]
+        for d, i in zip(iface, pos, strict=True):
+            names[i] = f"dof{d}" if physical_dof_names is None else physical_dof_names[d]
+        return cls(reduced.Mr, reduced.Kr, reduced.Cr, reduced.Gr, ratios, exc, names,
+                   basis=reduced.Psi, interface_dofs=iface, interface_positions=pos,
+                   n_modes=k, physical_dof_names=physical_dof_names)
+
+    @property
+    def condensation(self) -> str:  # type: ignore[override]
+        return f"craig_bampton {self.n_modes}"
+
+    @property
+    def recovered_dof_names(self) -> list[str] | None:
+        return self.physical_dof_names
+
+    def positions(self, dofs) -> np.ndarray:
+        """Indices in ``u`` of physical interface DOFs; a DOF that is not an
+        interface DOF of this model has no coordinate of its own: error."""
+        d = np.asarray(dofs, dtype=int)
+        where = self.__dict__.get("_where")
+        if where is None:
+            where = self.__dict__["_where"] = {
+                int(g): int(p) for g, p in zip(self.interface_dofs, self.interface_positions,
+                                               strict=True)}
+        missing = [int(v) for v in d.ravel() if int(v) not in where]
+        if missing:
+            raise ValueError(f"DOFs {missing} are not interface DOFs of the Craig–Bampton "
+                             f"model (interface: {self.interface_dofs.tolist()}); build it "
+                             "with the faults' DOFs as interface")
+        return np.array([where[int(v)] for v in d.ravel()], dtype=int).reshape(d.shape)
+
+    def recovery_rows(self, dofs=None) -> np.ndarray:
+        return self.basis if dofs is None else self.basis[np.asarray(dofs, dtype=int)]
 
 
 class BandedPencil:
@@ -123,7 +217,8 @@ class BandedPencil:
         self.n = structure.n_dof
         self.bands = np.stack([self._band(a, self.lower, self.upper) for a in P])
         self.bands_T = np.stack([self._band(a.T, self.upper, self.lower) for a in P])
-        self._structure_mats = (structure.K, structure.M, structure.C, structure.G)
+        self.dense_mats = ((structure.K, structure.M, structure.C, np.asarray(structure.G))
+                           if self.n <= DENSE_MAX_DOF else None)
 
     @staticmethod
     def _band(a: np.ndarray, lower: int, upper: int) -> np.ndarray:
@@ -137,24 +232,38 @@ class BandedPencil:
                 ab[upper - k, : n + k] = d
         return ab
 
+    @staticmethod
+    def coefficients(nu: np.ndarray, rotor_speeds: np.ndarray) -> np.ndarray:
+        """Coefficients of K, M, C, G_j in Z(ν) for every ν, (n_h, 3 + n_rotors)."""
+        coef = np.empty((len(nu), 3 + len(rotor_speeds)), dtype=complex)
+        coef[:, 0] = 1.0
+        coef[:, 1] = -(nu**2)
+        coef[:, 2] = 1j * nu
+        coef[:, 3:] = 1j * nu[:, None] * np.asarray(rotor_speeds, float)[None, :]
+        return coef
+
     def assemble(self, nu: np.ndarray, rotor_speeds: np.ndarray, transpose: bool = False
                  ) -> np.ndarray:
         """Band storage of Z (or Zᵀ) for every ν, (n_h, l+u+1, n) complex."""
         b = self.bands_T if transpose else self.bands
         # one (n_h, k) @ (k, bands) product: coefficients of K, M, C, G_j per ν
-        coef = np.empty((len(nu), b.shape[0]), dtype=complex)
-        coef[:, 0] = 1.0
-        coef[:, 1] = -(nu**2)
-        coef[:, 2] = 1j * nu
-        coef[:, 3:] = 1j * nu[:, None] * np.asarray(rotor_speeds, float)[None, :]
+        coef = self.coefficients(nu, rotor_speeds)
         return (coef @ b.reshape(b.shape[0], -1)).reshape((len(nu),) + b.shape[1:])
 
     def solve(self, nu: np.ndarray, rotor_speeds: np.ndarray, rhs: np.ndarray,
               transpose: bool = False) -> np.ndarray:
         """Solve Z(ν_h) X_h = rhs_h for all h (rhs in the original DOF order).
-        Small systems: batched dense LU; larger: LAPACK zgbsv per harmonic."""
-        if self.n <= 48:
-            return self._dense_solve(nu, rotor_speeds, rhs, transpose)
+        Small systems (reduced models): one compiled call assembling and solving
+        every harmonic; larger: LAPACK zgbsv per harmonic."""
+        if self.n <= DENSE_MAX_DOF:
+            K, M, C, G = self.dense_mats
+            D = C + np.tensordot(np.asarray(rotor_speeds, float), G, axes=1)
+            if transpose:
+                K, M, D = K.T, M.T, D.T
+            if self.n <= COMPILED_MAX_DOF:
+                return solve_dynamic(K, M, D, nu, rhs)
+            Z = K[None] - (nu**2)[:, None, None] * M[None] + 1j * nu[:, None, None] * D[None]
+            return np.linalg.solve(Z, rhs)
         ab = self.assemble(nu, rotor_speeds, transpose)
         kl, ku = (self.upper, self.lower) if transpose else (self.lower, self.upper)
         rp = rhs[:, self.perm, :]
@@ -168,17 +277,11 @@ class BandedPencil:
             out[h] = x
         return out[:, self.inv, :]
 
-    def _dense_solve(self, nu, rotor_speeds, rhs, transpose):
-        if getattr(self, "_dense", None) is None:
-            self._dense = self._structure_mats
-        K, M, C, G = self._dense
-        Cg = C + np.tensordot(rotor_speeds, G, axes=1)
-        Z = K[None] - (nu**2)[:, None, None] * M[None] + 1j * nu[:, None, None] * Cg[None]
-        if transpose:
-            Z = np.swapaxes(Z, 1, 2)
-        return np.linalg.solve(Z, rhs)
 
-
+# Reduced models: dense solves. Up to COMPILED_MAX_DOF one compiled call for all
+# harmonics (LAPACK's per-call overhead dominates there); above, batched LAPACK.
+DENSE_MAX_DOF = 48
+COMPILED_MAX_DOF = 24
 _zgbsv = sla.get_lapack_funcs("gbsv", dtype=complex)
 
 
@@ -193,21 +296,28 @@ class CondensedLinearPart:
     Q_lin: np.ndarray  # (n_h, n) linear (no-fault) response
     dZc: np.ndarray | None = None  # ∂Zc/∂Ω_ref
     dQ_lin_nl: np.ndarray | None = None  # ∂Q_lin[N]/∂Ω_ref
+    structure: LinearStructure | None = field(default=None, repr=False)
+    condensation: str = "exact"
 
     @property
     def Q_lin_nl(self) -> np.ndarray:
         return self.Q_lin[:, self.nl_dofs]
 
     def recover(self, F_nl: np.ndarray, dofs: np.ndarray | None = None) -> np.ndarray:
-        """Full-DOF harmonics ``Q = Q_L − H[:, N] F`` (paper Eq. (26)); (n_h, n_dofs)."""
+        """Full-DOF harmonics ``Q = Q_L − H[:, N] F`` (paper Eq. (26)); (n_h, n_dofs).
+        On a reduced structure ``Q = Ψ Q_u`` (physical DOFs of the full model)."""
         Q = self.Q_lin - np.einsum("hij,hj->hi", self.H_cols, F_nl)
+        R = None if self.structure is None else self.structure.recovery_rows(dofs)
+        if R is not None:
+            return Q @ R.T
         return Q if dofs is None else Q[:, dofs]
 
 
 def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
              speed: float, derivative: bool = False) -> CondensedLinearPart:
-    """Condense the linear part at ``speed`` (one batched LU for all harmonics)."""
-    nl = np.asarray(nl_dofs, dtype=int)
+    """Condense the linear part at ``speed`` (one batched LU for all harmonics).
+    ``nl_dofs``: physical DOFs (mapped to the structure's coordinates)."""
+    nl = structure.positions(nl_dofs)
     n, m = structure.n_dof, len(nl)
     pencil = structure.pencil
     nu = hset.frequencies(speed)
@@ -219,7 +329,8 @@ def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
     X = pencil.solve(nu, spins, rhs)
     H_cols, Q_lin = X[:, :, :m], X[:, :, m]
     Zc = np.linalg.inv(H_cols[:, nl, :])
-    out = CondensedLinearPart(float(speed), nl, H_cols, Zc, Q_lin)
+    out = CondensedLinearPart(float(speed), nl, H_cols, Zc, Q_lin, structure=structure,
+                              condensation=structure.condensation)
     if derivative:
         # rows H[N, :] from the transposed system; dH = −H dZ H
         H_rows = np.swapaxes(pencil.solve(nu, spins, rhs[:, :, :m], transpose=True), 1, 2)
@@ -227,14 +338,21 @@ def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
         cM = -2.0 * a**2 * speed
         cC = 1j * a
         cG = 1j * a * speed
-        Msp, Csp, Gsp = structure.sparse_parts(speed)
+        if n <= DENSE_MAX_DOF:  # reduced model: ∂Z/∂Ω as dense (n_h, n, n)
+            dZ = structure.dynamic_stiffness_dspeed(hset, speed)
 
-        def dZ_times(X: np.ndarray) -> np.ndarray:  # X (n_h, n, k) -> ∂Z/∂Ω X
-            k = X.shape[2]
-            Xf = np.moveaxis(X, 0, 1).reshape(n, -1)
-            parts = [np.moveaxis((A @ Xf).reshape(n, -1, k), 1, 0) for A in (Msp, Csp, Gsp)]
-            return (cM[:, None, None] * parts[0] + cC[:, None, None] * parts[1]
-                    + cG[:, None, None] * parts[2])
+            def dZ_times(X: np.ndarray) -> np.ndarray:
+                return dZ @ X
+        else:
+            Msp, Csp, Gsp = structure.sparse_parts(speed)
+
+            def dZ_times(X: np.ndarray) -> np.ndarray:  # X (n_h, n, k) -> ∂Z/∂Ω X
+                k = X.shape[2]
+                Xf = np.moveaxis(X, 0, 1).reshape(n, -1)
+                parts = [np.moveaxis((A @ Xf).reshape(n, -1, k), 1, 0)
+                         for A in (Msp, Csp, Gsp)]
+                return (cM[:, None, None] * parts[0] + cC[:, None, None] * parts[1]
+                        + cG[:, None, None] * parts[2])
 
         dHnn = -H_rows @ dZ_times(H_cols)
         out.dZc = -Zc @ dHnn @ Zc

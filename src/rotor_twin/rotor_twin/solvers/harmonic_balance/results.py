@@ -47,6 +47,11 @@ class PeriodicSolution:
         return self.hset.frequencies(self.speed)
 
     @property
+    def condensation(self) -> str:
+        """"exact" (the full model) or "craig_bampton K" (HB on the CMS-K model)."""
+        return getattr(self.linear, "condensation", "exact")
+
+    @property
     def stable(self) -> bool | None:
         return None if self.stability is None else self.stability.stable
 
@@ -107,6 +112,7 @@ class PeriodicSolution:
             "residual": self.residual,
             "converged": self.converged,
             "solve_time_s": self.solve_time_s,
+            "condensation": self.condensation,
         }
         if model is not None:
             for lab in nodes or []:

@@ -238,5 +238,5 @@ class HarmonicBalanceProblem:
             speed=float(speed), hset=self.hset, nl_dofs=self.layout.nl_dofs,
             Q_nl=self.unpack(z), F_nl=F, linear=lin, z=np.array(z),
             converged=True, residual=float(residual), iterations=int(iterations),
-            solve_time_s=float(solve_time), dof_names=self.structure.dof_names,
+            solve_time_s=float(solve_time), dof_names=self.structure.recovered_dof_names,
         )

@@ -70,9 +70,14 @@ def craig_bampton_reduction(structure, boundary: np.ndarray, n_modes: int = 16
 
 
 def _reduced_model(problem) -> ReducedModel:
+    """16 fixed-interface modes of the full model; on a Craig–Bampton structure
+    (HB on CMS-k) all k of its modes, i.e. exactly the model HB solved."""
     red = getattr(problem, "_reduced", None)
     if red is None:
-        red = craig_bampton_reduction(problem.structure, problem.layout.nl_dofs)
+        st = problem.structure
+        boundary = st.positions(problem.layout.nl_dofs)
+        n_modes = st.n_dof - len(boundary) if st.recovery_rows() is not None else 16
+        red = craig_bampton_reduction(st, boundary, n_modes)
         problem._reduced = red
     return red
 
