@@ -60,6 +60,34 @@ def fault_names_from_args(args, model) -> list[str]:
     return names
 
 
+def add_modes_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--modes", type=int, default=None, metavar="K",
+                   help="harmonic balance on the Craig–Bampton model with K fixed-interface "
+                        "modes (the model Newmark --modes K integrates); default: exact "
+                        "condensation of the full model")
+
+
+def modes_from_args(args, model, fault_names: list[str]) -> int | None:
+    """--modes K checked against the internal DOFs the faults' interface leaves."""
+    k = getattr(args, "modes", None)
+    if k is None:
+        return None
+    from rotor_twin.solvers.harmonic_balance.api import resolve_faults
+
+    model2, objs = resolve_faults(model, fault_names)
+    n_iface = len({int(d) for f in objs for d in f.dofs})
+    n_internal = model2.n_dof - n_iface
+    if not 0 <= k <= n_internal:
+        raise UserError(f"--modes must be 0..{n_internal} (internal DOFs of {model.source} "
+                        f"with the fault DOFs as interface), got {k}")
+    return k
+
+
+def condensation_label(n_modes: int | None) -> str:
+    """The "condensation" entry of the JSON output."""
+    return "exact" if n_modes is None else f"craig_bampton {n_modes}"
+
+
 def register(subparsers) -> None:
     p = subparsers.add_parser("steady", help="steady state by harmonic balance",
                               description="Periodic (or quasi-periodic) steady state by "
@@ -67,6 +95,7 @@ def register(subparsers) -> None:
     add_case_argument(p)
     add_speed_arguments(p, required=True)
     add_hb_arguments(p)
+    add_modes_argument(p)
     p.add_argument("--nodes", default=None, help="comma-separated nodes to report "
                    "(default: the probe nodes)")
     p.add_argument("--json", default=None, metavar="OUT", help="write JSON here "
@@ -83,12 +112,14 @@ def run(args) -> int:
     hset = harmonic_set_from_args(args, model)
     names = fault_names_from_args(args, model)
     nodes = parse_nodes(args.nodes, model)
+    n_modes = modes_from_args(args, model, names)
     try:
-        sol = steady_state(model, speed, names, hset=hset)
+        sol = steady_state(model, speed, names, hset=hset, n_modes=n_modes)
     except ConvergenceError as exc:
         print(f"rotor-twin steady: {exc}", file=sys.stderr)
         write_json({"speed": speed, "converged": False, "residual": exc.residual,
-                    "iterations": exc.iterations}, args.json)
+                    "iterations": exc.iterations,
+                    "condensation": condensation_label(n_modes)}, args.json)
         return 1
     out = sol.to_dict(sol.extra.get("model", model), nodes)
     out["faults"] = names

@@ -16,8 +16,11 @@ import numpy as np
 
 from rotor_twin.cli.cmd_steady import (
     add_hb_arguments,
+    add_modes_argument,
+    condensation_label,
     fault_names_from_args,
     harmonic_set_from_args,
+    modes_from_args,
 )
 from rotor_twin.cli.common import add_case_argument, check_speed, load_case, parse_nodes, write_json
 from rotor_twin.cli.main import UserError
@@ -50,6 +53,7 @@ def register(subparsers) -> None:
     p.add_argument("--nodes", default=None, help="output node (first of the list; "
                    "default: the fault node)")
     add_hb_arguments(p)
+    add_modes_argument(p)
     p.add_argument("--json", default=None, metavar="OUT", help="write JSON here")
     p.add_argument("--plot", default=None, metavar="OUT.png", help="amplitude-speed plot")
     p.add_argument("--waterfall", default=None, metavar="OUT.png",
@@ -117,6 +121,7 @@ def run(args) -> int:
     names = fault_names_from_args(args, model)
     node = parse_nodes(args.nodes, model)[0] if args.nodes else None
     method = _choose_method(args, hset)
+    n_modes = modes_from_args(args, model, names)
     if method == "arc-length" and (args.points is not None or args.no_stability):
         raise UserError("--points and --no-stability apply to --method run-up only")
     speeds = (run_up_speeds(args.speed_from, args.speed_to, args.points)
@@ -135,10 +140,12 @@ def run(args) -> int:
             label = (f"run-up {args.speed_from:g}->{args.speed_to:g} rad/s, "
                      f"{len(speeds)} speeds {tag}").strip()
             br = run_up(model, speeds, names, node=node, hset=hset, overrides=over,
-                        stability=stability, progress=not args.no_progress, label=label)
+                        stability=stability, progress=not args.no_progress, label=label,
+                        n_modes=n_modes)
         else:
             br = sweep(model, args.speed_from, args.speed_to, names, node=node, hset=hset,
-                       overrides=over, progress=not args.no_progress, label=tag or "sweep")
+                       overrides=over, progress=not args.no_progress, label=tag or "sweep",
+                       n_modes=n_modes)
         br.contact_stiffness = kc
         branches.append(br)
         _report(br, method, kc, len(speeds) if speeds is not None else None)
@@ -149,6 +156,7 @@ def run(args) -> int:
               file=sys.stderr)
     out = {"case": model.name, "faults": names, "from": args.speed_from, "to": args.speed_to,
            "method": method, "amplitude": "max orbit radius over a period (m, 0-peak)",
+           "condensation": condensation_label(n_modes),
            "stability_computed": stability, "wall_time_s": wall,
            "speed_ratios": [float(r) for r in model.speed_ratios],
            "harmonics": [[int(v) for v in li] for li in hset.indices],
