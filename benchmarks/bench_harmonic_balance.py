@@ -35,10 +35,11 @@ def best_of(fn, n=5):
     return out, min(t)
 
 
-def hb_point_time(model, objs, hset, speed, n=15, generic_fft=False):
+def hb_point_time(model, objs, hset, speed, n=15, generic_fft=False, n_modes=None):
     """Cold steady state at a new speed each time: condensation + Newton (+ stability).
     ``generic_fft``: a 1-D set through the n-D complex-FFT path and the complex
-    block Jacobian (the code path before the real-FFT / compiled assembly)."""
+    block Jacobian (the code path before the real-FFT / compiled assembly).
+    ``n_modes``: HB on the Craig–Bampton model (the one Newmark CMS-n integrates)."""
     if generic_fft:
         from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure
         from rotor_twin.solvers.harmonic_balance.solve import HarmonicBalanceProblem
@@ -46,7 +47,7 @@ def hb_point_time(model, objs, hset, speed, n=15, generic_fft=False):
         prob = HarmonicBalanceProblem(LinearStructure.from_rotor_model(model), objs, hset)
         prob.aft.real_fft = False
     else:
-        prob = problem_for(model, objs, hset)
+        prob = problem_for(model, objs, hset, n_modes)
     prob.solve(speed * 0.999)  # compile / warm caches of the problem (not of the speed)
     times, times_nostab, sol = [], [], None
     for k in range(n):
@@ -139,11 +140,14 @@ def table_dual_rotor():
     i4 = m.node_index(4)
     out, out_nostab = {}, {}
     h1 = collapse_to_one_frequency(h25)
-    for name, hs, generic in (("HB 2-D torus, 25 terms (R=3)", h25, False),
-                              ("HB 1-D ω1/5, 25 terms, generic FFT", h1, True),
-                              ("HB 1-D base ω1/5, 25 terms", h1, False),
-                              ("HB 2-D torus, 61 terms (R=5)", box((5, 5), (1.0, 1.4)), False)):
-        sol, tn, ts = hb_point_time(m, objs, hs, w, generic_fft=generic)
+    for name, hs, generic, k in (
+            ("HB 2-D torus, 25 terms (R=3)", h25, False, None),
+            ("HB 1-D ω1/5, 25 terms, generic FFT", h1, True, None),
+            ("HB 1-D base ω1/5, 25 terms", h1, False, None),
+            ("HB 1-D base ω1/5, 25 terms, on CMS-10", h1, False, 10),
+            ("HB 1-D base ω1/5, 25 terms, on CMS-20", h1, False, 20),
+            ("HB 2-D torus, 61 terms (R=5)", box((5, 5), (1.0, 1.4)), False, None)):
+        sol, tn, ts = hb_point_time(m, objs, hs, w, generic_fft=generic, n_modes=k)
         X = sol.harmonics([4 * i4])[:, 0]
         if hs.n_base == 1:
             idx = [hs.position([int(k)]) for k in h25.indices[lead] @ np.array([5, 7])]
@@ -152,7 +156,7 @@ def table_dual_rotor():
         err = np.max(np.abs(np.abs(X[idx]) / np.abs(ref[lead]) - 1))
         out[name] = ts
         out_nostab[name] = tn
-        print(f"{name:40s} {ts:10.4f} {' '.join(f'{abs(v) * 1e6:9.3f}' for v in X[idx]):>34s} "
+        print(f"{name:42s} {ts:8.4f} {' '.join(f'{abs(v) * 1e6:9.3f}' for v in X[idx]):>34s} "
               f"{err * 100:7.2f}%   (no stability {tn:.4f} s, {sol.stability.kind})")
     t10 = nm[10][0]
     print(f"paper: CMS 5/10/20 = 6.49/8.85/10.48 s, IHB(25) 34.7 s (HB 3.9x SLOWER than "
@@ -160,8 +164,32 @@ def table_dual_rotor():
           f"{t10 / out['HB 2-D torus, 25 terms (R=3)']:.1f}x (torus), "
           f"{t10 / out['HB 1-D base ω1/5, 25 terms']:.1f}x (1-D)")
     t2, t1 = "HB 2-D torus, 25 terms (R=3)", "HB 1-D base ω1/5, 25 terms"
+    condensation_times(m, objs, h1, w)
     steady_state_ratio(m, objs, w, {"torus": out_nostab[t2], "1-D": out_nostab[t1],
-                                    "1-D + Floquet": out[t1]})
+                                    "1-D + Floquet": out[t1],
+                                    "1-D on CMS-10": out_nostab[t1 + ", on CMS-10"],
+                                    "1-D on CMS-20": out_nostab[t1 + ", on CMS-20"]})
+
+
+def condensation_times(m, objs, hset, w, n=200):
+    """Condensation of the linear part at one new speed (all harmonics): exact
+    (banded LUs of the full model) against the Craig–Bampton models."""
+    from rotor_twin.solvers.harmonic_balance.condensation import condense
+
+    parts = []
+    for k in (None, 10, 20):
+        st = problem_for(m, objs, hset, k).structure
+        nl = np.unique(np.concatenate([f.dofs for f in objs]))
+        condense(st, nl, hset, w)
+        t = []
+        for j in range(n):
+            t0 = time.perf_counter()
+            condense(st, nl, hset, w * (1 + 1e-7 * (j + 1)))
+            t.append(time.perf_counter() - t0)
+        name = f"exact ({st.n_dof} DOF)" if k is None else f"CMS-{k} ({st.n_dof} coordinates)"
+        parts.append(f"{name} {min(t) * 1e6:.0f} µs")
+    print(f"condensation per speed ({hset.n_harmonics} harmonics, best of {n}): "
+          + "; ".join(parts))
 
 
 def settling_time(r, period, tol=0.01):
@@ -184,6 +212,7 @@ def steady_state_ratio(m, objs, w, t_hb):
 
     T = 2 * np.pi * 5 / w
     print("\nto steady state (envelope within 1 % of the final amplitude, measured):")
+    like = {}
     for n_modes in (10, 20, None):
         long = simulate(m, w, 40 * T, faults=objs, nodes=["4"], n_modes=n_modes,
                         steps_per_rev=200)
@@ -194,6 +223,11 @@ def steady_state_ratio(m, objs, w, t_hb):
         vs = "; ".join(f"/ HB {k} {v * 1e3:.2f} ms = {t / v:.2f}x" for k, v in t_hb.items())
         print(f"  Newmark {name:7s}: settles after {ts:.2f} s simulated; wall {t * 1e3:7.2f} ms; "
               f"{vs}")
+        if f"1-D on {name}" in t_hb:
+            like[name] = t / t_hb[f"1-D on {name}"]
+    print("  like for like (the same reduced model): "
+          + "; ".join(f"Newmark {k} to steady state / HB 1-D on {k} = {v:.2f}x"
+                      for k, v in like.items()))
 
 
 def dual_run_up():
