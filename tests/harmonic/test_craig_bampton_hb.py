@@ -180,3 +180,34 @@ def test_compiled_small_solve_matches_lapack():
     assert _rel(solve_dynamic(K, M, D, nu, rhs), np.linalg.solve(Z, rhs)) < 1e-11
     with pytest.raises(np.linalg.LinAlgError):
         solve_dynamic(np.zeros((n, n)), M, D, np.array([0.0]), rhs[:1])
+
+
+def test_cli_steady_and_sweep_with_modes(two_span, tmp_path, capsys):
+    """``--modes K``: the JSON says which condensation and holds the CB-K solution in
+    physical DOFs; a K above the internal DOFs is a user error, not a traceback."""
+    import json
+    from pathlib import Path
+
+    from rotor_twin.cli.main import main
+
+    case = str(Path(__file__).resolve().parents[2] / "config" / "two_span.yaml")
+    out = tmp_path / "s.json"
+    assert main(["steady", case, "--speed", "450", "--fault", "rub", "--nodes", "24,10",
+                 "--modes", "10", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["condensation"] == "craig_bampton 10"
+    sol = steady_state(two_span, 450.0, ["rub"], harmonics=3, n_modes=10, stability=False)
+    assert d["nodes"]["10"]["max_radius"] == pytest.approx(
+        sol.max_radius(two_span.node_index(10)), rel=1e-9)
+    assert main(["steady", case, "--speed", "450", "--fault", "rub", "--nodes", "24",
+                 "--json", str(out)]) == 0
+    assert json.loads(out.read_text())["condensation"] == "exact"
+    assert main(["steady", case, "--speed", "450", "--fault", "rub", "--modes", "119"]) == 2
+    assert "--modes must be 0..118" in capsys.readouterr().err
+    assert main(["sweep", case, "--from", "440", "--to", "450", "--fault", "rub",
+                 "--method", "run-up", "--points", "2", "--no-stability", "--modes", "10",
+                 "--no-progress", "--json", str(out)]) == 0
+    d = json.loads(out.read_text())
+    assert d["condensation"] == "craig_bampton 10"
+    assert d["branches"][0]["points"][-1]["amplitude_m"] == pytest.approx(
+        sol.max_radius(two_span.node_index(24)), rel=1e-6)
