@@ -44,6 +44,19 @@ def _lu_solve(lu, r: np.ndarray) -> np.ndarray:
     return x
 
 
+def _broyden_direction(d0: np.ndarray, steps: list[np.ndarray]) -> np.ndarray:
+    """Broyden's ("good") step from the kept inverse's step ``d0 = −J₀⁻¹ r`` and
+    the full steps s_0..s_{n−1} taken since J₀ was factorised (s_0 its Newton
+    step), with the inverse updated implicitly (Kelley 1995, Alg. brsol):
+    z = d0 + Σ_j s_{j+1} (s_jᵀ z)/|s_j|², step = z / (1 − s_{n−1}ᵀ z/|s_{n−1}|²)."""
+    z = d0.copy()
+    for a, b in zip(steps[:-1], steps[1:], strict=True):
+        z += b * (float(a @ z) / float(a @ a))
+    last = steps[-1]
+    den = 1.0 - float(last @ z) / float(last @ last)
+    return z / den if abs(den) > 1e-3 else d0
+
+
 class ConvergenceError(RuntimeError):
     """Newton did not converge; carries the speed and the last residual."""
 
@@ -63,6 +76,7 @@ class NewtonOptions:
     # keep the factorised Jacobian while each step cuts ||r|| at least this much
     # (0: a fresh Jacobian every step, plain Newton)
     reuse_ratio: float = 0.1
+    broyden: bool = True  # secant updates on the kept Jacobian (else chord steps)
 
 
 class HarmonicBalanceProblem:
@@ -244,29 +258,35 @@ class HarmonicBalanceProblem:
 
     def newton(self, z: np.ndarray, speed: float, lin: CondensedLinearPart,
                opt: NewtonOptions):
-        """Damped Newton with Jacobian reuse (chord steps).
+        """Damped Newton with Jacobian reuse.
 
-        After a Newton step that cut ||r|| by at least ``opt.reuse_ratio`` the
-        factorised Jacobian is kept for the next step; a kept Jacobian's step is
+        After a full Newton step that cut ||r|| by at least ``opt.reuse_ratio``
+        the factorised Jacobian is kept, and the next steps are Broyden
+        (``opt.broyden``; rank-one secant updates of the kept inverse, stored as
+        the steps taken since the factorisation) or chord steps; such a step is
         taken only if it, too, cuts ||r|| by that ratio, else the Jacobian is
         refreshed at the current point and a Newton step taken instead. Newton
         steps backtrack (Armijo) while they do not reduce ||r||₂. Near the
         solution this saves most factorisations (measured on the dual rotor:
-        2 instead of 4 per solve) at quadratic-like convergence."""
+        2 instead of 4 per solve)."""
         r, jac_here, F = self.residual_lazy(z, speed, True, lin)
         scale = self.force_scale(lin, F)
         res = np.abs(r).max() / scale
         if res < opt.tol:
             return z, 0, res, F
         lu, fresh = None, False
+        steps: list[np.ndarray] = []  # steps since the factorisation (Broyden updates)
         for it in range(1, opt.max_iter + 1):
             n0 = float(r @ r)
             if lu is not None and not fresh:  # try the kept Jacobian
                 dz = -_lu_solve(lu, r)
+                if opt.broyden and steps:
+                    dz = _broyden_direction(dz, steps)
                 zn = z + dz
                 rn, jac_n, Fn = self.residual_lazy(zn, speed, True, lin)
                 nn = float(rn @ rn)  # NaN if any entry is not finite: fails the test
                 if nn <= opt.reuse_ratio**2 * n0:
+                    steps.append(dz)
                     z, r, F, jac_here = zn, rn, Fn, jac_n
                     res = np.abs(r).max() / scale
                     step = np.abs(dz).max() / max(np.abs(z).max(), 1e-300)
@@ -276,6 +296,7 @@ class HarmonicBalanceProblem:
             lu = _lu_factor(jac_here(), speed, res, it)
             fresh = True
             dz = -_lu_solve(lu, r)
+            steps = [dz]
             if not np.all(np.isfinite(dz)):
                 raise ConvergenceError(speed, res, it, "non-finite Newton step")
             lam = 1.0
