@@ -21,6 +21,7 @@ steady_state:
     use_sim_time: true
     rotor_file: two_span.yaml
     n_harmonics: 3
+    n_modes: -1                  # HB on the Craig-Bampton model with n modes; -1: exact
 
 comparator:
   ros__parameters:

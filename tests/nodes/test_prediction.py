@@ -69,3 +69,15 @@ def test_dual_rotor_prediction_indexes_harmonics_on_the_rotor_speeds(dual_rotor)
     assert {(0, 0), (1, 0), (0, 1), (2, -1)} <= set(rows)
     # the ω2 (outer rotor) line is the largest, as on the torus (tests/harmonic)
     assert np.argmax(np.abs(p.amplitudes[0])) == rows[(0, 1)]
+
+
+def test_predictor_on_the_craig_bampton_model_matches_exact_condensation(model):
+    """The node's ``n_modes`` option: HB on the CB-40 model (the integrator's kind of
+    model) gives the exact condensation's 1× to 1e-3; a bad count is refused."""
+    rub = registry.build_faults(model, ["rub"], {"rub": {"active": True}})
+    exact = SteadyStatePredictor(model, n_harmonics=3, faults=rub).predict(450.0)
+    cms = SteadyStatePredictor(model, n_harmonics=3, faults=rub, n_modes=40).predict(450.0)
+    j1 = [int(i[0]) for i in exact.harmonic_indices].index(1)
+    assert abs(cms.amplitudes[0, j1]) == pytest.approx(abs(exact.amplitudes[0, j1]), rel=1e-3)
+    with pytest.raises(ValueError, match="n_modes"):
+        SteadyStatePredictor(model, faults=rub, n_modes=0)

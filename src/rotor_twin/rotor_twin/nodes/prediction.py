@@ -100,12 +100,15 @@ def linear_stability(model: RotorModel, speed_ref: float) -> bool:
 
 
 def harmonic_balance_steady_state(model: RotorModel, speed_ref: float, faults: list,
-                                  n_harmonics: int) -> Prediction:
-    """Periodic steady state with nonlinear model elements by harmonic balance."""
+                                  n_harmonics: int, n_modes: int | None = None
+                                  ) -> Prediction:
+    """Periodic steady state with nonlinear model elements by harmonic balance;
+    ``n_modes``: None = exact condensation, an int = on the Craig–Bampton model."""
     from rotor_twin.solvers.harmonic_balance.api import steady_state
 
     t = time.perf_counter()
-    sol = steady_state(model, speed_ref, faults=faults, harmonics=n_harmonics)
+    sol = steady_state(model, speed_ref, faults=faults, harmonics=n_harmonics,
+                       n_modes=n_modes)
     H = sol.harmonics()  # [n_h, n_dof]
     P = model.probe_matrix()
     node = model.probes[0].node if model.probes else 0
@@ -134,12 +137,18 @@ class SteadyStatePredictor:
     """Healthy-model steady state per reference speed, cached (speed rounded to 1e-6 rad/s).
 
     ``faults``: nonlinear elements of the healthy machine (fault objects or rotor-file
-    names) solved by harmonic balance; none (default): the linear model."""
+    names) solved by harmonic balance; none (default): the linear model. ``n_modes``:
+    harmonic balance on the Craig–Bampton model with that many fixed-interface modes
+    (None: exact condensation of the full model)."""
 
     def __init__(self, model: RotorModel, n_harmonics: int = 3,
-                 faults: list | None = None) -> None:
+                 faults: list | None = None, n_modes: int | None = None) -> None:
+        if n_modes is not None and int(n_modes) < 1:
+            raise ValueError(f"n_modes must be >= 1 (or None for exact condensation), "
+                             f"got {n_modes}")
         self.model = model
         self.n_harmonics = int(n_harmonics)
+        self.n_modes = None if n_modes is None else int(n_modes)
         self.faults = list(faults or [])
         self.cache: dict[float, Prediction] = {}
         self.max_speed_rad_s = float(model.max_speed_rad_s)
@@ -158,5 +167,5 @@ class SteadyStatePredictor:
     def _solve(self, speed_ref: float) -> Prediction:
         if self.faults:
             return harmonic_balance_steady_state(self.model, speed_ref, self.faults,
-                                                 self.n_harmonics)
+                                                 self.n_harmonics, self.n_modes)
         return linear_steady_state(self.model, speed_ref, self.n_harmonics)

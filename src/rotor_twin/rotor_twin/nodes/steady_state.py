@@ -27,6 +27,7 @@ PARAMETERS = {
     "rotor_file": "two_span.yaml",
     "n_harmonics": 3,
     "model_faults": [""],  # rotor-file faults that belong to the healthy machine (HB)
+    "n_modes": -1,  # HB on the Craig–Bampton model with n modes; -1: exact condensation
     "predict_timeout_s": 60.0,
 }
 
@@ -39,8 +40,10 @@ class SteadyState(Node):
         p = common.declare(self, PARAMETERS)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
         model = load_model(self.rotor_path)
+        n_modes = int(p["n_modes"])
         self.predictor = SteadyStatePredictor(model, n_harmonics=int(p["n_harmonics"]),
-                                              faults=[f for f in p["model_faults"] if f])
+                                              faults=[f for f in p["model_faults"] if f],
+                                              n_modes=None if n_modes < 0 else n_modes)
         self.timeout_s = float(p["predict_timeout_s"])
         self.hardware_id = f"rotor_twin:{model.name}"
 
