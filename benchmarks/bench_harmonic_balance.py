@@ -206,8 +206,11 @@ def settling_time(r, period, tol=0.01):
 def steady_state_ratio(m, objs, w, t_hb):
     """'To steady state' for Newmark = from rest until the node-4 envelope stays
     within 1 % of its final value (measured on a 40-period run), then the wall
-    time of a run of exactly that length, against the HB steady states
-    ``t_hb`` {name: wall time}."""
+    time of a run of exactly that length (the call: reduction, factorisation and
+    stepping; and the stepping alone, ``TimeResponse.stepping_time_s``), against
+    the HB steady states ``t_hb`` {name: wall time of a cold solve at a new
+    speed: condensation + Newton; the problem's speed-independent setup, like
+    the compiled kernels, is reused by both}."""
     from rotor_twin.solvers.time_response import simulate
 
     T = 2 * np.pi * 5 / w
@@ -217,17 +220,19 @@ def steady_state_ratio(m, objs, w, t_hb):
         long = simulate(m, w, 40 * T, faults=objs, nodes=["4"], n_modes=n_modes,
                         steps_per_rev=200)
         ts = settling_time(long, T)
-        _, t = best_of(lambda nm=n_modes, d=ts: simulate(m, w, d, faults=objs, nodes=["4"],
-                                                          n_modes=nm, steps_per_rev=200), n=5)
+        runs = [simulate(m, w, ts, faults=objs, nodes=["4"], n_modes=n_modes,
+                         steps_per_rev=200) for _ in range(7)]
+        t = min(r.wall_time_s for r in runs)
+        t_step = min(r.stepping_time_s for r in runs)
         name = "full" if n_modes is None else f"CMS-{n_modes}"
         vs = "; ".join(f"/ HB {k} {v * 1e3:.2f} ms = {t / v:.2f}x" for k, v in t_hb.items())
-        print(f"  Newmark {name:7s}: settles after {ts:.2f} s simulated; wall {t * 1e3:7.2f} ms; "
-              f"{vs}")
+        print(f"  Newmark {name:7s}: settles after {ts:.2f} s simulated; wall {t * 1e3:7.2f} ms "
+              f"(stepping alone {t_step * 1e3:.2f} ms); {vs}")
         if f"1-D on {name}" in t_hb:
-            like[name] = t / t_hb[f"1-D on {name}"]
+            like[name] = (t / t_hb[f"1-D on {name}"], t_step / t_hb[f"1-D on {name}"])
     print("  like for like (the same reduced model): "
-          + "; ".join(f"Newmark {k} to steady state / HB 1-D on {k} = {v:.2f}x"
-                      for k, v in like.items()))
+          + "; ".join(f"Newmark {k} to steady state / HB 1-D on {k} = {a:.1f}x "
+                      f"(stepping alone: {b:.1f}x)" for k, (a, b) in like.items()))
 
 
 def dual_run_up():
