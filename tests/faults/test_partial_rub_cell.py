@@ -95,24 +95,42 @@ def test_cell_jacobians_match_finite_differences(s):
     p = params(s["edge"], s["cell"], mu=s["mu"], cc=s["cc"])
     fn = 1e6 * (r - DELTA) + s["cc"] * (q @ qd) / r
     assume(fn > 0.05 * 1e6 * DELTA)  # off the contact-loss kink
-    # off the kinks of the sharp window's average (cell ends on an arc edge)
     phidot = (q[0] * qd[1] - q[1] * qd[0]) / r**2
+    # finite-difference steps; the velocity step changes the cell's span Δ = φ̇·cell by
+    # ≤ cell·h_qd/r: at most 10⁻³ of it, so the 1/Δ of a straddled sharp edge's average
+    # stays within the central difference's O(h²) (relative error (δΔ/Δ)²)
+    h_q = 1e-8 * DELTA
+    h_qd = min(1e-6, max(1e-3 * r * abs(phidot), 1e-9))
+    # off the kinks of the sharp window's average (cell ends on an arc edge), by
+    # more than the steps move a cell end
     d = math.atan2(q[1], q[0]) - ARC0
     if s["edge"] == 0.0:
         for end in (0.0, ARCW):
             for sgn in (-0.5, 0.5):
                 gap = (d + sgn * phidot * s["cell"] - end + math.pi) % (2 * math.pi) - math.pi
-                assume(abs(gap) > 1e-6)
+                assume(abs(gap) > 1e-6 + s["cell"] * h_qd / r)
 
     def fun(qq, qqd):
         return evaluate(p, qq, qqd)[0]
 
     _, J, Jd = evaluate(p, q, qd)
-    J_fd, Jd_fd = fd_jacobians(fun, q, qd, 1e-8 * DELTA, 1e-6)
+    J_fd, Jd_fd = fd_jacobians(fun, q, qd, h_q, h_qd)
     scale = 1e6 * 1.2
     if s["edge"] > 0:
         scale += 1e6 * (1 - 1 / s["r_ratio"]) ** 2 * 2.0 / math.radians(s["edge"]) ** 2
     if s["edge"] == 0.0 and s["cell"] > 0:  # w̄' ~ 1/Δ on cells straddling an edge
         scale += 1e6 * r / max(abs(phidot) * s["cell"], 1e-6) * 1e-2
+    scale_d = 50.0 + scale * s["cell"] * r * 10
+    span = abs(phidot) * s["cell"]
+    if s["cell"] > 0 and span >= max(1e-12, 1e-3 * math.radians(s["edge"])):
+        # the difference quotients w̄ = (W(d + Δ/2) − W(d − Δ/2))/Δ, ... of angles
+        # wrapped to [0, 2π) carry a roundoff ~ 8 eps·2π/|Δ| (φ ≈ 0⁻ wrapped to ≈ 2π),
+        # which the central differences divide by their steps (below 10⁻¹² or
+        # 10⁻³·edge the kernel uses the point value or Taylor series instead); skip
+        # states where that noise would swamp the check
+        noise = fn * 1e-14 / span
+        assume(noise / h_q < 1e4 and noise / h_qd < 1.0)
+        scale += noise / h_q / 1e-4
+        scale_d += noise / h_qd / 1e-4
     assert_jacobian_close(J, J_fd, scale, rtol=1e-4)
-    assert_jacobian_close(Jd, Jd_fd, 50.0 + scale * s["cell"] * r * 10, rtol=1e-4)
+    assert_jacobian_close(Jd, Jd_fd, scale_d, rtol=1e-4)

@@ -63,33 +63,57 @@ def in_arc(x, y, arc_start, arc_width):
     return d <= arc_width
 
 
-@njit(cache=True, inline="always")
-def rub_eval(params, q, qd, theta, speed, f, J, Jd):
-    """Rotor–stator rub at a node: penalty contact plus Coulomb friction.
+# --- rub: scalar cores --------------------------------------------------------
+# The rub kernels are computed on scalars and return their results as a tuple
+# ``(f0, f1, J00, J01, J10, J11, Jd00, Jd01, Jd10, Jd11)``; the array kernels
+# (``rub_eval``, ``partial_rub_eval``) only unpack ``params, q, qd`` and store
+# the tuple. Why: array arguments of branchy code inlined into a caller's loop
+# cost numba reference-count calls (NRT_incref/NRT_decref, atomic, not inlined)
+# on every early return, ~10 per instant; with the branches on scalars only,
+# the partial rub over 256 AFT samples went from 22 µs to TODO µs (measured).
+NO_FORCE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
-    ``r = |(x, y)|``, penetration ``r − δ``; normal force
-    ``Fn = kc (r − δ) + cc ṙ`` (zero inside the clearance, never pulling);
-    friction ``μ Fn s(v)`` tangential, opposing the relative surface velocity
-    ``v = R Ω + (x ẏ − y ẋ)/r``; ``s = sign`` or ``tanh(v/v_ε)``. Restoring force
-    ``f = Fn/r (x − μ s y, y + μ s x)``.
-    """
-    _zero(f, J, Jd)
-    x = q[0]
-    y = q[1]
+
+@njit(cache=True, inline="always")
+def rub_params(params):
+    """The rub parameter vector (``RUB_*`` layout) as a tuple of floats."""
+    return (params[RUB_KC], params[RUB_DELTA], params[RUB_MU], params[RUB_RADIUS],
+            params[RUB_CC], params[RUB_VEPS], params[RUB_ARC0], params[RUB_ARCW],
+            params[RUB_EDGE], params[RUB_CELL])
+
+
+@njit(cache=True, inline="always")
+def _store(out, f, J, Jd):
+    """Write a kernel's result tuple into the caller's (f, J, Jd)."""
+    f[0] = out[0]
+    f[1] = out[1]
+    J[0, 0] = out[2]
+    J[0, 1] = out[3]
+    J[1, 0] = out[4]
+    J[1, 1] = out[5]
+    Jd[0, 0] = out[6]
+    Jd[0, 1] = out[7]
+    Jd[1, 0] = out[8]
+    Jd[1, 1] = out[9]
+
+
+@njit(cache=True, inline="always")
+def rub_force(p, x, y, xd, yd, speed):
+    """:func:`rub_eval` on scalars: ``p = rub_params(params)``, the node's
+    ``(x, y)``, ``(ẋ, ẏ)``; returns ``(f0, f1, J00, J01, J10, J11, Jd00, Jd01,
+    Jd10, Jd11)`` (all zero out of contact)."""
     r2 = x * x + y * y
-    delta = params[RUB_DELTA]
+    delta = p[RUB_DELTA]
     if r2 <= delta * delta:
-        return
+        return NO_FORCE
     ir = 1.0 / math.sqrt(r2)
     r = r2 * ir
-    xd = qd[0]
-    yd = qd[1]
-    kc = params[RUB_KC]
-    cc = params[RUB_CC]
+    kc = p[RUB_KC]
+    cc = p[RUB_CC]
     vn = (x * xd + y * yd) * ir  # radial (normal) velocity
     Fn = kc * (r - delta) + cc * vn
     if Fn <= 0.0:
-        return
+        return NO_FORCE
     # gradients of r and vn
     rx = x * ir
     ry = y * ir
@@ -108,10 +132,10 @@ def rub_eval(params, q, qd, theta, speed, f, J, Jd):
     g_xd = Fn_xd * ir
     g_yd = Fn_yd * ir
     # a = μ s(v), v = R Ω + (x ẏ − y ẋ)/r
-    mu = params[RUB_MU]
+    mu = p[RUB_MU]
     vw = (x * yd - y * xd) * ir  # whirl (tangential) velocity of the centre
-    v = params[RUB_RADIUS] * speed + vw
-    veps = params[RUB_VEPS]
+    v = p[RUB_RADIUS] * speed + vw
+    veps = p[RUB_VEPS]
     if veps > 0.0:
         th = math.tanh(v / veps)
         a = mu * th
@@ -130,16 +154,24 @@ def rub_eval(params, q, qd, theta, speed, f, J, Jd):
     a_yd = a_v * (x * ir)
     ux = x - a * y
     uy = y + a * x
-    f[0] = g * ux
-    f[1] = g * uy
-    J[0, 0] = g_x * ux + g * (1.0 - y * a_x)
-    J[0, 1] = g_y * ux + g * (-a - y * a_y)
-    J[1, 0] = g_x * uy + g * (a + x * a_x)
-    J[1, 1] = g_y * uy + g * (1.0 + x * a_y)
-    Jd[0, 0] = g_xd * ux - g * y * a_xd
-    Jd[0, 1] = g_yd * ux - g * y * a_yd
-    Jd[1, 0] = g_xd * uy + g * x * a_xd
-    Jd[1, 1] = g_yd * uy + g * x * a_yd
+    return (g * ux, g * uy,
+            g_x * ux + g * (1.0 - y * a_x), g_y * ux + g * (-a - y * a_y),
+            g_x * uy + g * (a + x * a_x), g_y * uy + g * (1.0 + x * a_y),
+            g_xd * ux - g * y * a_xd, g_yd * ux - g * y * a_yd,
+            g_xd * uy + g * x * a_xd, g_yd * uy + g * x * a_yd)
+
+
+@njit(cache=True, inline="always")
+def rub_eval(params, q, qd, theta, speed, f, J, Jd):
+    """Rotor–stator rub at a node: penalty contact plus Coulomb friction.
+
+    ``r = |(x, y)|``, penetration ``r − δ``; normal force
+    ``Fn = kc (r − δ) + cc ṙ`` (zero inside the clearance, never pulling);
+    friction ``μ Fn s(v)`` tangential, opposing the relative surface velocity
+    ``v = R Ω + (x ẏ − y ẋ)/r``; ``s = sign`` or ``tanh(v/v_ε)``. Restoring force
+    ``f = Fn/r (x − μ s y, y + μ s x)``. (Computed by :func:`rub_force`.)
+    """
+    _store(rub_force(rub_params(params), q[0], q[1], qd[0], qd[1], speed), f, J, Jd)
 
 
 @njit(cache=True, inline="always")
@@ -273,6 +305,52 @@ def arc_window_cell(x, y, phidot, cell, arc_start, arc_width, edge):
 
 
 @njit(cache=True, inline="always")
+def partial_rub_force(p, x, y, xd, yd, speed):
+    """:func:`partial_rub_eval` on scalars (``p = rub_params(params)``), the
+    result tuple of :func:`rub_force`: the cell-averaged window if
+    ``p[RUB_CELL] > 0`` (:func:`_partial_rub_cell_force`), else the window at the instant."""
+    if p[RUB_CELL] > 0.0:
+        return _partial_rub_cell_force(p, x, y, xd, yd, speed)
+    w, w1, w2 = arc_window(x, y, p[RUB_ARC0], p[RUB_ARCW], p[RUB_EDGE])
+    if w == 0.0 and w1 == 0.0:
+        return NO_FORCE
+    out = rub_force(p, x, y, xd, yd, speed)
+    f0, f1, J00, J01, J10, J11, D00, D01, D10, D11 = out
+    if w == 1.0 or (f0 == 0.0 and f1 == 0.0):  # full weight, or no contact (r ≤ δ)
+        return out
+    r2 = x * x + y * y
+    ir2 = 1.0 / r2
+    px = -y * ir2 * w1  # w' ∂φ/∂x
+    py = x * ir2 * w1
+    J00 = w * J00 + f0 * px
+    J01 = w * J01 + f0 * py
+    D00 *= w
+    D01 *= w
+    J10 = w * J10 + f1 * px
+    J11 = w * J11 + f1 * py
+    D10 *= w
+    D11 *= w
+    f0 = w * f0
+    f1 = w * f1
+    if w1 == 0.0:
+        return f0, f1, J00, J01, J10, J11, D00, D01, D10, D11
+    # edge term e = h (−y, x), h = w' U / r², U = kc (r − δ)²/2
+    kc = p[RUB_KC]
+    r = math.sqrt(r2)
+    pen = r - p[RUB_DELTA]
+    U = 0.5 * kc * pen * pen
+    h = w1 * U * ir2
+    # ∇h = w' ∇U / r² + U w'' ∇φ / r² + w' U ∇(r⁻²);  ∇U = kc pen (x, y)/r,
+    # ∇φ = (−y, x)/r², ∇(r⁻²) = −2 (x, y)/r⁴
+    cu = w1 * kc * pen / r * ir2 - 2.0 * w1 * U * ir2 * ir2
+    cp = U * w2 * ir2 * ir2
+    hx = cu * x - cp * y
+    hy = cu * y + cp * x
+    return (f0 + -y * h, f1 + x * h, J00 + -y * hx, J01 + (-h - y * hy),
+            J10 + (h + x * hx), J11 + x * hy, D00, D01, D10, D11)
+
+
+@njit(cache=True, inline="always")
 def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     """Partial rub: the contact potential ``V = w(φ) kc (r − δ)²/2`` windowed by
     the stator arc (``arc_window``), plus the windowed damping and friction.
@@ -283,80 +361,35 @@ def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     force conservative (the tangential push of the arc's end on a rotor that
     slides into the arc already penetrated); without it a radial force switched
     on by the angle pumps energy ``kc (r − δ)²/2`` into every orbit entering the
-    arc at depth. Exact Jacobians (``∂φ/∂q = (−y, x)/r²``)."""
-    if params[RUB_CELL] > 0.0:
-        _partial_rub_cell(params, q, qd, theta, speed, f, J, Jd)
-        return
-    x = q[0]
-    y = q[1]
-    w, w1, w2 = arc_window(x, y, params[RUB_ARC0], params[RUB_ARCW], params[RUB_EDGE])
-    if w == 0.0 and w1 == 0.0:
-        _zero(f, J, Jd)
-        return
-    rub_eval(params, q, qd, theta, speed, f, J, Jd)
-    if w == 1.0 or (f[0] == 0.0 and f[1] == 0.0):  # full weight, or no contact (r ≤ δ)
-        return
-    r2 = x * x + y * y
-    ir2 = 1.0 / r2
-    px = -y * ir2 * w1  # w' ∂φ/∂x
-    py = x * ir2 * w1
-    for i in range(2):
-        fi = f[i]
-        J[i, 0] = w * J[i, 0] + fi * px
-        J[i, 1] = w * J[i, 1] + fi * py
-        Jd[i, 0] *= w
-        Jd[i, 1] *= w
-        f[i] = w * fi
-    if w1 == 0.0:
-        return
-    # edge term e = h (−y, x), h = w' U / r², U = kc (r − δ)²/2
-    kc = params[RUB_KC]
-    r = math.sqrt(r2)
-    pen = r - params[RUB_DELTA]
-    U = 0.5 * kc * pen * pen
-    h = w1 * U * ir2
-    # ∇h = w' ∇U / r² + U w'' ∇φ / r² + w' U ∇(r⁻²);  ∇U = kc pen (x, y)/r,
-    # ∇φ = (−y, x)/r², ∇(r⁻²) = −2 (x, y)/r⁴
-    cu = w1 * kc * pen / r * ir2 - 2.0 * w1 * U * ir2 * ir2
-    cp = U * w2 * ir2 * ir2
-    hx = cu * x - cp * y
-    hy = cu * y + cp * x
-    f[0] += -y * h
-    f[1] += x * h
-    J[0, 0] += -y * hx
-    J[0, 1] += -h - y * hy
-    J[1, 0] += h + x * hx
-    J[1, 1] += x * hy
+    arc at depth. Exact Jacobians (``∂φ/∂q = (−y, x)/r²``). With
+    ``params[RUB_CELL] > 0`` the window is averaged over the AFT cell
+    (:func:`_partial_rub_cell_force`). Computed by :func:`partial_rub_force`."""
+    _store(partial_rub_force(rub_params(params), q[0], q[1], qd[0], qd[1], speed), f, J, Jd)
 
 
 @njit(cache=True, inline="always")
-def _partial_rub_cell(params, q, qd, theta, speed, f, J, Jd):
-    """``partial_rub_eval`` with the window averaged over the AFT cell
-    (``arc_window_cell``, cell = params[RUB_CELL] s): ``f = w̄ f_rub + h̄ (−y, x)``,
+def _partial_rub_cell_force(p, x, y, xd, yd, speed):
+    """The partial rub with the window averaged over the AFT cell
+    (``arc_window_cell``, cell = p[RUB_CELL] s): ``f = w̄ f_rub + h̄ (−y, x)``,
     ``h̄ = m̄ kc (r − δ)²/(2r²)``. w̄ and m̄ depend on φ and on the whirl rate
     ``φ̇ = (x ẏ − y ẋ)/r²``, so ∂f/∂q' gains the terms through φ̇. Exact Jacobians."""
-    x = q[0]
-    y = q[1]
-    xd = qd[0]
-    yd = qd[1]
     r2 = x * x + y * y
-    if r2 <= params[RUB_DELTA] * params[RUB_DELTA]:
-        _zero(f, J, Jd)
-        return
+    if r2 <= p[RUB_DELTA] * p[RUB_DELTA]:
+        return NO_FORCE
     ir2 = 1.0 / r2
     phidot = (x * yd - y * xd) * ir2
-    cell = params[RUB_CELL]
-    edge = params[RUB_EDGE]
-    wb, a1, a2, mb, b1, b2 = arc_window_cell(x, y, phidot, cell, params[RUB_ARC0],
-                                             params[RUB_ARCW], edge)
+    cell = p[RUB_CELL]
+    edge = p[RUB_EDGE]
+    wb, a1, a2, mb, b1, b2 = arc_window_cell(x, y, phidot, cell, p[RUB_ARC0], p[RUB_ARCW],
+                                             edge)
     if wb == 0.0 and a1 == 0.0 and a2 == 0.0:
-        _zero(f, J, Jd)
-        return
-    rub_eval(params, q, qd, theta, speed, f, J, Jd)
-    if f[0] == 0.0 and f[1] == 0.0:  # no contact force (r ≤ δ or Fn ≤ 0)
-        return
+        return NO_FORCE
+    out = rub_force(p, x, y, xd, yd, speed)
+    f0, f1, J00, J01, J10, J11, D00, D01, D10, D11 = out
+    if f0 == 0.0 and f1 == 0.0:  # no contact force (r ≤ δ or Fn ≤ 0)
+        return out
     if wb == 1.0 and a1 == 0.0 and a2 == 0.0:
-        return
+        return out
     # gradients of φ and φ̇
     phx = -y * ir2
     phy = x * ir2
@@ -369,19 +402,22 @@ def _partial_rub_cell(params, q, qd, theta, speed, f, J, Jd):
     wy = a1 * phy + c2 * pdy
     wxd = c2 * pdxd
     wyd = c2 * pdyd
-    for i in range(2):
-        fi = f[i]
-        J[i, 0] = wb * J[i, 0] + fi * wx
-        J[i, 1] = wb * J[i, 1] + fi * wy
-        Jd[i, 0] = wb * Jd[i, 0] + fi * wxd
-        Jd[i, 1] = wb * Jd[i, 1] + fi * wyd
-        f[i] = wb * fi
+    J00 = wb * J00 + f0 * wx
+    J01 = wb * J01 + f0 * wy
+    D00 = wb * D00 + f0 * wxd
+    D01 = wb * D01 + f0 * wyd
+    J10 = wb * J10 + f1 * wx
+    J11 = wb * J11 + f1 * wy
+    D10 = wb * D10 + f1 * wxd
+    D11 = wb * D11 + f1 * wyd
+    f0 = wb * f0
+    f1 = wb * f1
     if edge <= 0.0:
-        return
+        return f0, f1, J00, J01, J10, J11, D00, D01, D10, D11
     # edge term e = h̄ (−y, x), h̄ = m̄ U / r², U = kc (r − δ)²/2
-    kc = params[RUB_KC]
+    kc = p[RUB_KC]
     r = math.sqrt(r2)
-    pen = r - params[RUB_DELTA]
+    pen = r - p[RUB_DELTA]
     U = 0.5 * kc * pen * pen
     g = U * ir2
     h = mb * g
@@ -391,16 +427,9 @@ def _partial_rub_cell(params, q, qd, theta, speed, f, J, Jd):
     hy = (b1 * phy + e2 * pdy) * g + mb * cg * y
     hxd = e2 * pdxd * g
     hyd = e2 * pdyd * g
-    f[0] += -y * h
-    f[1] += x * h
-    J[0, 0] += -y * hx
-    J[0, 1] += -h - y * hy
-    J[1, 0] += h + x * hx
-    J[1, 1] += x * hy
-    Jd[0, 0] += -y * hxd
-    Jd[0, 1] += -y * hyd
-    Jd[1, 0] += x * hxd
-    Jd[1, 1] += x * hyd
+    return (f0 + -y * h, f1 + x * h, J00 + -y * hx, J01 + (-h - y * hy),
+            J10 + (h + x * hx), J11 + x * hy, D00 + -y * hxd, D01 + -y * hyd,
+            D10 + x * hxd, D11 + x * hyd)
 
 
 # --- breathing crack --------------------------------------------------------

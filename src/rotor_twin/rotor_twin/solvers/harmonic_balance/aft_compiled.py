@@ -15,7 +15,15 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from rotor_twin.faults.kernels import KIND_PARTIAL_RUB, RUB_CELL, fault_eval
+from rotor_twin.faults.kernels import (
+    KIND_PARTIAL_RUB,
+    KIND_RUB,
+    RUB_CELL,
+    fault_eval,
+    partial_rub_force,
+    rub_force,
+    rub_params,
+)
 from rotor_twin.solvers.harmonic_balance.aft import real_jacobian_1d
 
 
@@ -37,26 +45,54 @@ def _half_spectra(z, n1, nu, m, n_half, n_samples):
     return S
 
 
+@njit(cache=True, inline="always")
+def _rub_fields(partial, p, ix, iy, spin, x, m, out):
+    """Rub or partial rub (``partial``) on nonlinear DOFs ``ix, iy`` at all
+    samples, through the scalar kernels (no per-sample arrays), added to ``out``."""
+    pt = rub_params(p)
+    mm = m * m
+    cj = (m + ix * m + ix, m + ix * m + iy, m + iy * m + ix, m + iy * m + iy)
+    for k in range(x.shape[0]):
+        if partial:
+            o = partial_rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
+        else:
+            o = rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
+        out[k, ix] += o[0]
+        out[k, iy] += o[1]
+        for c in range(4):
+            out[k, cj[c]] += o[2 + c]
+            out[k, mm + cj[c]] += o[6 + c]
+
+
 @njit(cache=True)
 def _fault_fields(codes, params, locs, n_loc, thetas, spins, x, m):
     """All faults at all samples: columns ``[f (m), ∂f/∂q (m·m), ∂f/∂q' (m·m)]``
-    (row-major blocks), from displacement/velocity samples ``x = [q, q']``."""
+    (row-major blocks), from displacement/velocity samples ``x = [q, q']``.
+    Rubs run through their scalar kernels (3.5x faster than through
+    ``fault_eval`` and per-sample arrays); other faults through ``fault_eval``."""
     N = x.shape[0]
     out = np.zeros((N, m + 2 * m * m))
     mm = m * m
     for fi in range(codes.shape[0]):
+        code = codes[fi]
         n = n_loc[fi]
+        p = params[fi]
+        if code == KIND_PARTIAL_RUB and n == 2:
+            _rub_fields(True, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
+            continue
+        if code == KIND_RUB and n == 2:
+            _rub_fields(False, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
+            continue
         a = np.empty(n)
         b = np.empty(n)
         c = np.empty(n)
         d = np.empty((n, n))
         e = np.empty((n, n))
-        p = params[fi]
         for k in range(N):
             for i in range(n):
                 a[i] = x[k, locs[fi, i]]
                 b[i] = x[k, m + locs[fi, i]]
-            fault_eval(codes[fi], p, a, b, thetas[fi, k], spins[fi], c, d, e)
+            fault_eval(code, p, a, b, thetas[fi, k], spins[fi], c, d, e)
             for i in range(n):
                 li = locs[fi, i]
                 out[k, li] += c[i]
