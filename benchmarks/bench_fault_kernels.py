@@ -1,5 +1,7 @@
 """Cost of one fault-kernel call (what the Newmark loop pays per step and
-fault) and of the array evaluation over one HB period. Prints figures only."""
+fault), of the array evaluation over one HB period, and of the compiled HB
+fault-field pass (aft_compiled) for the dual rotor's partial rub with the
+cell-averaged arc window over 256 AFT samples. Prints figures only."""
 
 from __future__ import annotations
 
@@ -9,7 +11,9 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 from rotor_twin.faults import build_faults, fault_eval
+from rotor_twin.faults.kernels import RUB_CELL, RUB_DELTA
 from rotor_twin.model.assembly import load_model
+from rotor_twin.solvers.harmonic_balance.aft_compiled import _fault_fields
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
@@ -43,6 +47,32 @@ def bench(fault, q, qd, speed, n=2_000_000):
           f"evaluate(N=256) {per_period * 1e6:8.1f} us")
 
 
+def bench_hb_cell(fault, speed, n_samples=256, repeats=3000):
+    """``_fault_fields`` (the compiled HB residual's fault pass) for one fault over
+    one period of an elliptic forward orbit (0.6 to 1.6 times the clearance:
+    in contact over part of the orbit, like the dual rotor's steady states),
+    window averaged over each sample's cell (cell = period / n_samples)."""
+    delta = fault.params[RUB_DELTA]
+    t = 2 * np.pi * np.arange(n_samples) / n_samples
+    a, b = 1.6 * delta, 0.6 * delta
+    x = np.stack([a * np.cos(t), b * np.sin(t), -a * speed * np.sin(t),
+                  b * speed * np.cos(t)], axis=1)
+    params = fault.params.copy()[None, :]
+    params[0, RUB_CELL] = 2 * np.pi / (speed * n_samples)
+    args = (np.array([fault.kind_code]), params, np.array([[0, 1]]), np.array([2]),
+            np.zeros((1, n_samples)), np.array([speed]), x, 2)
+    out = _fault_fields(*args)
+    best = np.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        _fault_fields(*args)
+        best = min(best, time.perf_counter() - t0)
+    in_contact = np.mean(np.any(out != 0.0, axis=1))
+    print(f"{fault.kind:12s} HB fault fields, cell-averaged window, N={n_samples}: "
+          f"{best * 1e6:6.2f} us = {best / n_samples * 1e9:5.1f} ns/sample "
+          f"(min of {repeats}; {in_contact:.0%} of the samples in contact)")
+
+
 def main() -> None:
     two = load_model(CONFIG / "two_span.yaml")
     for fault in build_faults(two, overrides={n.name: {"active": True}
@@ -54,6 +84,7 @@ def main() -> None:
     dual = load_model(CONFIG / "dual_rotor.yaml")
     pr, = build_faults(dual, overrides={"partial_rub": {"active": True}})
     bench(pr, np.array([2e-4, 1.5e-4]), np.array([1e-2, 1e-2]), 140.0)
+    bench_hb_cell(pr, 140.0)
 
 
 if __name__ == "__main__":

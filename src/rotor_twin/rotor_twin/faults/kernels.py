@@ -11,7 +11,9 @@ over N instants (harmonic balance, AFT). Equations: docs/faults.md.
 The dispatcher and the rub kernels are inlined at Numba IR level
 (``inline="always"``) into their callers' loops: 2.5x faster per instant in
 the AFT than separate calls (measured, 2048 instants of the dual rotor's
-partial rub: 550 -> 220 µs).
+partial rub: 550 -> 220 µs). The rub kernels' arithmetic is on scalars
+(``rub_force``, ``partial_rub_force``: result tuples), which hot loops call
+directly (see the note above ``NO_FORCE``).
 """
 
 from __future__ import annotations
@@ -69,8 +71,11 @@ def in_arc(x, y, arc_start, arc_width):
 # (``rub_eval``, ``partial_rub_eval``) only unpack ``params, q, qd`` and store
 # the tuple. Why: array arguments of branchy code inlined into a caller's loop
 # cost numba reference-count calls (NRT_incref/NRT_decref, atomic, not inlined)
-# on every early return, ~10 per instant; with the branches on scalars only,
-# the partial rub over 256 AFT samples went from 22 µs to TODO µs (measured).
+# that its refcount pruner cannot pair across the early returns (28 call
+# sites in a loop over the old partial rub). With the branches on scalars
+# only, the partial rub (cell-averaged window) over 256 AFT samples of the
+# dual rotor: 18 -> 10 µs through the array kernel, 4.5 µs through
+# partial_rub_force (measured; atan2 alone: 2.7 µs).
 NO_FORCE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 

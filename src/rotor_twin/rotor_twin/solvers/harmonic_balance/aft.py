@@ -19,7 +19,15 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from rotor_twin.faults.kernels import KIND_PARTIAL_RUB, RUB_CELL, fault_eval
+from rotor_twin.faults.kernels import (
+    KIND_PARTIAL_RUB,
+    KIND_RUB,
+    RUB_CELL,
+    fault_eval,
+    partial_rub_force,
+    rub_force,
+    rub_params,
+)
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
 
 
@@ -166,63 +174,121 @@ class AFT:
 
 
 @njit(cache=True)
-def _spec(X, s, n_samples, which, i, j):
-    """Two-sided FFT coefficient at frequency index s from the half spectrum X."""
-    t = s % n_samples
-    if t <= n_samples // 2:
-        return X[t, which, i, j]
-    return np.conj(X[n_samples - t, which, i, j])
+def spectral_pair_tables(n, n_samples):
+    """Where each harmonic pair's spectral coefficients sit in a half spectrum:
+    ``rows[k, l, 0]``, ``rows[k, l, 1]`` the rows of the frequencies ``n_k − n_l``
+    and ``n_k + n_l`` (modulo the grid), ``signs`` the factors of their
+    imaginary parts (−1: a negative frequency, the conjugate of its mirror).
+    Depend on the harmonic set and the grid only (built once per problem)."""
+    nh = n.shape[0]
+    half = n_samples // 2
+    rows = np.empty((nh, nh, 2), dtype=np.int64)
+    signs = np.empty((nh, nh, 2))
+    for k in range(nh):
+        for ll in range(nh):
+            for w in range(2):
+                t = (n[k] - n[ll] if w == 0 else n[k] + n[ll]) % n_samples
+                if t <= half:
+                    rows[k, ll, w] = t
+                    signs[k, ll, w] = 1.0
+                else:
+                    rows[k, ll, w] = n_samples - t
+                    signs[k, ll, w] = -1.0
+    return rows, signs
 
 
 @njit(cache=True)
-def real_jacobian_1d(X, n, nu, Zc, factor, n_samples):
+def real_jacobian_from_spectra(S, c0, scale, rows, signs, nu, Zc, factor):
     """Real Jacobian of (Re R, Im R) w.r.t. (Re Q, Im Q), without the Im rows and
-    columns of the mean, for one base frequency, straight from the half spectra
-    ``X`` of ∂f/∂q, ∂f/∂q' (:meth:`AFT.jacobian_spectrum_1d`): per harmonic pair
+    columns of the mean, for one base frequency, straight from half spectra:
+    ``scale · S[:, c0 + i m + j]`` is the half spectrum of ∂f_i/∂q_j and
+    ``scale · S[:, c0 + m² + i m + j]`` that of ∂f_i/∂q'_j (``rows, signs`` from
+    :func:`spectral_pair_tables`). Per harmonic pair
     A = c_k/2 (Ĵ_{k−l} + iν_l D̂_{k−l}) + δ_kl Z_c,k, B = c_k/2 (Ĵ_{k+l} − iν_l D̂_{k+l}),
-    blocks [[Re(A+B), −Im(A−B)], [Im(A+B), Re(A−B)]]. One compiled pass instead
-    of the complex blocks, their transposes and the keep-mask copy."""
-    nh = n.shape[0]
-    m = X.shape[2]
+    blocks [[Re(A+B), −Im(A−B)], [Im(A+B), Re(A−B)]], in real arithmetic with
+    the spectral rows and conjugations looked up (no modulo, no complex products)."""
+    nh = rows.shape[0]
+    m = Zc.shape[1]
+    mm = m * m
     hm = nh * m
     size = 2 * hm - m
     out = np.empty((size, size))
     for k in range(nh):
-        ck = factor * (0.5 if k == 0 else 1.0)
+        ck = factor * (0.5 if k == 0 else 1.0) * scale
         for ll in range(nh):
-            inu = 1j * nu[ll]
-            dkl = n[k] - n[ll]
-            skl = n[k] + n[ll]
+            nl = nu[ll]
+            td = rows[k, ll, 0]
+            sd = signs[k, ll, 0]
+            ts = rows[k, ll, 1]
+            ss = signs[k, ll, 1]
             for i in range(m):
                 ri = k * m + i
                 ii = hm + ri - m  # Im row (k >= 1)
                 for j in range(m):
-                    a = ck * (_spec(X, dkl, n_samples, 0, i, j)
-                              + inu * _spec(X, dkl, n_samples, 1, i, j))
-                    b = ck * (_spec(X, skl, n_samples, 0, i, j)
-                              - inu * _spec(X, skl, n_samples, 1, i, j))
+                    c = c0 + i * m + j
+                    jd = S[td, c]
+                    dd = S[td, c + mm]
+                    js = S[ts, c]
+                    ds = S[ts, c + mm]
+                    ar = ck * (jd.real - nl * (sd * dd.imag))
+                    ai = ck * (sd * jd.imag + nl * dd.real)
+                    br = ck * (js.real + nl * (ss * ds.imag))
+                    bi = ck * (ss * js.imag - nl * ds.real)
                     if k == ll:
-                        a += Zc[k, i, j]
-                    sp = a + b
-                    df = a - b
+                        z = Zc[k, i, j]
+                        ar += z.real
+                        ai += z.imag
                     cj = ll * m + j
                     ci = hm + cj - m
-                    out[ri, cj] = sp.real
+                    out[ri, cj] = ar + br
                     if ll > 0:
-                        out[ri, ci] = -df.imag
+                        out[ri, ci] = -(ai - bi)
                     if k > 0:
-                        out[ii, cj] = sp.imag
+                        out[ii, cj] = ai + bi
                         if ll > 0:
-                            out[ii, ci] = df.real
+                            out[ii, ci] = ar - br
     return out
+
+
+def real_jacobian_1d(X: np.ndarray, n: np.ndarray, nu: np.ndarray, Zc: np.ndarray,
+                     factor: float, n_samples: int) -> np.ndarray:
+    """:func:`real_jacobian_from_spectra` from the half spectra ``X`` (N/2 + 1, 2, a, b)
+    of ∂f/∂q, ∂f/∂q' (:meth:`AFT.jacobian_spectrum_1d`), harmonic indices ``n``.
+    One compiled pass instead of the complex blocks, their transposes and the
+    keep-mask copy."""
+    rows, signs = spectral_pair_tables(np.ascontiguousarray(n, dtype=np.int64), int(n_samples))
+    S = np.ascontiguousarray(X).reshape(X.shape[0], -1)
+    return real_jacobian_from_spectra(S, 0, 1.0, rows, signs, np.asarray(nu, dtype=float),
+                                      Zc, float(factor))
 
 
 @njit(cache=True)
 def _kernel_into(kind, params, q, qd, loc, theta, spin, f, J, D, jacobian):
     """Compiled fault kernel on N instants, gathering the fault's local DOFs
     (``loc`` into the nonlinear-DOF columns) and accumulating f, ∂f/∂q, ∂f/∂q'
-    in place: one pass, no per-instant array views."""
+    in place: one pass, no per-instant array views. Rubs through their scalar
+    kernels (no per-instant arrays at all)."""
     n = loc.shape[0]
+    if (kind == KIND_RUB or kind == KIND_PARTIAL_RUB) and n == 2:
+        p = rub_params(params)
+        ix, iy = loc[0], loc[1]
+        for k in range(q.shape[0]):
+            if kind == KIND_PARTIAL_RUB:
+                o = partial_rub_force(p, q[k, ix], q[k, iy], qd[k, ix], qd[k, iy], spin)
+            else:
+                o = rub_force(p, q[k, ix], q[k, iy], qd[k, ix], qd[k, iy], spin)
+            f[k, ix] += o[0]
+            f[k, iy] += o[1]
+            if jacobian:
+                J[k, ix, ix] += o[2]
+                J[k, ix, iy] += o[3]
+                J[k, iy, ix] += o[4]
+                J[k, iy, iy] += o[5]
+                D[k, ix, ix] += o[6]
+                D[k, ix, iy] += o[7]
+                D[k, iy, ix] += o[8]
+                D[k, iy, iy] += o[9]
+        return
     a = np.empty(n)
     b = np.empty(n)
     c = np.empty(n)

@@ -7,7 +7,8 @@ residual one compiled packing of the unknowns into the half spectra of q and
 q', one inverse real FFT, one compiled pass of all fault kernels writing
 ``[f, ∂f/∂q, ∂f/∂q']`` as columns of one array, one forward real FFT of all
 columns and one compiled residual. The Jacobian is assembled from the same
-spectra on demand (:func:`aft.real_jacobian_1d`).
+spectra on demand (:func:`aft.real_jacobian_from_spectra`, reading the
+Jacobian columns of the fields' spectrum in place).
 """
 
 from __future__ import annotations
@@ -24,7 +25,10 @@ from rotor_twin.faults.kernels import (
     rub_force,
     rub_params,
 )
-from rotor_twin.solvers.harmonic_balance.aft import real_jacobian_1d
+from rotor_twin.solvers.harmonic_balance.aft import (
+    real_jacobian_from_spectra,
+    spectral_pair_tables,
+)
 
 
 @njit(cache=True)
@@ -162,6 +166,7 @@ class CompiledResidual:
             else np.zeros((0, self.n_samples)))
         self.spin_ratio = np.array([float(hset.rotor_index[j] @ hset.base_ratios) for j in rot])
         self.cell = np.array([f.kind_code == KIND_PARTIAL_RUB for f in faults])
+        self.pair_rows, self.pair_signs = spectral_pair_tables(self.n1, self.n_samples)
 
     @staticmethod
     def applicable(problem) -> bool:
@@ -188,10 +193,10 @@ class CompiledResidual:
                          self.n_samples)
         if not jacobian:
             return r, None, F
-        m, N = self.m, self.n_samples
 
         def jac():
-            X = (spec[:, m:] / N).reshape(self.n_half, 2, m, m)
-            return real_jacobian_1d(X, self.n1, nu, lin.Zc, factor, N)
+            return real_jacobian_from_spectra(spec, self.m, 1.0 / self.n_samples,
+                                              self.pair_rows, self.pair_signs, nu, lin.Zc,
+                                              factor)
 
         return r, jac, F
