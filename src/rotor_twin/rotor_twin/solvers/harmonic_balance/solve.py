@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import scipy.linalg as sla
+from numba import njit
 
 from rotor_twin.solvers.harmonic_balance.aft import (
     AFT,
@@ -44,6 +45,24 @@ def _lu_solve(lu, r: np.ndarray) -> np.ndarray:
     return x
 
 
+@njit(cache=True)
+def _norms(r):
+    """(r·r, max |r_i|) in one pass (NaN propagates into r·r)."""
+    ss = 0.0
+    mx = 0.0
+    for v in r:
+        ss += v * v
+        a = abs(v)
+        if a > mx:
+            mx = a
+    return ss, mx
+
+
+def _step_size(dz: np.ndarray, z: np.ndarray) -> float:
+    """Relative Newton step max|dz| / max|z|."""
+    return float(np.abs(dz).max() / max(np.abs(z).max(), 1e-300))
+
+
 def _broyden_direction(d0: np.ndarray, steps: list[np.ndarray]) -> np.ndarray:
     """Broyden's ("good") step from the kept inverse's step ``d0 = −J₀⁻¹ r`` and
     the full steps s_0..s_{n−1} taken since J₀ was factorised (s_0 its Newton
@@ -54,7 +73,10 @@ def _broyden_direction(d0: np.ndarray, steps: list[np.ndarray]) -> np.ndarray:
         z += b * (float(a @ z) / float(a @ a))
     last = steps[-1]
     den = 1.0 - float(last @ z) / float(last @ last)
-    return z / den if abs(den) > 1e-3 else d0
+    if abs(den) > 1e-3:
+        z /= den
+        return z
+    return d0
 
 
 class ConvergenceError(RuntimeError):
@@ -269,51 +291,63 @@ class HarmonicBalanceProblem:
         steps backtrack (Armijo) while they do not reduce ||r||₂. Near the
         solution this saves most factorisations (measured on the dual rotor:
         2 instead of 4 per solve)."""
-        r, jac_here, F = self.residual_lazy(z, speed, True, lin)
+        compiled = self._compiled_residual()
+        if compiled is not None:  # bind once: the loop below runs at µs scale
+            ff = float(self.force_factor)
+
+            def residual(zz):
+                return compiled(zz, speed, lin, ff, True)
+        else:
+            def residual(zz):
+                return self.residual_lazy(zz, speed, True, lin)
+
+        z = np.ascontiguousarray(z, dtype=float)
+        r, jac_here, F = residual(z)
         scale = self.force_scale(lin, F)
-        res = np.abs(r).max() / scale
+        n0, rmax = _norms(r)
+        res = rmax / scale
         if res < opt.tol:
             return z, 0, res, F
         lu, fresh = None, False
+        keep2 = opt.reuse_ratio**2
         steps: list[np.ndarray] = []  # steps since the factorisation (Broyden updates)
         for it in range(1, opt.max_iter + 1):
-            n0 = float(r @ r)
             if lu is not None and not fresh:  # try the kept Jacobian
                 dz = -_lu_solve(lu, r)
                 if opt.broyden and steps:
                     dz = _broyden_direction(dz, steps)
                 zn = z + dz
-                rn, jac_n, Fn = self.residual_lazy(zn, speed, True, lin)
-                nn = float(rn @ rn)  # NaN if any entry is not finite: fails the test
-                if nn <= opt.reuse_ratio**2 * n0:
+                rn, jac_n, Fn = residual(zn)
+                nn, rmax = _norms(rn)  # NaN if any entry is not finite: fails the test
+                if nn <= keep2 * n0:
                     steps.append(dz)
-                    z, r, F, jac_here = zn, rn, Fn, jac_n
-                    res = np.abs(r).max() / scale
-                    step = np.abs(dz).max() / max(np.abs(z).max(), 1e-300)
-                    if res < opt.tol or (step < opt.step_tol and res < 1e3 * opt.tol):
+                    z, r, F, jac_here, n0 = zn, rn, Fn, jac_n, nn
+                    res = rmax / scale
+                    if res < opt.tol or (res < 1e3 * opt.tol
+                                         and _step_size(dz, z) < opt.step_tol):
                         return z, it, res, F
                     continue
             lu = _lu_factor(jac_here(), speed, res, it)
             fresh = True
             dz = -_lu_solve(lu, r)
             steps = [dz]
-            if not np.all(np.isfinite(dz)):
+            if not np.isfinite(float(dz @ dz)):
                 raise ConvergenceError(speed, res, it, "non-finite Newton step")
             lam = 1.0
             while True:
-                zn = z + lam * dz
-                rn, jac_n, Fn = self.residual_lazy(zn, speed, True, lin)
-                if not opt.line_search or float(rn @ rn) <= (1 - 1e-4 * lam) * n0 or lam < 1e-6:
+                zn = z + lam * dz if lam != 1.0 else z + dz
+                rn, jac_n, Fn = residual(zn)
+                nn, rmax = _norms(rn)
+                if not opt.line_search or nn <= (1 - 1e-4 * lam) * n0 or lam < 1e-6:
                     break
                 lam *= 0.5
-            if not np.all(np.isfinite(rn)):
+            if not np.isfinite(nn):
                 raise ConvergenceError(speed, res, it, "fault forces not finite")
-            fresh = not (lam == 1.0 and opt.reuse_ratio > 0
-                         and float(rn @ rn) <= opt.reuse_ratio**2 * n0)
-            z, r, F, jac_here = zn, rn, Fn, jac_n
-            res = np.abs(r).max() / scale
-            step = np.abs(lam * dz).max() / max(np.abs(z).max(), 1e-300)
-            if res < opt.tol or (step < opt.step_tol and res < 1e3 * opt.tol):
+            fresh = not (lam == 1.0 and opt.reuse_ratio > 0 and nn <= keep2 * n0)
+            z, r, F, jac_here, n0 = zn, rn, Fn, jac_n, nn
+            res = rmax / scale
+            if res < opt.tol or (res < 1e3 * opt.tol
+                                 and _step_size(lam * dz, z) < opt.step_tol):
                 return z, it, res, F  # converged: the Jacobian at z is not needed
             if fresh:  # the kept factors are of the previous point: refresh next step
                 lu = None
