@@ -32,12 +32,12 @@ faults' ``evaluate`` wraps), bound at import time.
 
 from __future__ import annotations
 
-import hashlib
 import math
-from pathlib import Path
 
 import numpy as np
 from numba import njit
+
+from rotor_twin.numba_cache import drop_stale
 
 
 @njit(cache=True)
@@ -51,35 +51,14 @@ def no_faults(kind_code, params, q, qd, theta, speed, f, J, Jd):
 try:
     from rotor_twin.faults import kernels as _fk
     fault_eval = _fk.fault_eval
-    _FAULT_SOURCE = Path(_fk.__file__).read_bytes()
 except (ImportError, AttributeError):
     fault_eval = no_faults
-    _FAULT_SOURCE = b"absent"
 HAVE_FAULTS = fault_eval is not no_faults
 
 
-def _invalidate_stale_cache() -> None:
-    """numba's on-disk cache keys on this file only; the fault dispatcher is
-    compiled into it. Drop the cache when ``faults/kernels.py`` changes (in
-    ``__pycache__`` or wherever ``NUMBA_CACHE_DIR`` puts it)."""
-    try:
-        cache = Path(no_faults._cache._cache_path)
-    except AttributeError:
-        cache = Path(__file__).parent / "__pycache__"
-    stamp = cache / "kernel.faults.sha"
-    digest = hashlib.sha256(_FAULT_SOURCE).hexdigest()
-    try:
-        if stamp.exists() and stamp.read_text() == digest:
-            return
-        for f in cache.glob("kernel.*.nb[ic]"):
-            f.unlink()
-        cache.mkdir(parents=True, exist_ok=True)
-        stamp.write_text(digest)
-    except OSError:
-        pass
-
-
-_invalidate_stale_cache()
+# numba's on-disk cache keys on this file only; the fault dispatcher is compiled
+# into it: drop the cache when ``faults/kernels.py`` changes
+drop_stale(__file__, no_faults, [_fk.__file__] if HAVE_FAULTS else [])
 
 STATUS_OK = 0
 STATUS_NEWTON = 1

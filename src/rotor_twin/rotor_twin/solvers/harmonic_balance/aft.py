@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from rotor_twin.faults import kernels as _kernels_module
 from rotor_twin.faults.kernels import (
     KIND_PARTIAL_RUB,
     KIND_RUB,
@@ -28,6 +29,7 @@ from rotor_twin.faults.kernels import (
     rub_force,
     rub_params,
 )
+from rotor_twin.numba_cache import drop_stale
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
 
 
@@ -365,3 +367,7 @@ def aliasing_error(layout: FaultLayout, hset: HarmonicSet, Q: np.ndarray, speed:
         out.append(aft.to_freq(f))
     scale = np.abs(out[1]).max()
     return 0.0 if scale == 0 else float(np.abs(out[1] - out[0]).max() / scale)
+
+
+# the fault kernels are compiled into this module's loops: keep its cache in step
+drop_stale(__file__, real_jacobian_from_spectra, [_kernels_module.__file__])

@@ -16,6 +16,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from rotor_twin.faults import kernels as _kernels_module
 from rotor_twin.faults.kernels import (
     KIND_PARTIAL_RUB,
     KIND_RUB,
@@ -25,6 +26,8 @@ from rotor_twin.faults.kernels import (
     rub_force,
     rub_params,
 )
+from rotor_twin.numba_cache import drop_stale
+from rotor_twin.solvers.harmonic_balance import aft as _aft_module
 from rotor_twin.solvers.harmonic_balance.aft import (
     real_jacobian_from_spectra,
     spectral_pair_tables,
@@ -211,3 +214,7 @@ class CompiledResidual:
                                               factor)
 
         return r, jac, F
+
+
+# the fault kernels and aft's Jacobian assembly are compiled into this module
+drop_stale(__file__, _residual, [_kernels_module.__file__, _aft_module.__file__])
