@@ -182,6 +182,20 @@ def test_compiled_small_solve_matches_lapack():
         solve_dynamic(np.zeros((n, n)), M, D, np.array([0.0]), rhs[:1])
 
 
+def test_compiled_small_inverse_matches_lapack():
+    """Batched small inverses (the condensed dynamic stiffness Z_c = H_NN⁻¹)
+    against numpy, with a block that needs pivoting; a singular block is refused."""
+    from rotor_twin.solvers.harmonic_balance.small_solve import inverse_small
+
+    rng = np.random.default_rng(4)
+    A = rng.normal(size=(5, 3, 3)) + 1j * rng.normal(size=(5, 3, 3))
+    A[2, 0, 0] = 0.0
+    assert _rel(inverse_small(A), np.linalg.inv(A)) < 1e-12
+    A[1] = 0.0
+    with pytest.raises(np.linalg.LinAlgError, match="block 1"):
+        inverse_small(A)
+
+
 def test_cli_steady_and_sweep_with_modes(two_span, tmp_path, capsys):
     """``--modes K``: the JSON says which condensation and holds the CB-K solution in
     physical DOFs; a K above the internal DOFs is a user error, not a traceback."""

@@ -31,7 +31,7 @@ import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
-from rotor_twin.solvers.harmonic_balance.small_solve import solve_dynamic
+from rotor_twin.solvers.harmonic_balance.small_solve import inverse_small, solve_dynamic
 
 
 @dataclass(frozen=True)
@@ -182,6 +182,10 @@ class ReducedStructure(LinearStructure):
     def positions(self, dofs) -> np.ndarray:
         """Indices in ``u`` of physical interface DOFs; a DOF that is not an
         interface DOF of this model has no coordinate of its own: error."""
+        key = tuple(np.ravel(dofs).tolist())
+        hit = self.__dict__.setdefault("_positions", {}).get(key)
+        if hit is not None:
+            return hit
         d = np.asarray(dofs, dtype=int)
         where = self.__dict__.get("_where")
         if where is None:
@@ -193,7 +197,10 @@ class ReducedStructure(LinearStructure):
             raise ValueError(f"DOFs {missing} are not interface DOFs of the Craig–Bampton "
                              f"model (interface: {self.interface_dofs.tolist()}); build it "
                              "with the faults' DOFs as interface")
-        return np.array([where[int(v)] for v in d.ravel()], dtype=int).reshape(d.shape)
+        out = np.array([where[int(v)] for v in d.ravel()], dtype=int).reshape(d.shape)
+        out.setflags(write=False)
+        self.__dict__["_positions"][key] = out
+        return out
 
     def recovery_rows(self, dofs=None) -> np.ndarray:
         return self.basis if dofs is None else self.basis[np.asarray(dofs, dtype=int)]
@@ -257,7 +264,9 @@ class BandedPencil:
         every harmonic; larger: LAPACK zgbsv per harmonic."""
         if self.n <= DENSE_MAX_DOF:
             K, M, C, G = self.dense_mats
-            D = C + np.tensordot(np.asarray(rotor_speeds, float), G, axes=1)
+            D = C.copy()
+            for w, g in zip(np.asarray(rotor_speeds, float), G, strict=True):
+                D += w * g
             if transpose:
                 K, M, D = K.T, M.T, D.T
             if self.n <= COMPILED_MAX_DOF:
@@ -332,7 +341,7 @@ def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
     rhs[:, :, m] = f
     X = pencil.solve(nu, spins, rhs)
     H_cols, Q_lin = X[:, :, :m], X[:, :, m]
-    Zc = np.linalg.inv(H_cols[:, nl, :])
+    Zc = inverse_small(H_cols[:, nl, :])
     out = CondensedLinearPart(float(speed), nl, H_cols, Zc, Q_lin, structure=structure,
                               condensation=structure.condensation)
     if derivative:

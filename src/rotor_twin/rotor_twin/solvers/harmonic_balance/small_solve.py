@@ -85,3 +85,52 @@ def solve_dynamic(K: np.ndarray, M: np.ndarray, D: np.ndarray, nu: np.ndarray,
     if bad >= 0:
         raise np.linalg.LinAlgError(f"dynamic stiffness singular at ν = {nu[bad]:g}")
     return out
+
+
+@njit(cache=True)
+def _inverse_all(A, out):  # pragma: no cover - compiled
+    """Gauss–Jordan with partial pivoting on each (m, m) block; -1 or the bad block."""
+    n_h, m, _ = A.shape
+    W = np.empty((m, 2 * m), dtype=np.complex128)
+    for h in range(n_h):
+        for i in range(m):
+            for j in range(m):
+                W[i, j] = A[h, i, j]
+                W[i, m + j] = 1.0 if i == j else 0.0
+        for col in range(m):
+            p, best = col, abs(W[col, col])
+            for i in range(col + 1, m):
+                if abs(W[i, col]) > best:
+                    p, best = i, abs(W[i, col])
+            if best == 0.0:
+                return h
+            if p != col:
+                for j in range(2 * m):
+                    t = W[col, j]
+                    W[col, j] = W[p, j]
+                    W[p, j] = t
+            inv = 1.0 / W[col, col]
+            for j in range(2 * m):
+                W[col, j] *= inv
+            for i in range(m):
+                if i != col:
+                    f = W[i, col]
+                    if f != 0.0:
+                        for j in range(2 * m):
+                            W[i, j] -= f * W[col, j]
+        for i in range(m):
+            for j in range(m):
+                out[h, i, j] = W[i, m + j]
+    return -1
+
+
+def inverse_small(A: np.ndarray) -> np.ndarray:
+    """Inverses of a batch of small complex matrices (n_h, m, m), one compiled
+    call (numpy's batched inv costs more in call overhead for 25 blocks of 2x2).
+    Raises LinAlgError if a block is singular."""
+    A = np.ascontiguousarray(A, dtype=np.complex128)
+    out = np.empty_like(A)
+    bad = _inverse_all(A, out)
+    if bad >= 0:
+        raise np.linalg.LinAlgError(f"singular block {bad} (receptance at the fault DOFs)")
+    return out
