@@ -48,15 +48,19 @@ def hb_point_time(model, objs, hset, speed, n=15, generic_fft=False, n_modes=Non
         prob.aft.real_fft = False
     else:
         prob = problem_for(model, objs, hset, n_modes)
+    from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
     prob.solve(speed * 0.999)  # compile / warm caches of the problem (not of the speed)
     times, times_nostab, sol = [], [], None
-    for k in range(n):
+    for k in range(n):  # back to back, as the Newmark runs are timed
         w = speed * (1 + 1e-7 * (k + 1))
         t0 = time.perf_counter()
         sol = prob.solve(w, stability=False)
         times_nostab.append(time.perf_counter() - t0)
-        from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
-
+    for k in range(max(3, n // 5)):
+        w = speed * (1 + 1e-7 * (n + k + 1))
+        t0 = time.perf_counter()
+        sol = prob.solve(w, stability=False)
         sol.stability = floquet_stability(prob, sol)
         times.append(time.perf_counter() - t0)
     return sol, min(times_nostab), min(times)

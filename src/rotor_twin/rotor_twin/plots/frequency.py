@@ -50,8 +50,10 @@ def plot_branches(branches: list, path: str | Path | None = None, *, title: str 
                             mfc=color if kind == "stable" else "white", mew=0.8)
         bands = (failure_bands[k] if failure_bands is not None else None)
         if bands is not None:
+            # each unconverged speed stands for the interval half-way to its neighbours
+            half = 0.5 * float(np.median(np.diff(w))) if len(w) > 1 else 0.0
             for lo, hi in bands:
-                ax.axvspan(lo, hi, color="0.6", alpha=0.25, lw=0,
+                ax.axvspan(lo - half, hi + half, color="0.6", alpha=0.25, lw=0,
                            label=None if shaded else "no periodic solution (unconverged)")
                 shaded = True
         else:
