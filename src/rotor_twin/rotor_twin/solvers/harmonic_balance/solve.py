@@ -116,6 +116,9 @@ class HarmonicBalanceProblem:
         self.keep = np.setdiff1d(full, nh * m + np.arange(m))  # drop Im of the mean
         self.n_unknowns = len(self.keep)
         self.force_factor = 1.0  # homotopy parameter on the fault forces (1 = physical)
+        # Newton in one compiled call where it applies (:mod:`newton_compiled`);
+        # False: the Python loop everywhere (the reference)
+        self.compiled_newton = True
 
     # --- packing ------------------------------------------------------------
     def pack(self, Q: np.ndarray) -> np.ndarray:
@@ -208,6 +211,24 @@ class HarmonicBalanceProblem:
             self._compiled_key = key
         return self._compiled
 
+    def _compiled_newton(self):
+        """The compiled Newton loop (:mod:`newton_compiled`) on the compiled
+        residual when both apply (see ``_compiled_residual``; a power-of-two
+        grid), else None."""
+        if not self.compiled_newton:
+            return None
+        compiled = self._compiled_residual()
+        if compiled is None:
+            return None
+        hit = getattr(self, "_newton_for", None)
+        if hit is None or hit[0] is not compiled:
+            from rotor_twin.solvers.harmonic_balance.newton_compiled import CompiledNewton
+
+            hit = (compiled, CompiledNewton(compiled) if CompiledNewton.applicable(compiled)
+                   else None)
+            self._newton_for = hit
+        return hit[1]
+
     def residual_dspeed(self, z: np.ndarray, speed: float, rel_step: float = 1e-6) -> np.ndarray:
         """∂r/∂Ω_ref: linear part analytic (∂Z_c, ∂Q_L); the explicit speed
         dependence of the fault forces (velocities ν ∝ Ω, spin speed) by a
@@ -290,7 +311,14 @@ class HarmonicBalanceProblem:
         refreshed at the current point and a Newton step taken instead. Newton
         steps backtrack (Armijo) while they do not reduce ||r||₂. Near the
         solution this saves most factorisations (measured on the dual rotor:
-        2 instead of 4 per solve)."""
+        2 instead of 4 per solve).
+
+        On a one-base-frequency problem with compiled fault kernels the loop runs
+        in one compiled call (:mod:`newton_compiled`, same algorithm and rules);
+        the loop below is the generic path and the reference."""
+        fast = self._compiled_newton()
+        if fast is not None:
+            return fast(z, speed, lin, opt, float(self.force_factor), self.force_scale(lin))
         compiled = self._compiled_residual()
         if compiled is not None:  # bind once: the loop below runs at µs scale
             ff = float(self.force_factor)
