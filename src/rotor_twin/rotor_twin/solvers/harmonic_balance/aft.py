@@ -217,21 +217,29 @@ def real_jacobian_from_spectra(S, c0, scale, rows, signs, nu, Zc, factor):
     out = np.empty((size, size))
     for k in range(nh):
         ck = factor * (0.5 if k == 0 else 1.0) * scale
-        for ll in range(nh):
-            nl = nu[ll]
-            td = rows[k, ll, 0]
-            sd = signs[k, ll, 0]
-            ts = rows[k, ll, 1]
-            ss = signs[k, ll, 1]
-            for i in range(m):
-                ri = k * m + i
-                ii = hm + ri - m  # Im row (k >= 1)
+        rk = rows[k]
+        sk = signs[k]
+        for i in range(m):
+            # the output rows as 1-D views (Re R_k,i and, k >= 1, Im R_k,i), their
+            # columns w.r.t. Re Q at cj and w.r.t. Im Q at hm − m + cj: simpler
+            # addressing than 2-D stores (about 10 % faster)
+            ri = k * m + i
+            re_row = out[ri]
+            im_row = out[hm + ri - m] if k > 0 else out[ri]
+            for ll in range(nh):
+                nl = nu[ll]
+                td = rk[ll, 0]
+                sd = sk[ll, 0]
+                ts = rk[ll, 1]
+                ss = sk[ll, 1]
+                Sd = S[td]
+                Ss = S[ts]
                 for j in range(m):
                     c = c0 + i * m + j
-                    jd = S[td, c]
-                    dd = S[td, c + mm]
-                    js = S[ts, c]
-                    ds = S[ts, c + mm]
+                    jd = Sd[c]
+                    dd = Sd[c + mm]
+                    js = Ss[c]
+                    ds = Ss[c + mm]
                     ar = ck * (jd.real - nl * (sd * dd.imag))
                     ai = ck * (sd * jd.imag + nl * dd.real)
                     br = ck * (js.real + nl * (ss * ds.imag))
@@ -242,13 +250,13 @@ def real_jacobian_from_spectra(S, c0, scale, rows, signs, nu, Zc, factor):
                         ai += z.imag
                     cj = ll * m + j
                     ci = hm + cj - m
-                    out[ri, cj] = ar + br
+                    re_row[cj] = ar + br
                     if ll > 0:
-                        out[ri, ci] = -(ai - bi)
+                        re_row[ci] = -(ai - bi)
                     if k > 0:
-                        out[ii, cj] = ai + bi
+                        im_row[cj] = ai + bi
                         if ll > 0:
-                            out[ii, ci] = ar - br
+                            im_row[ci] = ar - br
     return out
 
 

@@ -169,6 +169,8 @@ class CompiledResidual:
             else np.zeros((0, self.n_samples)))
         self.spin_ratio = np.array([float(hset.rotor_index[j] @ hset.base_ratios) for j in rot])
         self.cell = np.array([f.kind_code == KIND_PARTIAL_RUB for f in faults])
+        self._cell_rows = np.flatnonzero(self.cell)
+        self._ratios = hset.frequency_ratios()  # ν_l / Ω_ref
         self.pair_rows, self.pair_signs = spectral_pair_tables(self.n1, self.n_samples)
 
     @staticmethod
@@ -185,12 +187,12 @@ class CompiledResidual:
         hit = getattr(self, "_speed_state", None)
         if hit is not None and hit[0] == speed:
             return hit[1]
-        nu = self.aft.hset.frequencies(speed)
+        nu = self._ratios * speed  # hset.frequencies(speed)
         params = self.params
         cell_dt = self.aft.cell_time(speed)
-        if cell_dt > 0.0 and self.cell.any():
+        if cell_dt > 0.0 and self._cell_rows.size:
             params = params.copy()
-            params[self.cell, RUB_CELL] = cell_dt
+            params[self._cell_rows, RUB_CELL] = cell_dt
         state = (nu, params, self.spin_ratio * speed)
         self._speed_state = (speed, state)
         return state

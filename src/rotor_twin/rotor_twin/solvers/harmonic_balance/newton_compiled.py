@@ -6,10 +6,11 @@ Same algorithm, options and convergence rules as the Python loop of
 steps, Armijo backtracking), on the same compiled pieces as
 :class:`aft_compiled.CompiledResidual` (half spectra, fault pass, residual,
 real Jacobian from the fields' spectrum), with the numpy FFTs replaced by
-:mod:`fft_compiled` and the LU by LAPACK ``dgetrf/dgetrs`` (scipy's, the ones
-the Python loop calls) reached from compiled code. On small problems (the dual
-rotor: 98 real unknowns, 256 samples) the Python loop spent about half its
-time in glue between µs-scale kernels; here one call does the solve.
+:mod:`fft_compiled`, the LU by LAPACK ``dgetrf`` (scipy's, the one the Python
+loop calls) reached from compiled code and the triangular solves by compiled
+row dot products. On small problems (the dual rotor: 98 real unknowns, 256
+samples) the Python loop spent about half its time in glue between µs-scale
+kernels; here one call does the solve.
 """
 
 from __future__ import annotations
@@ -34,18 +35,13 @@ from rotor_twin.solvers.harmonic_balance.fft_compiled import (
 )
 from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError, _norms
 
-# LAPACK from compiled code: scipy's routines registered under symbol names of
-# our own, called as external functions (resolved at link time, so the callers
-# stay cacheable, unlike ctypes function pointers)
-for _name in ("dgetrf", "dgetrs"):
-    _llvm.add_symbol(f"rotor_twin_{_name}",
-                     get_cython_function_address("scipy.linalg.cython_lapack", _name))
+# LAPACK from compiled code: scipy's dgetrf registered under a symbol name of our
+# own and called as an external function (resolved at link time, so its callers
+# stay cacheable, unlike through a ctypes function pointer)
+_llvm.add_symbol("rotor_twin_dgetrf",
+                 get_cython_function_address("scipy.linalg.cython_lapack", "dgetrf"))
 _IP, _DP = types.CPointer(types.int32), types.CPointer(types.float64)
-_dgetrf = types.ExternalFunction("rotor_twin_dgetrf",
-                                 types.void(_IP, _IP, _DP, _IP, _IP, _IP))
-_dgetrs = types.ExternalFunction("rotor_twin_dgetrs",
-                                 types.void(types.CPointer(types.uint8), _IP, _IP, _DP, _IP,
-                                            _IP, _DP, _IP, _IP))
+_dgetrf = types.ExternalFunction("rotor_twin_dgetrf", types.void(_IP, _IP, _DP, _IP, _IP, _IP))
 
 CONVERGED, SINGULAR, NONFINITE_STEP, NONFINITE_FORCES, MAX_ITER = range(5)
 REASONS = {SINGULAR: "singular Jacobian", NONFINITE_STEP: "non-finite Newton step",
@@ -64,17 +60,30 @@ def lu_factor(J):
     return J, piv, info[0]
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath={"reassoc", "contract"})  # vectorised dot products; NaN kept
 def lu_solve(lu, piv, r):
-    """Solution x of J x = r from :func:`lu_factor`'s factors of Jᵀ (LAPACK
-    dgetrs, transposed)."""
+    """Solution x of J x = r from :func:`lu_factor`'s factors ``P Jᵀ = L U``:
+    ``Uᵀ y = r``, ``Lᵀ w = y``, ``x = Pᵀ w`` (dgetrs' transposed solve). In the
+    C-ordered array the rows of Uᵀ and Lᵀ are contiguous: row dot products, faster
+    than the LAPACK call for one right-hand side of 98."""
+    n = lu.shape[0]
     x = r.copy()
-    n = np.array([lu.shape[0]], dtype=np.int32)
-    one = np.array([1], dtype=np.int32)
-    trans = np.array([ord("T")], dtype=np.uint8)
-    info = np.zeros(1, dtype=np.int32)
-    _dgetrs(trans.ctypes, n.ctypes, one.ctypes, lu.ctypes, n.ctypes, piv.ctypes, x.ctypes,
-            n.ctypes, info.ctypes)
+    for i in range(n):  # Uᵀ y = r (U on and above the diagonal of the Fortran factors)
+        row, xs = lu[i, :i], x[:i]
+        s = 0.0
+        for j in range(i):
+            s += row[j] * xs[j]
+        x[i] = (x[i] - s) / lu[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ w = y (unit diagonal)
+        row, xs = lu[i, i + 1:], x[i + 1:]
+        s = 0.0
+        for j in range(n - 1 - i):
+            s += row[j] * xs[j]
+        x[i] -= s
+    for k in range(n - 1, -1, -1):  # x = Pᵀ w: the interchanges in reverse
+        p = piv[k] - 1
+        if p != k:
+            x[k], x[p] = x[p], x[k]
     return x
 
 

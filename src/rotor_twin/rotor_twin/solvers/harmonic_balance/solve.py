@@ -58,6 +58,19 @@ def _norms(r):
     return ss, mx
 
 
+@njit(cache=True)
+def _linear_force_max(Zc, Q):
+    """max_{h,i} |Σ_j Zc[h, i, j] Q[h, j]|: the largest linear force on the fault DOFs."""
+    mx = 0.0
+    for h in range(Zc.shape[0]):
+        for i in range(Zc.shape[1]):
+            acc = 0j
+            for j in range(Zc.shape[2]):
+                acc += Zc[h, i, j] * Q[h, j]
+            mx = max(mx, abs(acc))
+    return mx
+
+
 def _step_size(dz: np.ndarray, z: np.ndarray) -> float:
     """Relative Newton step max|dz| / max|z|."""
     return float(np.abs(dz).max() / max(np.abs(z).max(), 1e-300))
@@ -122,7 +135,9 @@ class HarmonicBalanceProblem:
 
     # --- packing ------------------------------------------------------------
     def pack(self, Q: np.ndarray) -> np.ndarray:
-        return np.concatenate([Q.real.ravel(), Q.imag.ravel()])[self.keep]
+        """``[Re Q (all terms), Im Q (terms ≥ 1)]``: the unknowns ``keep`` selects."""
+        Q = np.reshape(Q, (self.n_h, self.m))
+        return np.concatenate((Q.real.ravel(), Q.imag[1:].ravel()))
 
     def unpack(self, z: np.ndarray) -> np.ndarray:
         w = np.zeros(2 * self.n_h * self.m)
@@ -247,8 +262,7 @@ class HarmonicBalanceProblem:
         force on the fault DOFs, or the largest fault force."""
         s = lin.__dict__.get("_force_scale")
         if s is None:
-            s = lin.__dict__["_force_scale"] = float(
-                np.abs(np.einsum("hij,hj->hi", lin.Zc, lin.Q_lin_nl)).max())
+            s = lin.__dict__["_force_scale"] = float(_linear_force_max(lin.Zc, lin.Q_lin_nl))
         if F is not None:
             s = max(s, np.abs(F).max())
         return float(s) if s > 0 else 1.0
