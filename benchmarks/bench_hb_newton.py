@@ -6,8 +6,9 @@ The dual rotor's partial rub (kc = 1e6 N/m), 25 terms on the 1-D base ω1/5
 Per speed: best and median of ``n`` (200) cold solves (condensation at a new
 speed + Newton, no stability) and of Newton alone from the linear response,
 with ``HarmonicBalanceProblem.compiled_newton`` on and off, interleaved so that
-the load of the shared machine hits both alike; and the largest relative
-difference of the two solutions.
+the load of the shared machine hits both alike (each path also runs with the
+other's data in the caches: back to back alone, both are a little faster); and
+the largest relative difference of the two solutions at one speed.
 """
 
 from __future__ import annotations
@@ -55,6 +56,9 @@ def main(n: int = 200) -> None:
                 t0 = time.perf_counter()
                 prob.newton(z0, ws, lin, opt)
                 newton[flag].append(time.perf_counter() - t0)
+        for flag in (True, False):  # the same speed for the comparison
+            prob.compiled_newton = flag
+            sols[flag] = prob.solve(w * 1.0001, stability=False)
         prob.compiled_newton = True
         a, b = sols[True].Q_nl, sols[False].Q_nl
         diff = np.abs(a - b).max() / np.abs(b).max()
