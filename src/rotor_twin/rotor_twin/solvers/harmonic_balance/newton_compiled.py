@@ -93,7 +93,8 @@ def _synthesis(z, n1, nu, m, tables, work):
     the packed unknowns ``z = [Re Q (all terms), Im Q (terms ≥ 1)]``: per fault
     DOF one inverse complex FFT of the spectrum of ``q + i q'`` (the convention of
     :func:`aft_compiled._half_spectra`: ``q = Q_0 + Re Σ_h Q_h e^{i n_h θ}``),
-    scattered straight into bit-reversed order (25 of 256 lines are nonzero)."""
+    scattered straight into bit-reversed order (the dual rotor: 49 of 256 lines
+    nonzero)."""
     rev = tables[0]
     n = rev.shape[0]
     nh = n1.shape[0]
@@ -153,6 +154,7 @@ def _jacobian(fields, spec, m, tables, pairs, nu, Zc, factor, work):
 
 @njit(cache=True)
 def _dot(a, b):
+    """a·b in index order."""
     s = 0.0
     for i in range(a.shape[0]):
         s += a[i] * b[i]
