@@ -31,6 +31,22 @@ def test_convergence_error_carries_speed_and_residual(two_span):
     assert "450" in str(e.value)
 
 
+@pytest.mark.parametrize("compiled", [True, False])
+def test_non_finite_start_is_an_error_not_a_solution(dual_rotor, compiled):
+    """A NaN start must not pass the convergence test (both Newton loops)."""
+    from rotor_twin.solvers.harmonic_balance.api import problem_for
+
+    _, objs = resolve_faults(dual_rotor, ["partial_rub"],
+                             {"partial_rub": {"contact_stiffness_n_per_m": 1e6}})
+    p = problem_for(dual_rotor, objs, __import__(
+        "rotor_twin.solvers.harmonic_balance.harmonics", fromlist=["for_model"]
+    ).for_model(dual_rotor.speed_ratios, 3), 10)
+    p.compiled_newton = compiled
+    z = np.full(p.n_unknowns, np.nan)
+    with pytest.raises(ConvergenceError, match="not finite|non-finite"):
+        p.solve(100.0, z0=z, stability=False)
+
+
 def test_continuation_reduces_step_then_reports_failure():
     st = LinearStructure(np.eye(1), np.eye(1), 0.05 * np.eye(1), np.zeros((1, 1, 1)),
                          np.array([1.0]), [Excitation(0, np.array([0.18 + 0j]), 0.0)])

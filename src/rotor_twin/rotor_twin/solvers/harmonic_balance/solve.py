@@ -47,7 +47,8 @@ def _lu_solve(lu, r: np.ndarray) -> np.ndarray:
 
 @njit(cache=True)
 def _norms(r):
-    """(r·r, max |r_i|) in one pass (NaN propagates into r·r)."""
+    """(r·r, max |r_i|) in one pass; a NaN entry makes both NaN (so a non-finite
+    residual never passes a convergence test)."""
     ss = 0.0
     mx = 0.0
     for v in r:
@@ -55,6 +56,8 @@ def _norms(r):
         a = abs(v)
         if a > mx:
             mx = a
+        elif a != a:
+            return np.nan, np.nan
     return ss, mx
 
 
