@@ -122,6 +122,24 @@ def test_aliasing_check_is_small_with_the_sampling_rule(two_span, dual_rotor):
 
     assert aliasing_error(p.layout, grid(8), sol.Q_nl, 100.0) > 2 * err
     assert aliasing_error(p.layout, grid(128), sol.Q_nl, 100.0) < err / 2
+    # the default 1-D set (256 samples, cell-averaged windows; measured 2.2 % of the
+    # largest force amplitude, 0.07 % on the displacements): point samples on the same
+    # grid alias 6x more (14 %)
+    from rotor_twin.solvers.harmonic_balance.harmonics import for_model
+
+    p1 = problem_for(dual_rotor, objs, for_model(dual_rotor.speed_ratios, 3))
+    s1 = p1.solve(100.0, stability=False)
+    err1 = aliasing_error(p1.layout, p1.hset, s1.Q_nl, 100.0)
+    assert p1.hset.grid == (256,) and 0 < err1 < 0.05
+    point = HarmonicSet(p1.hset.base_ratios, p1.hset.indices, p1.hset.rotor_index, (256,))
+    from rotor_twin.solvers.harmonic_balance import aft as aft_module
+
+    cell_time = aft_module.AFT.cell_time
+    try:
+        aft_module.AFT.cell_time = lambda self, speed: 0.0
+        assert aliasing_error(p1.layout, point, s1.Q_nl, 100.0) > 3 * err1
+    finally:
+        aft_module.AFT.cell_time = cell_time
     # the smooth full annular rub on a circular orbit: no aliasing at all
     _, rub = resolve_faults(two_span, ["rub"])
     p2 = problem_for(two_span, rub, single_frequency(3))

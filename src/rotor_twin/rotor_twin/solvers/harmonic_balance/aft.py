@@ -360,7 +360,8 @@ def evaluate_faults(layout: FaultLayout, hset: HarmonicSet, q: np.ndarray, qd: n
 def aliasing_error(layout: FaultLayout, hset: HarmonicSet, Q: np.ndarray, speed: float,
                    factor: int = 2) -> float:
     """Relative change of the retained force amplitudes when the AFT grid is
-    refined ``factor`` times: max|F_fine − F| / max|F| (0 if no force)."""
+    refined ``factor`` times: max|F_fine − F| / max|F| (0 if no force). Both grids
+    use the solver's quadrature (cell-averaged arc windows on one base frequency)."""
     from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet as HS
 
     fine = HS(hset.base_ratios, hset.indices, hset.rotor_index,
@@ -371,7 +372,8 @@ def aliasing_error(layout: FaultLayout, hset: HarmonicSet, Q: np.ndarray, speed:
         nu = hs.frequencies(speed)
         q = aft.to_time(Q)
         qd = aft.to_time(1j * nu[:, None] * Q)
-        f, _, _ = evaluate_faults(layout, hs, q, qd, aft.theta, speed, jacobian=False)
+        f, _, _ = evaluate_faults(layout, hs, q, qd, aft.theta, speed, jacobian=False,
+                                  cell_dt=aft.cell_time(speed))
         out.append(aft.to_freq(f))
     scale = np.abs(out[1]).max()
     return 0.0 if scale == 0 else float(np.abs(out[1] - out[0]).max() / scale)
