@@ -13,7 +13,7 @@ from numba import njit
 from rotor_twin.faults import build_faults, fault_eval
 from rotor_twin.faults.kernels import RUB_CELL, RUB_DELTA
 from rotor_twin.model.assembly import load_model
-from rotor_twin.solvers.harmonic_balance.aft_compiled import _fault_fields
+from rotor_twin.solvers.harmonic_balance.aft import fault_fields
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
 
@@ -48,7 +48,7 @@ def bench(fault, q, qd, speed, n=2_000_000):
 
 
 def bench_hb_cell(fault, speed, n_samples=256, repeats=3000):
-    """``_fault_fields`` (the compiled HB residual's fault pass) for one fault over
+    """``fault_fields`` (the compiled HB residual's fault pass) for one fault over
     one period of an elliptic forward orbit (0.6 to 1.6 times the clearance:
     in contact over part of the orbit, like the dual rotor's steady states),
     window averaged over each sample's cell (cell = period / n_samples)."""
@@ -61,11 +61,11 @@ def bench_hb_cell(fault, speed, n_samples=256, repeats=3000):
     params[0, RUB_CELL] = 2 * np.pi / (speed * n_samples)
     args = (np.array([fault.kind_code]), params, np.array([[0, 1]]), np.array([2]),
             np.zeros((1, n_samples)), np.array([speed]), x, 2)
-    out = _fault_fields(*args)
+    out = fault_fields(*args)
     best = np.inf
     for _ in range(repeats):
         t0 = time.perf_counter()
-        _fault_fields(*args)
+        fault_fields(*args)
         best = min(best, time.perf_counter() - t0)
     in_contact = np.mean(np.any(out != 0.0, axis=1))
     print(f"{fault.kind:12s} HB fault fields, cell-averaged window, N={n_samples}: "

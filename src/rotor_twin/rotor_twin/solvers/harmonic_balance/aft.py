@@ -272,49 +272,111 @@ def real_jacobian_1d(X: np.ndarray, n: np.ndarray, nu: np.ndarray, Zc: np.ndarra
                                       Zc, float(factor))
 
 
+@njit(cache=True, inline="always")
+def _rub_fields(partial, p, ix, iy, spin, x, m, out):
+    """Rub or partial rub (``partial``) on nonlinear DOFs ``ix, iy`` at all
+    samples, through the scalar kernels (no per-sample arrays), added to ``out``."""
+    pt = rub_params(p)
+    mm = m * m
+    cj = (m + ix * m + ix, m + ix * m + iy, m + iy * m + ix, m + iy * m + iy)
+    for k in range(x.shape[0]):
+        if partial:
+            o = partial_rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
+        else:
+            o = rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
+        out[k, ix] += o[0]
+        out[k, iy] += o[1]
+        for c in range(4):
+            out[k, cj[c]] += o[2 + c]
+            out[k, mm + cj[c]] += o[6 + c]
+
+
 @njit(cache=True)
-def _kernel_into(kind, params, q, qd, loc, theta, spin, f, J, D, jacobian):
-    """Compiled fault kernel on N instants, gathering the fault's local DOFs
-    (``loc`` into the nonlinear-DOF columns) and accumulating f, ∂f/∂q, ∂f/∂q'
-    in place: one pass, no per-instant array views. Rubs through their scalar
-    kernels (no per-instant arrays at all)."""
-    n = loc.shape[0]
-    if (kind == KIND_RUB or kind == KIND_PARTIAL_RUB) and n == 2:
-        p = rub_params(params)
-        ix, iy = loc[0], loc[1]
-        for k in range(q.shape[0]):
-            if kind == KIND_PARTIAL_RUB:
-                o = partial_rub_force(p, q[k, ix], q[k, iy], qd[k, ix], qd[k, iy], spin)
-            else:
-                o = rub_force(p, q[k, ix], q[k, iy], qd[k, ix], qd[k, iy], spin)
-            f[k, ix] += o[0]
-            f[k, iy] += o[1]
-            if jacobian:
-                J[k, ix, ix] += o[2]
-                J[k, ix, iy] += o[3]
-                J[k, iy, ix] += o[4]
-                J[k, iy, iy] += o[5]
-                D[k, ix, ix] += o[6]
-                D[k, ix, iy] += o[7]
-                D[k, iy, ix] += o[8]
-                D[k, iy, iy] += o[9]
-        return
-    a = np.empty(n)
-    b = np.empty(n)
-    c = np.empty(n)
-    d = np.empty((n, n))
-    e = np.empty((n, n))
-    for k in range(q.shape[0]):
-        for i in range(n):
-            a[i] = q[k, loc[i]]
-            b[i] = qd[k, loc[i]]
-        fault_eval(kind, params, a, b, theta[k], spin, c, d, e)
-        for i in range(n):
-            f[k, loc[i]] += c[i]
-            if jacobian:
+def fault_fields(codes, params, locs, n_loc, thetas, spins, x, m):
+    """All faults at all samples: columns ``[f (m), ∂f/∂q (m·m), ∂f/∂q' (m·m)]``
+    (row-major blocks), from displacement/velocity samples ``x = [q, q']``.
+    Rubs run through their scalar kernels (3.5x faster than through
+    ``fault_eval`` and per-sample arrays); other faults through ``fault_eval``."""
+    N = x.shape[0]
+    out = np.zeros((N, m + 2 * m * m))
+    mm = m * m
+    for fi in range(codes.shape[0]):
+        code = codes[fi]
+        n = n_loc[fi]
+        p = params[fi]
+        if code == KIND_PARTIAL_RUB and n == 2:
+            _rub_fields(True, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
+            continue
+        if code == KIND_RUB and n == 2:
+            _rub_fields(False, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
+            continue
+        a = np.empty(n)
+        b = np.empty(n)
+        c = np.empty(n)
+        d = np.empty((n, n))
+        e = np.empty((n, n))
+        for k in range(N):
+            for i in range(n):
+                a[i] = x[k, locs[fi, i]]
+                b[i] = x[k, m + locs[fi, i]]
+            fault_eval(code, p, a, b, thetas[fi, k], spins[fi], c, d, e)
+            for i in range(n):
+                li = locs[fi, i]
+                out[k, li] += c[i]
                 for j in range(n):
-                    J[k, loc[i], loc[j]] += d[i, j]
-                    D[k, loc[i], loc[j]] += e[i, j]
+                    lj = locs[fi, j]
+                    out[k, m + li * m + lj] += d[i, j]
+                    out[k, m + mm + li * m + lj] += e[i, j]
+    return out
+
+
+@dataclass
+class CompiledFaults:
+    """Faults with compiled kernels packed for :func:`fault_fields`: kind codes,
+    parameter rows, local-DOF columns, shaft angles at the grid instants and spin
+    per unit reference speed. ``cell_rows``: the partial rubs (cell-averaged windows)."""
+
+    codes: np.ndarray
+    params: np.ndarray
+    locs: np.ndarray
+    n_loc: np.ndarray
+    thetas: np.ndarray  # (n_faults, N)
+    spin_ratio: np.ndarray
+    cell_rows: np.ndarray
+
+    @classmethod
+    def pack(cls, pairs: list, hset: HarmonicSet, theta_base: np.ndarray) -> CompiledFaults:
+        """From (fault, local DOFs) pairs and the base-frequency angles (N, r)."""
+        k = len(pairs)
+        npar = max([len(f.params) for f, _ in pairs] + [1])
+        nloc = max([len(loc) for _, loc in pairs] + [1])
+        params = np.zeros((k, npar))
+        locs = np.zeros((k, nloc), dtype=np.int64)
+        for i, (f, loc) in enumerate(pairs):
+            params[i, : len(f.params)] = f.params
+            locs[i, : len(loc)] = loc
+        rot = [int(getattr(f, "rotor", 0)) for f, _ in pairs]
+        thetas = (np.stack([theta_base @ hset.rotor_index[j] for j in rot]) if pairs
+                  else np.zeros((0, theta_base.shape[0])))
+        codes = np.array([int(f.kind_code) for f, _ in pairs], dtype=np.int64)
+        return cls(codes, params, locs, np.array([len(loc) for _, loc in pairs], dtype=np.int64),
+                   np.ascontiguousarray(thetas, dtype=float),
+                   np.array([float(hset.rotor_index[j] @ hset.base_ratios) for j in rot]),
+                   np.flatnonzero(codes == KIND_PARTIAL_RUB))
+
+    def params_with_cell(self, cell_dt: float) -> np.ndarray:
+        """Parameter rows with the partial rubs' cell duration (s) set."""
+        if cell_dt <= 0.0 or not len(self.cell_rows):
+            return self.params
+        p = self.params.copy()
+        p[self.cell_rows, RUB_CELL] = cell_dt
+        return p
+
+
+def compiled_kernel(fault) -> bool:
+    """A fault evaluated by a compiled kernel (``kind_code`` > 0, array ``params``)."""
+    return (int(getattr(fault, "kind_code", 0) or 0) > 0
+            and isinstance(getattr(fault, "params", None), np.ndarray))
 
 
 def evaluate_faults(layout: FaultLayout, hset: HarmonicSet, q: np.ndarray, qd: np.ndarray,
@@ -328,27 +390,26 @@ def evaluate_faults(layout: FaultLayout, hset: HarmonicSet, q: np.ndarray, qd: n
     cell of that duration around each instant (:func:`kernels.arc_window_cell`)."""
     N = q.shape[0]
     n = layout.n
-    f = np.zeros((N, n))
-    J = np.zeros((N, n, n)) if jacobian else None
-    Dm = np.zeros((N, n, n)) if jacobian else None
-    qc, qdc = np.ascontiguousarray(q), np.ascontiguousarray(qd)
-    for fault, loc in zip(layout.faults, layout.local, strict=True):
-        if not getattr(fault, "active", True):
-            continue
+    active = [(f, loc) for f, loc in zip(layout.faults, layout.local, strict=True)
+              if getattr(f, "active", True)]
+    compiled = [(f, loc) for f, loc in active if compiled_kernel(f)]
+    other = [(f, loc) for f, loc in active if not compiled_kernel(f)]
+    if compiled:  # one compiled pass over all of them (the compiled residual's own)
+        cf = CompiledFaults.pack(compiled, hset, theta_base)
+        out = fault_fields(cf.codes, cf.params_with_cell(cell_dt), cf.locs, cf.n_loc,
+                           cf.thetas, cf.spin_ratio * speed,
+                           np.ascontiguousarray(np.concatenate([q, qd], axis=1)), n)
+        f = out[:, :n].copy()
+        J = out[:, n:n + n * n].reshape(N, n, n) if jacobian else None
+        Dm = out[:, n + n * n:].reshape(N, n, n) if jacobian else None
+    else:
+        f = np.zeros((N, n))
+        J = np.zeros((N, n, n)) if jacobian else None
+        Dm = np.zeros((N, n, n)) if jacobian else None
+    for fault, loc in other:
         rot = int(getattr(fault, "rotor", 0))
-        theta = np.ascontiguousarray(theta_base @ hset.rotor_index[rot], dtype=float)
+        theta = theta_base @ hset.rotor_index[rot]
         spin = float(hset.rotor_index[rot] @ hset.base_ratios) * speed
-        code = int(getattr(fault, "kind_code", 0) or 0)
-        if code > 0 and isinstance(getattr(fault, "params", None), np.ndarray):
-            dummy = np.empty((0, 0, 0))
-            params = fault.params
-            if cell_dt > 0.0 and code == KIND_PARTIAL_RUB:
-                params = params.copy()
-                params[RUB_CELL] = cell_dt
-            _kernel_into(code, params, qc, qdc, np.asarray(loc, dtype=np.int64), theta,
-                         spin, f, J if jacobian else dummy, Dm if jacobian else dummy,
-                         jacobian)
-            continue
         fl, dq, dqd = fault.evaluate(q[:, loc], qd[:, loc], theta, np.full(N, spin))
         f[:, loc] += fl
         if jacobian:

@@ -17,18 +17,12 @@ import numpy as np
 from numba import njit
 
 from rotor_twin.faults import kernels as _kernels_module
-from rotor_twin.faults.kernels import (
-    KIND_PARTIAL_RUB,
-    KIND_RUB,
-    RUB_CELL,
-    fault_eval,
-    partial_rub_force,
-    rub_force,
-    rub_params,
-)
 from rotor_twin.numba_cache import drop_stale
 from rotor_twin.solvers.harmonic_balance import aft as _aft_module
 from rotor_twin.solvers.harmonic_balance.aft import (
+    CompiledFaults,
+    compiled_kernel,
+    fault_fields,
     real_jacobian_from_spectra,
     spectral_pair_tables,
 )
@@ -50,64 +44,6 @@ def _half_spectra(z, n1, nu, m, n_half, n_samples):
             S[k, i] = 0.5 * n_samples * qh
             S[k, m + i] = 0.5 * n_samples * 1j * nu[h] * qh
     return S
-
-
-@njit(cache=True, inline="always")
-def _rub_fields(partial, p, ix, iy, spin, x, m, out):
-    """Rub or partial rub (``partial``) on nonlinear DOFs ``ix, iy`` at all
-    samples, through the scalar kernels (no per-sample arrays), added to ``out``."""
-    pt = rub_params(p)
-    mm = m * m
-    cj = (m + ix * m + ix, m + ix * m + iy, m + iy * m + ix, m + iy * m + iy)
-    for k in range(x.shape[0]):
-        if partial:
-            o = partial_rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
-        else:
-            o = rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
-        out[k, ix] += o[0]
-        out[k, iy] += o[1]
-        for c in range(4):
-            out[k, cj[c]] += o[2 + c]
-            out[k, mm + cj[c]] += o[6 + c]
-
-
-@njit(cache=True)
-def _fault_fields(codes, params, locs, n_loc, thetas, spins, x, m):
-    """All faults at all samples: columns ``[f (m), ∂f/∂q (m·m), ∂f/∂q' (m·m)]``
-    (row-major blocks), from displacement/velocity samples ``x = [q, q']``.
-    Rubs run through their scalar kernels (3.5x faster than through
-    ``fault_eval`` and per-sample arrays); other faults through ``fault_eval``."""
-    N = x.shape[0]
-    out = np.zeros((N, m + 2 * m * m))
-    mm = m * m
-    for fi in range(codes.shape[0]):
-        code = codes[fi]
-        n = n_loc[fi]
-        p = params[fi]
-        if code == KIND_PARTIAL_RUB and n == 2:
-            _rub_fields(True, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
-            continue
-        if code == KIND_RUB and n == 2:
-            _rub_fields(False, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
-            continue
-        a = np.empty(n)
-        b = np.empty(n)
-        c = np.empty(n)
-        d = np.empty((n, n))
-        e = np.empty((n, n))
-        for k in range(N):
-            for i in range(n):
-                a[i] = x[k, locs[fi, i]]
-                b[i] = x[k, m + locs[fi, i]]
-            fault_eval(code, p, a, b, thetas[fi, k], spins[fi], c, d, e)
-            for i in range(n):
-                li = locs[fi, i]
-                out[k, li] += c[i]
-                for j in range(n):
-                    lj = locs[fi, j]
-                    out[k, m + li * m + lj] += d[i, j]
-                    out[k, m + mm + li * m + lj] += e[i, j]
-    return out
 
 
 @njit(cache=True)
@@ -150,26 +86,12 @@ class CompiledResidual:
         self.n1 = np.ascontiguousarray(aft._n1, dtype=np.int64)
         self.n_samples = aft.n_samples
         self.n_half = self.n_samples // 2 + 1
-        faults = [f for f in layout.faults if getattr(f, "active", True)]
-        locs = [loc for f, loc in zip(layout.faults, layout.local, strict=True)
-                if getattr(f, "active", True)]
-        nmax = max([len(loc) for loc in locs] + [1])
-        npar = max([len(f.params) for f in faults] + [1])
-        self.codes = np.array([int(f.kind_code) for f in faults], dtype=np.int64)
-        self.params = np.zeros((len(faults), npar))
-        for i, f in enumerate(faults):
-            self.params[i, : len(f.params)] = f.params
-        self.locs = np.zeros((len(faults), nmax), dtype=np.int64)
-        self.n_loc = np.array([len(loc) for loc in locs], dtype=np.int64)
-        for i, loc in enumerate(locs):
-            self.locs[i, : len(loc)] = loc
-        rot = [int(getattr(f, "rotor", 0)) for f in faults]
-        self.thetas = np.ascontiguousarray(
-            np.stack([aft.theta @ hset.rotor_index[j] for j in rot]) if faults
-            else np.zeros((0, self.n_samples)))
-        self.spin_ratio = np.array([float(hset.rotor_index[j] @ hset.base_ratios) for j in rot])
-        self.cell = np.array([f.kind_code == KIND_PARTIAL_RUB for f in faults])
-        self._cell_rows = np.flatnonzero(self.cell)
+        pairs = [(f, loc) for f, loc in zip(layout.faults, layout.local, strict=True)
+                 if getattr(f, "active", True)]
+        cf = CompiledFaults.pack(pairs, hset, aft.theta)
+        self.faults = cf
+        self.codes, self.params, self.locs, self.n_loc = cf.codes, cf.params, cf.locs, cf.n_loc
+        self.thetas, self.spin_ratio = cf.thetas, cf.spin_ratio
         self._ratios = hset.frequency_ratios()  # ν_l / Ω_ref
         self.pair_rows, self.pair_signs = spectral_pair_tables(self.n1, self.n_samples)
 
@@ -177,9 +99,7 @@ class CompiledResidual:
     def applicable(problem) -> bool:
         """One base frequency and every active fault with a compiled kernel."""
         faults = [f for f in problem.layout.faults if getattr(f, "active", True)]
-        return problem.aft.r == 1 and bool(faults) and all(
-            int(getattr(f, "kind_code", 0) or 0) > 0
-            and isinstance(getattr(f, "params", None), np.ndarray) for f in faults)
+        return problem.aft.r == 1 and bool(faults) and all(compiled_kernel(f) for f in faults)
 
     def _at_speed(self, speed: float):
         """Harmonic frequencies, kernel parameters (cell duration) and spin speeds
@@ -188,11 +108,7 @@ class CompiledResidual:
         if hit is not None and hit[0] == speed:
             return hit[1]
         nu = self._ratios * speed  # hset.frequencies(speed)
-        params = self.params
-        cell_dt = self.aft.cell_time(speed)
-        if cell_dt > 0.0 and self._cell_rows.size:
-            params = params.copy()
-            params[self._cell_rows, RUB_CELL] = cell_dt
+        params = self.faults.params_with_cell(self.aft.cell_time(speed))
         state = (nu, params, self.spin_ratio * speed)
         self._speed_state = (speed, state)
         return state
@@ -202,7 +118,7 @@ class CompiledResidual:
         nu, params, spins = self._at_speed(speed)
         S = _half_spectra(z, self.n1, nu, self.m, self.n_half, self.n_samples)
         x = np.fft.irfft(S, n=self.n_samples, axis=0)
-        fields = _fault_fields(self.codes, params, self.locs, self.n_loc, self.thetas,
+        fields = fault_fields(self.codes, params, self.locs, self.n_loc, self.thetas,
                                spins, x, self.m)
         spec = np.fft.rfft(fields, axis=0)
         r, F = _residual(z, spec, self.n1, lin.Zc, lin.Q_lin_nl, factor, self.m,

@@ -26,8 +26,8 @@ from rotor_twin.solvers.harmonic_balance import aft as _aft_module
 from rotor_twin.solvers.harmonic_balance import aft_compiled as _aft_compiled_module
 from rotor_twin.solvers.harmonic_balance import fft_compiled as _fft_module
 from rotor_twin.solvers.harmonic_balance import solve as _solve_module
-from rotor_twin.solvers.harmonic_balance.aft import real_jacobian_from_spectra
-from rotor_twin.solvers.harmonic_balance.aft_compiled import _fault_fields, _residual
+from rotor_twin.solvers.harmonic_balance.aft import fault_fields, real_jacobian_from_spectra
+from rotor_twin.solvers.harmonic_balance.aft_compiled import _residual
 from rotor_twin.solvers.harmonic_balance.fft_compiled import (
     fft_bit_reversed,
     fft_tables,
@@ -132,7 +132,7 @@ def _evaluate(z, n1, nu, m, tables, faults, Zc, Qlin, factor, work):
     codes, params, locs, n_loc, thetas, spins = faults
     n = tables[0].shape[0]
     x = _synthesis(z, n1, nu, m, tables, work)
-    fields = _fault_fields(codes, params, locs, n_loc, thetas, spins, x, m)
+    fields = fault_fields(codes, params, locs, n_loc, thetas, spins, x, m)
     spec = np.empty((n // 2 + 1, fields.shape[1]), dtype=np.complex128)
     for i in range(0, m - 1, 2):
         rfft_two(fields[:, i], fields[:, i + 1], tables, spec[:, i], spec[:, i + 1], work)
