@@ -33,7 +33,13 @@ from rotor_twin.solvers.harmonic_balance.fft_compiled import (
     fft_tables,
     rfft_two,
 )
-from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError, _norms
+from rotor_twin.solvers.harmonic_balance.solve import (
+    ConvergenceError,
+    _broyden_direction,
+    _dot,
+    _norms,
+    _step_size,
+)
 
 # LAPACK from compiled code: scipy's dgetrf registered under a symbol name of our
 # own and called as an external function (resolved at link time, so its callers
@@ -150,47 +156,6 @@ def _jacobian(fields, spec, m, tables, pairs, nu, Zc, factor, work):
         rfft_two(fields[:, c], fields[:, c + 1], tables, spec[:, c], spec[:, c + 1], work)
     n = tables[0].shape[0]
     return real_jacobian_from_spectra(spec, m, 1.0 / n, pairs[0], pairs[1], nu, Zc, factor)
-
-
-@njit(cache=True)
-def _dot(a, b):
-    """a·b in index order."""
-    s = 0.0
-    for i in range(a.shape[0]):
-        s += a[i] * b[i]
-    return s
-
-
-@njit(cache=True)
-def _step_size(lam, dz, z):
-    """Relative Newton step max|λ dz| / max|z| (as the Python loop's)."""
-    a = 0.0
-    b = 0.0
-    for i in range(z.shape[0]):
-        a = max(a, abs(lam * dz[i]))
-        b = max(b, abs(z[i]))
-    return a / max(b, 1e-300)
-
-
-@njit(cache=True)
-def _broyden_direction(d0, steps, ns):
-    """Broyden's step from the kept inverse's step ``d0`` and the ``ns`` steps
-    ``steps[:ns]`` since the factorisation (Kelley's implicit inverse update, as
-    ``solve._broyden_direction``)."""
-    z = d0.copy()
-    for j in range(ns - 1):
-        a = steps[j]
-        b = steps[j + 1]
-        c = _dot(a, z) / _dot(a, a)
-        for i in range(z.shape[0]):
-            z[i] += b[i] * c
-    last = steps[ns - 1]
-    den = 1.0 - _dot(last, z) / _dot(last, last)
-    if abs(den) > 1e-3:
-        for i in range(z.shape[0]):
-            z[i] /= den
-        return z
-    return d0
 
 
 @njit(cache=True)

@@ -74,23 +74,45 @@ def _linear_force_max(Zc, Q):
     return mx
 
 
-def _step_size(dz: np.ndarray, z: np.ndarray) -> float:
-    """Relative Newton step max|dz| / max|z|."""
-    return float(np.abs(dz).max() / max(np.abs(z).max(), 1e-300))
+@njit(cache=True)
+def _dot(a, b):
+    """a·b in index order."""
+    s = 0.0
+    for i in range(a.shape[0]):
+        s += a[i] * b[i]
+    return s
 
 
-def _broyden_direction(d0: np.ndarray, steps: list[np.ndarray]) -> np.ndarray:
+@njit(cache=True)
+def _step_size(lam, dz, z):
+    """Relative Newton step max|λ dz| / max|z|."""
+    a = 0.0
+    b = 0.0
+    for i in range(z.shape[0]):
+        a = max(a, abs(lam * dz[i]))
+        b = max(b, abs(z[i]))
+    return a / max(b, 1e-300)
+
+
+@njit(cache=True)
+def _broyden_direction(d0, steps, ns):
     """Broyden's ("good") step from the kept inverse's step ``d0 = −J₀⁻¹ r`` and
-    the full steps s_0..s_{n−1} taken since J₀ was factorised (s_0 its Newton
-    step), with the inverse updated implicitly (Kelley 1995, Alg. brsol):
-    z = d0 + Σ_j s_{j+1} (s_jᵀ z)/|s_j|², step = z / (1 − s_{n−1}ᵀ z/|s_{n−1}|²)."""
+    the ``ns`` full steps ``steps[:ns]`` = s_0..s_{n−1} taken since J₀ was
+    factorised (s_0 its Newton step), the inverse updated implicitly (Kelley
+    1995, Alg. brsol): z = d0 + Σ_j s_{j+1} (s_jᵀ z)/|s_j|²,
+    step = z / (1 − s_{n−1}ᵀ z/|s_{n−1}|²). Shared by both Newton loops."""
     z = d0.copy()
-    for a, b in zip(steps[:-1], steps[1:], strict=True):
-        z += b * (float(a @ z) / float(a @ a))
-    last = steps[-1]
-    den = 1.0 - float(last @ z) / float(last @ last)
+    for j in range(ns - 1):
+        a = steps[j]
+        b = steps[j + 1]
+        c = _dot(a, z) / _dot(a, a)
+        for i in range(z.shape[0]):
+            z[i] += b[i] * c
+    last = steps[ns - 1]
+    den = 1.0 - _dot(last, z) / _dot(last, last)
     if abs(den) > 1e-3:
-        z /= den
+        for i in range(z.shape[0]):
+            z[i] /= den
         return z
     return d0
 
@@ -355,27 +377,30 @@ class HarmonicBalanceProblem:
             return z, 0, res, F
         lu, fresh = None, False
         keep2 = opt.reuse_ratio**2
-        steps: list[np.ndarray] = []  # steps since the factorisation (Broyden updates)
+        steps = np.empty((opt.max_iter + 1, len(z)))  # steps since the factorisation
+        ns = 0
         for it in range(1, opt.max_iter + 1):
             if lu is not None and not fresh:  # try the kept Jacobian
                 dz = -_lu_solve(lu, r)
-                if opt.broyden and steps:
-                    dz = _broyden_direction(dz, steps)
+                if opt.broyden and ns:
+                    dz = _broyden_direction(dz, steps, ns)
                 zn = z + dz
                 rn, jac_n, Fn = residual(zn)
                 nn, rmax = _norms(rn)  # NaN if any entry is not finite: fails the test
                 if nn <= keep2 * n0:
-                    steps.append(dz)
+                    steps[ns] = dz
+                    ns += 1
                     z, r, F, jac_here, n0 = zn, rn, Fn, jac_n, nn
                     res = rmax / scale
                     if res < opt.tol or (res < 1e3 * opt.tol
-                                         and _step_size(dz, z) < opt.step_tol):
+                                         and _step_size(1.0, dz, z) < opt.step_tol):
                         return z, it, res, F
                     continue
             lu = _lu_factor(jac_here(), speed, res, it)
             fresh = True
             dz = -_lu_solve(lu, r)
-            steps = [dz]
+            steps[0] = dz
+            ns = 1
             if not np.isfinite(float(dz @ dz)):
                 raise ConvergenceError(speed, res, it, "non-finite Newton step")
             lam = 1.0
@@ -392,7 +417,7 @@ class HarmonicBalanceProblem:
             z, r, F, jac_here, n0 = zn, rn, Fn, jac_n, nn
             res = rmax / scale
             if res < opt.tol or (res < 1e3 * opt.tol
-                                 and _step_size(lam * dz, z) < opt.step_tol):
+                                 and _step_size(lam, dz, z) < opt.step_tol):
                 return z, it, res, F  # converged: the Jacobian at z is not needed
             if fresh:  # the kept factors are of the previous point: refresh next step
                 lu = None
