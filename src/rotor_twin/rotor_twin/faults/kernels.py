@@ -56,15 +56,6 @@ def _zero(f, J, Jd):
             Jd[i, j] = 0.0
 
 
-@njit(cache=True)
-def in_arc(x, y, arc_start, arc_width):
-    """True if the whirl angle atan2(y, x) lies in [arc_start, arc_start + arc_width]
-    (radians, counted from x toward y, wrapping through 0)."""
-    phi = math.atan2(y, x)
-    d = _wrap(phi - arc_start)
-    return d <= arc_width
-
-
 # --- rub: scalar cores --------------------------------------------------------
 # The rub kernels are computed on scalars and return their results as a tuple
 # ``(f0, f1, J00, J01, J10, J11, Jd00, Jd01, Jd10, Jd11)``; the array kernels
