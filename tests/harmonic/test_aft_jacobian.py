@@ -131,15 +131,7 @@ def test_aliasing_check_is_small_with_the_sampling_rule(two_span, dual_rotor):
     s1 = p1.solve(100.0, stability=False)
     err1 = aliasing_error(p1.layout, p1.hset, s1.Q_nl, 100.0)
     assert p1.hset.grid == (256,) and 0 < err1 < 0.05
-    point = HarmonicSet(p1.hset.base_ratios, p1.hset.indices, p1.hset.rotor_index, (256,))
-    from rotor_twin.solvers.harmonic_balance import aft as aft_module
-
-    cell_time = aft_module.AFT.cell_time
-    try:
-        aft_module.AFT.cell_time = lambda self, speed: 0.0
-        assert aliasing_error(p1.layout, point, s1.Q_nl, 100.0) > 3 * err1
-    finally:
-        aft_module.AFT.cell_time = cell_time
+    assert aliasing_error(p1.layout, p1.hset, s1.Q_nl, 100.0, cell_average=False) > 3 * err1
     # the smooth full annular rub on a circular orbit: no aliasing at all
     _, rub = resolve_faults(two_span, ["rub"])
     p2 = problem_for(two_span, rub, single_frequency(3))

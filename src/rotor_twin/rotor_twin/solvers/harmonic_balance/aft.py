@@ -419,10 +419,11 @@ def evaluate_faults(layout: FaultLayout, hset: HarmonicSet, q: np.ndarray, qd: n
 
 
 def aliasing_error(layout: FaultLayout, hset: HarmonicSet, Q: np.ndarray, speed: float,
-                   factor: int = 2) -> float:
+                   factor: int = 2, cell_average: bool = True) -> float:
     """Relative change of the retained force amplitudes when the AFT grid is
     refined ``factor`` times: max|F_fine − F| / max|F| (0 if no force). Both grids
-    use the solver's quadrature (cell-averaged arc windows on one base frequency)."""
+    use the solver's quadrature (cell-averaged arc windows on one base frequency;
+    ``cell_average=False``: point samples)."""
     from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet as HS
 
     fine = HS(hset.base_ratios, hset.indices, hset.rotor_index,
@@ -430,6 +431,7 @@ def aliasing_error(layout: FaultLayout, hset: HarmonicSet, Q: np.ndarray, speed:
     out = []
     for hs in (hset, fine):
         aft = AFT(hs)
+        aft.cell_average = cell_average
         nu = hs.frequencies(speed)
         q = aft.to_time(Q)
         qd = aft.to_time(1j * nu[:, None] * Q)
