@@ -17,6 +17,7 @@ import itertools
 import os
 import re
 import threading
+from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
@@ -45,12 +46,17 @@ except ImportError:  # pragma: no cover - hypothesis is in requirements.lock
     pass
 
 # Base of this run's domain ids: the one ./twin chose for the run, else derived from the PID.
+# Each test claims a free id from there (a machine-wide file lock, rotor_twin.nodes.domain),
+# so concurrent runs (another checkout's tests, a twin) never share a domain.
 _BASE_DOMAIN = int(os.environ.get("ROS_DOMAIN_ID") or (os.getpid() % 101 + 1))
 _domain_counter = itertools.count()
 
 
-def _next_domain_id() -> int:
-    return (_BASE_DOMAIN - 1 + next(_domain_counter)) % 101 + 1
+def claim_test_domain():
+    """Claim a free ROS domain id for one test (held until ``release()``)."""
+    from rotor_twin.nodes.domain import claim_free_domain
+
+    return claim_free_domain(_BASE_DOMAIN + next(_domain_counter))
 
 
 _CONFIG = Path(__file__).resolve().parents[1] / "config"
@@ -73,14 +79,17 @@ def dual_rotor():
 
 
 @pytest.fixture(autouse=True)
-def ros_domain_id(monkeypatch) -> int:
+def ros_domain_id(monkeypatch) -> Iterator[int]:
     """Give each test its own ROS_DOMAIN_ID; insist that discovery stays on localhost."""
     assert os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST", (
         "tests must run with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST"
     )
-    domain = _next_domain_id()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    return domain
+    claim = claim_test_domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(claim.domain_id))
+    try:
+        yield claim.domain_id
+    finally:
+        claim.release()
 
 
 @pytest.fixture

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import os
 import sys
 import threading
@@ -20,18 +19,16 @@ os.environ.setdefault("ROS_PYTHON_CHECK_FIELDS", "1")
 os.environ.setdefault("FASTDDS_BUILTIN_TRANSPORTS", "UDPv4")
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 
-_domains = itertools.count()
-
 
 def pytest_configure(config: pytest.Config) -> None:
     config.addinivalue_line("markers", "ros: needs rclpy and a DDS middleware (slower)")
 
 
 @pytest.fixture
-def recorder_domain(monkeypatch: pytest.MonkeyPatch) -> int:
-    """A ROS_DOMAIN_ID in 60..90 for this test (inherited by the subprocesses it starts)."""
-    domain = 60 + (os.getpid() + next(_domains)) % 31
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+def recorder_domain(ros_domain_id: int, monkeypatch: pytest.MonkeyPatch) -> int:
+    """The test's own ROS_DOMAIN_ID (claimed machine-wide by the top-level conftest,
+    inherited by the subprocesses it starts)."""
+    domain = ros_domain_id
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     env_path = os.pathsep.join(p for p in (str(PKG_ROOT), os.environ.get("PYTHONPATH")) if p)
     monkeypatch.setenv("PYTHONPATH", env_path)
