@@ -12,7 +12,7 @@ import numpy as np
 from numba import njit
 from rotor_twin.faults import build_faults, fault_eval
 from rotor_twin.faults.kernels import RUB_CELL, RUB_DELTA
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.solvers.harmonic_balance.aft import fault_fields
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"

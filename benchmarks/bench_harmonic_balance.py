@@ -14,7 +14,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.solvers.harmonic_balance.api import problem_for, resolve_faults, sweep
 from rotor_twin.solvers.harmonic_balance.harmonics import (
     box,

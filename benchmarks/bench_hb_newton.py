@@ -18,7 +18,7 @@ import time
 from pathlib import Path
 
 import numpy as np
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.solvers.harmonic_balance.api import problem_for, resolve_faults
 from rotor_twin.solvers.harmonic_balance.harmonics import box, collapse_to_one_frequency
 from rotor_twin.solvers.harmonic_balance.solve import NewtonOptions

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 from rotor_twin.analysis.campbell import campbell  # noqa: E402
 from rotor_twin.analysis.modes import complex_modes  # noqa: E402
 from rotor_twin.analysis.unbalance import unbalance_response  # noqa: E402
-from rotor_twin.model.assembly import load_model  # noqa: E402
+from rotor_twin.io.rotor_file import load_model  # noqa: E402
 
 CASE = Path(__file__).resolve().parents[1] / "config" / "two_span.yaml"
 

@@ -23,7 +23,7 @@ import warnings
 from pathlib import Path
 
 import numpy as np
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.solvers.errors import ConvergenceError
 from rotor_twin.solvers.time_response import simulate
 

@@ -26,7 +26,7 @@ def bench_stepper() -> None:
     """The integrator's core without ROS: µs per 10 kHz step, healthy and with each fault
     (Craig–Bampton 20 modes + the active faults' DOFs, compiled Newmark)."""
     import numpy as np
-    from rotor_twin.model.assembly import load_model
+    from rotor_twin.io.rotor_file import load_model
     from rotor_twin.nodes.simulation import TwinSimulation
 
     model = load_model(ROOT / "config" / "two_span.yaml")

@@ -65,7 +65,7 @@ _CONFIG = Path(__file__).resolve().parents[1] / "config"
 @pytest.fixture(scope="session")
 def two_span():
     """The paper's case A (config/two_span.yaml), assembled once per run."""
-    from rotor_twin.model.assembly import load_model
+    from rotor_twin.io.rotor_file import load_model
 
     return load_model(_CONFIG / "two_span.yaml")
 
@@ -73,7 +73,7 @@ def two_span():
 @pytest.fixture(scope="session")
 def dual_rotor():
     """The paper's case B (config/dual_rotor.yaml), assembled once per run."""
-    from rotor_twin.model.assembly import load_model
+    from rotor_twin.io.rotor_file import load_model
 
     return load_model(_CONFIG / "dual_rotor.yaml")
 

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import yaml
 from rotor_twin.cli.main import main
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 
 CONFIG = Path(__file__).resolve().parents[2] / "config"
 TWO_SPAN = str(CONFIG / "two_span.yaml")

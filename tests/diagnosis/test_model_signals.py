@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from rotor_twin.diagnosis.comparator import Comparator, ComparatorConfig
 from rotor_twin.diagnosis.features import SyncPrediction, extract_features
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 
 simulate = pytest.importorskip("rotor_twin.solvers.time_response").simulate
 pytest.importorskip("rotor_twin.faults.crack")

@@ -18,7 +18,7 @@ from rotor_twin.analysis.oil_whirl import film_matrices, whirl_threshold
 from rotor_twin.diagnosis.comparator import Comparator, ComparatorConfig
 from rotor_twin.diagnosis.features import SyncPrediction, extract_features
 from rotor_twin.faults import build_faults
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.solvers.time_response import interface_deflection, simulate
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "two_span.yaml"

@@ -10,9 +10,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from jacobian_check import fd_jacobians
+from rotor_twin.errors import RotorFileError
 from rotor_twin.faults import make_fault
 from rotor_twin.faults.crack import cracked_section_moments
-from rotor_twin.io.rotor_file import RotorFileError
 from rotor_twin.model.elements import plane_maps
 
 

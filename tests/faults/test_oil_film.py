@@ -11,9 +11,9 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from jacobian_check import fd_jacobians
+from rotor_twin.errors import RotorFileError
 from rotor_twin.faults import build_faults, make_fault
 from rotor_twin.faults.oil_film import attitude_angle, ocvirk_load
-from rotor_twin.io.rotor_file import RotorFileError
 
 R, L, C, MU = 0.05, 0.04, 1e-4, 0.03
 

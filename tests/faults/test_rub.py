@@ -10,8 +10,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 from jacobian_check import assert_jacobian_close, fd_jacobians
+from rotor_twin.errors import RotorFileError
 from rotor_twin.faults import build_faults, kernels, make_fault
-from rotor_twin.io.rotor_file import RotorFileError
 
 DELTA = 1e-4
 

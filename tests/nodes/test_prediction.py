@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rotor_twin.faults import registry
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.nodes.simulation import TwinSimulation
 

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.nodes.scenario import ScenarioError, load_scenario
 from rotor_twin.nodes.simulation import SpeedRamp, TwinSimulation, keyphasor_times

@@ -10,7 +10,7 @@ import pytest
 from rotor_twin.analysis.recording import load_recording
 from rotor_twin.analysis.report import write_report
 from rotor_twin.analysis.unbalance import unbalance_response
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.paths import default_case
 from rotor_twin.solvers.time_response import simulate
 

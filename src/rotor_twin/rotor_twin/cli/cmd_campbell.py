@@ -7,7 +7,7 @@ import math
 
 from rotor_twin.analysis.campbell import campbell
 from rotor_twin.cli.common import add_case_argument, load_case, parse_range, write_json
-from rotor_twin.cli.main import UserError
+from rotor_twin.errors import UserError
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -8,7 +8,7 @@ import argparse
 import math
 from pathlib import Path
 
-from rotor_twin.cli.main import UserError
+from rotor_twin.errors import UserError
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:

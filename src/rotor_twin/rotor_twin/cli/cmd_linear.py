@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from rotor_twin.cli.common import load_case, write_json
-from rotor_twin.cli.main import UserError
+from rotor_twin.errors import UserError
 
 
 def register(sub: argparse._SubParsersAction) -> None:

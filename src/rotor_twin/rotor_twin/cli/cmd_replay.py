@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from rotor_twin.cli.main import UserError
+from rotor_twin.errors import UserError
 from rotor_twin.io.bag_reader import BagError
 
 

@@ -15,7 +15,7 @@ from rotor_twin.cli.common import (
     speed_from_args,
     write_json,
 )
-from rotor_twin.cli.main import UserError
+from rotor_twin.errors import UserError
 
 
 def add_hb_arguments(p: argparse.ArgumentParser) -> None:

@@ -23,7 +23,7 @@ from rotor_twin.cli.cmd_steady import (
     modes_from_args,
 )
 from rotor_twin.cli.common import add_case_argument, check_speed, load_case, parse_nodes, write_json
-from rotor_twin.cli.main import UserError
+from rotor_twin.errors import UserError
 
 RUN_UP_STEP_RAD_S = 1.5  # default grid step of the run-up (201 speeds over 50-350 rad/s)
 

@@ -12,7 +12,7 @@ from rotor_twin.cli.common import (
     parse_range,
     write_json,
 )
-from rotor_twin.cli.main import UserError
+from rotor_twin.errors import UserError
 
 
 def register(sub: argparse._SubParsersAction) -> None:

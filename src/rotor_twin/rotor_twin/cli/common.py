@@ -10,8 +10,9 @@ from typing import Any
 
 import numpy as np
 
-from rotor_twin.cli.main import UserError
-from rotor_twin.model.assembly import RotorModel, load_model
+from rotor_twin.errors import UserError
+from rotor_twin.io.rotor_file import load_model
+from rotor_twin.model.assembly import RotorModel
 
 RPM_TO_RAD_S = 2.0 * math.pi / 60.0
 

@@ -2,7 +2,7 @@
 
 Each command module defines ``register(subparsers) -> None`` that adds its
 parser and sets ``func=handler`` (``handler(args) -> int``). User mistakes
-(:class:`UserError`, :class:`RotorFileError`) are printed as one clear line
+(:class:`rotor_twin.errors.UserError`, e.g. a :class:`RotorFileError`) are printed as one clear line
 and exit with status 2; no traceback.
 """
 
@@ -13,11 +13,9 @@ import importlib
 import pkgutil
 import sys
 
-from rotor_twin.io.rotor_file import RotorFileError
+from rotor_twin.errors import UserError
 
-
-class UserError(Exception):
-    """A mistake in the command line or its inputs, reported without traceback."""
+__all__ = ["UserError", "build_parser", "main"]
 
 
 def _command_modules() -> list[str]:
@@ -48,7 +46,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except (UserError, RotorFileError) as exc:
+    except UserError as exc:  # RotorFileError is one
         print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -16,8 +16,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from rotor_twin.errors import RotorFileError
 from rotor_twin.faults import kernels
-from rotor_twin.io.rotor_file import RotorFileError
 
 REQUIRED = object()
 

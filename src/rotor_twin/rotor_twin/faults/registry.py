@@ -4,11 +4,11 @@ from __future__ import annotations
 
 from typing import Any
 
+from rotor_twin.errors import RotorFileError
 from rotor_twin.faults.base import Fault
 from rotor_twin.faults.crack import Crack
 from rotor_twin.faults.oil_film import OilFilm
 from rotor_twin.faults.rub import PartialRub, Rub
-from rotor_twin.io.rotor_file import RotorFileError
 
 FAULT_KINDS: dict[str, type[Fault]] = {cls.kind: cls for cls in (Rub, PartialRub, Crack, OilFilm)}
 

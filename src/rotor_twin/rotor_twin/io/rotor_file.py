@@ -9,11 +9,27 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import yaml
+
+from rotor_twin.errors import RotorFileError
+from rotor_twin.model.description import (
+    BearingSpec,
+    DiskSpec,
+    FaultSpec,
+    MaterialSpec,
+    ProbeSpec,
+    RotorDescription,
+    RotorSpec,
+    SegmentSpec,
+    ShaftSpec,
+    UnbalanceSpec,
+)
+
+if TYPE_CHECKING:
+    from rotor_twin.model.assembly import RotorModel
 
 
 class _Loader(yaml.SafeLoader):
@@ -38,122 +54,6 @@ _Loader.add_implicit_resolver(
 def yaml_load(text: str) -> Any:
     """Load YAML with floats such as ``1e9`` read as numbers."""
     return yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
-
-
-class RotorFileError(ValueError):
-    """A rotor file that is malformed or physically impossible."""
-
-    def __init__(self, source: str, entry: str, problem: str):
-        self.source, self.entry, self.problem = source, entry, problem
-        super().__init__(f"{source}: {entry}: {problem}")
-
-
-@dataclass(frozen=True)
-class MaterialSpec:
-    name: str
-    youngs_modulus_pa: float
-    density_kg_m3: float
-    poisson: float
-
-
-@dataclass(frozen=True)
-class SegmentSpec:
-    """One shaft segment from node ``node_i`` to ``node_j`` (user numbers)."""
-
-    label: str
-    node_i: int
-    node_j: int
-    length_m: float
-    od_m: float
-    id_m: float
-    material: str
-    subdivide: int
-    entry: str
-
-
-@dataclass(frozen=True)
-class ShaftSpec:
-    name: str
-    rotor: str
-    first_node: int
-    z_start_m: float
-    segments: tuple[SegmentSpec, ...]
-
-
-@dataclass(frozen=True)
-class DiskSpec:
-    node: int
-    mass_kg: float
-    polar_kg_m2: float
-    diametral_kg_m2: float
-    entry: str
-
-
-@dataclass(frozen=True)
-class BearingSpec:
-    name: str
-    node: int
-    node2: int | None  # None: to ground
-    k: tuple[float, float, float, float]  # kxx, kxy, kyx, kyy (N/m)
-    c: tuple[float, float, float, float]  # cxx, cxy, cyx, cyy (N·s/m)
-    entry: str
-
-
-@dataclass(frozen=True)
-class UnbalanceSpec:
-    node: int
-    mr_kg_m: float
-    phase_rad: float
-    entry: str
-
-
-@dataclass(frozen=True)
-class ProbeSpec:
-    name: str
-    node: int
-    angle_rad: float
-    entry: str
-
-
-@dataclass(frozen=True)
-class FaultSpec:
-    """A malfunction declared in the file; its parameters are checked by
-    ``rotor_twin.faults`` when the model is built."""
-
-    name: str
-    kind: str
-    params: dict[str, Any]
-    active: bool
-    entry: str
-
-
-@dataclass(frozen=True)
-class RotorSpec:
-    name: str
-    speed_ratio: float
-
-
-@dataclass
-class RotorDescription:
-    """Everything a rotor file says, validated, in SI units."""
-
-    source: str
-    name: str
-    description: str
-    materials: dict[str, MaterialSpec]
-    rotors: list[RotorSpec]
-    shafts: list[ShaftSpec]
-    disks: list[DiskSpec]
-    bearings: list[BearingSpec]
-    damping_alpha0: float
-    damping_beta0: float
-    damping_include_bearings: bool
-    unbalances: list[UnbalanceSpec]
-    probes: list[ProbeSpec]
-    faults: list[FaultSpec]
-    speed_max_rad_s: float
-    speed_default_rad_s: float
-    raw: dict[str, Any] = field(repr=False, default_factory=dict)
 
 
 _TOP_KEYS = {
@@ -499,3 +399,10 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         speed_default_rad_s=vdef,
         raw=data,
     )
+
+
+def load_model(path: str | Path) -> RotorModel:
+    """Read a rotor file and assemble its model."""
+    from rotor_twin.model.assembly import build_model
+
+    return build_model(load_rotor_file(path))

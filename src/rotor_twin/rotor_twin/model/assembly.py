@@ -10,18 +10,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from rotor_twin.io.rotor_file import (
-    FaultSpec,
-    RotorDescription,
-    RotorFileError,
-    load_rotor_file,
-)
+from rotor_twin.errors import RotorFileError
+from rotor_twin.model.description import FaultSpec, RotorDescription
 from rotor_twin.model.elements import Material, bearing_block, disk_matrices, shaft_element
 
 DOF_NAMES = ("x", "y", "rx", "ry")
@@ -378,8 +373,3 @@ def _check_supported(K: np.ndarray, desc: RotorDescription, labels: list[str]) -
             f"is free, largest at node {node}); each shaft needs bearings to ground, or to "
             "a supported shaft, at two stations at least",
         )
-
-
-def load_model(path: str | Path) -> RotorModel:
-    """Read a rotor file and assemble its model."""
-    return build_model(load_rotor_file(path))

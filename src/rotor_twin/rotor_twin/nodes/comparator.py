@@ -25,7 +25,8 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rotor_twin.diagnosis.comparator import ERROR, OK, WARN, Comparator, FaultFlag
 from rotor_twin.diagnosis.features import SyncPrediction
 from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
-from rotor_twin.model.assembly import RotorModel, load_model
+from rotor_twin.io.rotor_file import load_model
+from rotor_twin.model.assembly import RotorModel
 from rotor_twin.nodes import common
 from rotor_twin_msgs.msg import FaultReport, ProbeBlock, SteadyStatePrediction
 

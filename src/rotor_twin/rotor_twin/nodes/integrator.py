@@ -26,7 +26,7 @@ from rclpy.node import Node
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common
 from rotor_twin.nodes.simulation import ProbeBlockData, TwinSimulation
 from rotor_twin_msgs.msg import ProbeBlock

@@ -18,7 +18,7 @@ from rclpy.node import Node
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
-from rotor_twin.model.assembly import load_model
+from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common
 from rotor_twin.nodes.prediction import Prediction, SteadyStatePredictor
 from rotor_twin_msgs.msg import HarmonicAmplitude, SteadyStatePrediction
