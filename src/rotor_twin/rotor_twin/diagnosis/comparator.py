@@ -1,12 +1,30 @@
-"""Comparator: measured window features vs the healthy twin → fault flags.
+"""Comparator: measured windows vs the healthy model → fault flags with kind and location.
 
-Each settled window gets a confidence (0..1) per fault kind from soft thresholds on
-its features (signatures and reasoning in docs/diagnosis.md); flags are raised after
-``raise_windows`` consecutive windows above ``raise_confidence`` and cleared after
-``clear_windows`` below ``clear_confidence`` (hysteresis). Windows are ignored while
-the speed is changing and for a settling time after it has become steady, so the
-transient of a speed change is not read as a fault. Levels follow
-diagnostic_msgs/DiagnosticStatus: OK 0, WARN 1, ERROR 2.
+Per window (all measurement planes together):
+
+1. **Residual** (:mod:`rotor_twin.diagnosis.residuals`): measured order content minus the
+   healthy model's at the window's own speed profile, in units of its uncertainty (noise
+   floor of the window, model uncertainty of 1×).
+2. **Detection**: per order group (1×, ½×, 2×, 3×, 4–10×, the strongest sub-synchronous
+   line) a test against that uncertainty at a level set by the design false-alarm rate
+   (``false_alarms_per_hour`` over the windows an hour at the maximum speed gives):
+   nothing about the machine, the speed or the fault is tuned.
+3. **Attribution**: each candidate explanation — unbalance change at any node
+   (``sync_change``), rub at each plane with a known clearance, breathing crack at each
+   candidate element, oil whirl/whip at each oil film — is fitted to the residual with the
+   model's own signature of it (:mod:`rotor_twin.diagnosis.signatures`); the cost of each
+   is its remaining misfit (with the signature's relative uncertainty) plus a BIC
+   penalty per fitted number. The confidence of a kind is its posterior probability among
+   the explanations (locations of one kind share the kind's prior); the best-fitting
+   candidate of the kind is the location and its fitted size says how large the fault
+   would have to be.
+4. **Hysteresis**: a flag is raised after ``raise_windows`` consecutive windows at or above
+   ``raise_confidence`` and cleared after ``clear_windows`` below ``clear_confidence``
+   (levels: OK 0, WARN 1, ERROR 2 at ``error_confidence``, as DiagnosticStatus).
+
+Windows during speed ramps are scored like steady ones: the healthy reference follows the
+window's speed profile. A sub-synchronous line counts as whirl only if it persists: a free
+vibration left by a speed change or an impact decays at the model's modal rate.
 """
 
 from __future__ import annotations
@@ -15,47 +33,46 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
+from scipy import stats
 
-from rotor_twin.diagnosis.features import FeatureSet, SyncPrediction
+from rotor_twin.diagnosis.candidates import Candidates, candidates_from_model
+from rotor_twin.diagnosis.features import TRACKED_ORDERS, FeatureSet, SyncPrediction
+from rotor_twin.diagnosis.reference import HealthyReference
+from rotor_twin.diagnosis.residuals import Residual, window_residual
+from rotor_twin.diagnosis.signatures import (
+    CRACK_ORDERS,
+    SignatureBank,
+    SpeedSignatures,
+    crack_depth_from_scale,
+)
+from rotor_twin.model.assembly import RotorModel
 
 OK, WARN, ERROR = 0, 1, 2
 KINDS = ("rub", "crack", "oil_whirl", "oil_whip", "sync_change")
+GROUPS = ("1x", "0.5x", "2x", "3x", "4-10x", "subsync")
+_N_PHI = 72
 
 
 @dataclass
 class ComparatorConfig:
-    """Settling, hysteresis and signature thresholds.
+    """Hysteresis, design false-alarm rate and model uncertainties (no signature ratios:
+    thresholds follow from the noise and the model)."""
 
-    Ramps ``(lo, hi)``: a feature scores 0 at ``lo`` and 1 at ``hi`` (linear between).
-    Ratios are of semi-major axes of each order's ellipse to 1×'s.
-    """
-
-    speed_tolerance: float = 0.01  # relative speed spread / change that counts as steady
-    settle_time_s: float = 0.5
-    settle_revs: float = 32.0
     raise_confidence: float = 0.5
     clear_confidence: float = 0.25
     raise_windows: int = 2
     clear_windows: int = 3
     error_confidence: float = 0.8
-    prediction_speed_tolerance: float = 0.01
-    sync_deviation: tuple[float, float] = (0.10, 0.30)  # |X1 - X1_pred| / |X1_pred|
-    ratio_2x: tuple[float, float] = (0.03, 0.12)
-    ratio_3x: tuple[float, float] = (0.02, 0.08)
-    high_harmonics: tuple[float, float] = (0.01, 0.05)  # orders 4..10 over 1×
-    contact_fraction: tuple[float, float] = (0.05, 0.30)  # orbit at/over the clearance
-    rub_departure_weight: float = 0.95  # 1× departure as rub evidence, given contact
-    flat_fraction: tuple[float, float] = (0.05, 0.20)  # dwell at max radius beyond 1×'s
-    dominance_2x_over_3x: tuple[float, float] = (1.5, 3.0)
-    subsync_ratio: tuple[float, float] = (0.05, 0.20)
-    backward_1x: tuple[float, float] = (0.10, 0.30)  # rise of |X_b|/|X_f| at 1×
-    whirl_band: tuple[float, float] = (0.38, 0.49)  # orders of oil whirl
-    locked_order_tolerance: float = 0.015  # |order - 1/2 or 1/3| for rub sub-harmonics
-    natural_frequencies_rad_s: tuple[float, ...] = ()
-    critical_speeds_rad_s: tuple[float, ...] = ()
-    whip_frequency_tolerance: float = 0.05
-    half_critical_tolerance: float = 0.08
-    lock_speed_change: float = 0.05  # speed change over which a locked sub-sync is judged
+    false_alarms_per_hour: float = 0.01  # design rate of one window passing a test
+    window_step_revs: int = 16  # window advance assumed for the design rate
+    model_uncertainty: float = 0.02  # relative uncertainty of the healthy 1× (and leakage)
+    signature_uncertainty: float = 0.25  # relative uncertainty of a fitted fault signature
+    clearance_tolerance: float = 0.05  # the orbit must reach (1 − tol) × a known clearance
+    max_friction: float = 0.6  # largest friction a rub fit may show (Im c / Re c)
+    whirl_band: tuple[float, float] = (0.35, 0.5)  # fluid whirl orders (no film model)
+    whirl_ratio_tolerance: float = 0.06  # around an oil film's linearised whirl ratio
+    transient_decay_fraction: float = 0.5  # a line decaying at ≥ this × a free mode's rate
+    lock_speed_change: float = 0.05  # speed change over which a locked line is judged
     lock_frequency_tolerance: float = 0.02
 
 
@@ -64,7 +81,7 @@ class FaultFlag:
     """One raised (or just cleared) fault, the library form of a FaultReport."""
 
     kind: str
-    plane: str
+    plane: str  # location: "node 24", "element 21-22", "bearing right_outboard"
     level: int
     confidence: float
     message: str
@@ -83,25 +100,26 @@ class DiagnosticSummary:
 
 
 @dataclass
+class Assessment:
+    """One window's verdict: confidence, location and evidence per kind."""
+
+    t_start_s: float
+    t_end_s: float
+    speed_rad_s: float
+    scores: dict[str, float]
+    locations: dict[str, str]
+    evidence: dict[str, dict[str, str]]
+    significant: dict[str, bool]
+    group_sigma: dict[str, float]
+    residual: Residual | None = None
+
+
+@dataclass
 class _KindState:
     above: int = 0
     below: int = 0
     streak_start: float = math.nan
     flag: FaultFlag | None = None
-
-
-def _ramp(v: float, lohi: tuple[float, float]) -> float:
-    lo, hi = lohi
-    if not np.isfinite(v):
-        return 0.0
-    return float(np.clip((v - lo) / (hi - lo), 0.0, 1.0))
-
-
-def _noisy_or(*terms: float) -> float:
-    p = 1.0
-    for t in terms:
-        p *= 1.0 - float(np.clip(t, 0.0, 1.0))
-    return 1.0 - p
 
 
 def _um(v: float) -> str:
@@ -112,19 +130,48 @@ def _cx(v: complex) -> str:
     return f"{abs(v) * 1e6:.2f} um @ {math.degrees(math.atan2(v.imag, v.real)):.1f} deg"
 
 
-class Comparator:
-    """Stateful comparator for one plane; feed it one ``FeatureSet`` per window."""
+def _sigma_of(chi2: float, dof: int) -> float:
+    """Significance of a χ² value as a one-sided normal deviate."""
+    p = float(stats.chi2.sf(chi2, dof))
+    return float(stats.norm.isf(max(p, 1e-300))) if p < 0.5 else 0.0
 
-    def __init__(self, config: ComparatorConfig | None = None) -> None:
+
+class Comparator:
+    """Model-based comparator over all measurement planes of a rotor.
+
+    ``planes``: the tracker's planes (each with its model ``node``); features of one window
+    may arrive plane by plane (:meth:`update` buffers until the window is complete).
+    ``model_faults``: nonlinear elements that belong to the healthy machine (e.g. its
+    oil-film bearing; rotor-file names or fault objects): the healthy reference is then
+    harmonic balance (see :class:`~rotor_twin.diagnosis.reference.HealthyReference`).
+    """
+
+    def __init__(self, model: RotorModel, planes: list, config: ComparatorConfig | None = None,
+                 candidates: Candidates | None = None, orders: tuple[float, ...] = TRACKED_ORDERS,
+                 model_faults: list | None = None) -> None:
         self.config = config or ComparatorConfig()
-        self._ref_speed: float | None = None
-        self._steady_since: float = math.nan
-        self._settled = False
+        self.model = model
+        self.planes = list(planes)
+        if any(getattr(p, "node", None) is None for p in self.planes):
+            raise ValueError("every plane needs its model node (PlaneSpec.node)")
+        self.plane_names = [p.name for p in self.planes]
+        self.orders = tuple(float(o) for o in orders)
+        self.reference = HealthyReference(model, [p.node for p in self.planes],
+                                          model_faults=model_faults)
+        self.candidates = candidates if candidates is not None else candidates_from_model(model)
+        self.bank = SignatureBank(model, self.reference, self.candidates, self.orders)
+        cfg = self.config
+        windows_per_hour = 3600.0 * model.max_speed_rad_s / (2 * math.pi * cfg.window_step_revs)
+        self.window_level = cfg.false_alarms_per_hour / windows_per_hour
+        self.group_level = self.window_level / len(GROUPS)
         self._state = {k: _KindState() for k in KINDS}
-        self._subsync_history: list[tuple[float, float]] = []  # (speed, frequency) settled
+        self._pending: dict[float, dict[str, FeatureSet]] = {}
+        self._last_line: tuple | None = None  # (t_mid, order, amplitude, speed, significant)
+        self._line_history: list[tuple[float, float]] = []  # (speed, line frequency)
         self.last_scores: dict[str, float] = {}
         self.last_evidence: dict[str, dict[str, str]] = {}
-        self._last_time = math.nan
+        self.last: Assessment | None = None
+        self._settled = False
 
     # ------------------------------------------------------------------ public
     @property
@@ -135,219 +182,338 @@ class Comparator:
 
     @property
     def settled(self) -> bool:
-        """Whether the last window was past the settling period."""
+        """Whether the last window was scored (every complete window is)."""
         return self._settled
 
-    def update(
-        self, window_features: FeatureSet, prediction: SyncPrediction | None = None
-    ) -> list[FaultFlag]:
-        """Take one window; return the active flags plus any cleared by this window.
+    @property
+    def design_false_alarms_per_hour(self) -> float:
+        return self.config.false_alarms_per_hour
 
-        ``prediction`` is the healthy steady-state 1× at this plane for the window's
-        speed (ignored when its speed differs by more than the tolerance).
-        """
-        f = window_features
-        cfg = self.config
-        self._last_time = f.t_end_s
-        if not self._track_speed(f):
-            self._settled = False
-            return self.flags
-        self._settled = True
-        if prediction is not None and abs(prediction.speed_rad_s - f.speed_rad_s) > (
-                cfg.prediction_speed_tolerance * f.speed_rad_s):
-            prediction = None
-        scores, evidence = self.score(f, prediction)
-        self.last_scores, self.last_evidence = scores, evidence
-        if f.subsync_ratio >= cfg.subsync_ratio[0]:
-            self._subsync_history.append((f.speed_rad_s, f.subsync_frequency_rad_s))
-            self._subsync_history = self._subsync_history[-64:]
-        out = []
-        for kind in KINDS:
-            fl = self._hysteresis(kind, scores[kind], evidence[kind], f)
-            if fl is not None:
-                out.append(fl)
+    def update(self, features: FeatureSet | list[FeatureSet],
+               prediction: SyncPrediction | None = None) -> list[FaultFlag]:
+        """Take the features of one plane (or all planes) of a window; once every plane
+        of that window is in, score it and return the active flags plus any cleared by
+        it (an empty list while the window is incomplete). ``prediction`` is accepted for
+        the node's interface and not needed: the healthy model is evaluated here."""
+        feats = features if isinstance(features, list) else [features]
+        out: list[FaultFlag] = []
+        for f in feats:
+            key = round(f.t_start_s, 6)
+            slot = self._pending.setdefault(key, {})
+            slot[f.plane] = f
+            if all(n in slot for n in self.plane_names):
+                del self._pending[key]
+                out = self._process([slot[n] for n in self.plane_names])
+        # windows that can no longer complete (a plane skipped them) are dropped
+        if len(self._pending) > 4:
+            for k in sorted(self._pending)[:-4]:
+                del self._pending[k]
         return out
+
+    def assess(self, features: list[FeatureSet]) -> Assessment:
+        """Score one complete window (no hysteresis, no state change but the line memory)."""
+        res = window_residual(features, self.reference, self.orders,
+                              self.config.model_uncertainty)
+        sig = self.bank.at(res.speed_rad_s)
+        return self._assess(res, sig)
 
     def status(self) -> DiagnosticSummary:
         """Worst level over the active flags, for /diagnostics."""
         flags = self.flags
         if not flags:
-            msg = "OK" if self._settled else "settling after speed change"
-            vals = {"settled": str(self._settled)}
-            if self._ref_speed is not None:
-                vals["speed_rad_s"] = f"{self._ref_speed:.2f}"
-            return DiagnosticSummary(OK, msg, vals)
+            vals = {"settled": str(self._settled),
+                    "design_false_alarms_per_hour": f"{self.config.false_alarms_per_hour:g}"}
+            if self.last is not None:
+                vals["speed_rad_s"] = f"{self.last.speed_rad_s:.2f}"
+            return DiagnosticSummary(OK, "OK", vals)
         worst = max(flags, key=lambda x: (x.level, x.confidence))
         msg = "; ".join(fl.message for fl in sorted(flags, key=lambda x: -x.confidence))
         vals = {f"{fl.kind}.confidence": f"{fl.confidence:.2f}" for fl in flags}
+        vals.update({f"{fl.kind}.location": fl.plane for fl in flags})
         vals["settled"] = str(self._settled)
         return DiagnosticSummary(worst.level, msg, vals)
 
-    # ------------------------------------------------------------------ settling
-    def _track_speed(self, f: FeatureSet) -> bool:
-        cfg = self.config
-        steady = f.speed_spread <= cfg.speed_tolerance
-        changed = (self._ref_speed is None or
-                   abs(f.speed_rad_s - self._ref_speed) > cfg.speed_tolerance * self._ref_speed)
-        if not steady:
-            self._ref_speed = f.speed_rad_s
-            self._steady_since = f.t_end_s
-            return False
-        if changed:
-            self._ref_speed = f.speed_rad_s
-            self._steady_since = f.t_start_s
-        elapsed = f.t_start_s - self._steady_since
-        revs = elapsed * f.speed_rad_s / (2 * math.pi)
-        return elapsed >= cfg.settle_time_s and revs >= cfg.settle_revs
+    # ------------------------------------------------------------------ processing
+    def _process(self, features: list[FeatureSet]) -> list[FaultFlag]:
+        a = self.assess(features)
+        self.last = a
+        self._settled = True
+        self.last_scores = a.scores
+        self.last_evidence = a.evidence
+        out = []
+        for kind in KINDS:
+            fl = self._hysteresis(kind, a)
+            if fl is not None:
+                out.append(fl)
+        return out
 
     # ------------------------------------------------------------------ scoring
-    def score(
-        self, f: FeatureSet, prediction: SyncPrediction | None = None
-    ) -> tuple[dict[str, float], dict[str, dict[str, str]]]:
-        """Confidence per kind for one window, with the evidence behind each."""
+    def _assess(self, res: Residual, sig: SpeedSignatures) -> Assessment:
         cfg = self.config
-        a1 = f.major(1.0)
-        r2, r3 = f.ratio(2.0), f.ratio(3.0)
-        hi = f.high_harmonics_m / max(a1, 1e-300)
-        contact = f.contact_fraction
-        s2, s3 = _ramp(r2, cfg.ratio_2x), _ramp(r3, cfg.ratio_3x)
-        s_hi = _ramp(hi, cfg.high_harmonics)
-        s_contact = _ramp(contact, cfg.contact_fraction)
-        s_flat = _ramp(f.flat_fraction, cfg.flat_fraction)
-        s_sub = _ramp(f.subsync_ratio, cfg.subsync_ratio)
-        o = f.subsync_order
-        forward_sub = o > 0
-        locked_half = min(abs(abs(o) - 0.5), abs(abs(o) - 1 / 3)) <= cfg.locked_order_tolerance
-        s_dom = _ramp(r2 / max(r3, 1e-300), cfg.dominance_2x_over_3x)
-        j1 = f._j(1.0)
-        back_ratio = abs(f.backward[j1]) / max(abs(f.forward[j1]), 1e-300)
+        orders = self.orders
+        y = res.y
+        j1 = res.order_index(1.0)
+        groups = {"1x": [j1], "0.5x": [res.order_index(0.5)], "2x": [res.order_index(2.0)],
+                  "3x": [res.order_index(3.0)],
+                  "4-10x": [res.order_index(o) for o in orders if 4.0 <= o <= 10.0]}
+        # --- detection per group (1×: model-uncertainty dominated, χ² of |y|²; others:
+        # F tests against the window's own floor, as χ² equivalents)
+        chi_g, dof_g, sig_g = {}, {}, {}
+        for g, idx in groups.items():
+            if g == "1x":
+                c = 2.0 * float(np.sum(np.abs(y[idx]) ** 2))
+            else:
+                c = float(np.sum(res.chi2_equiv[idx]))
+            chi_g[g], dof_g[g] = c, 2 * y.shape[1] * len(idx)
+        chi_g["subsync"], dof_g["subsync"] = res.sub_chi2, 2
+        significant = {g: bool(stats.chi2.sf(chi_g[g], dof_g[g]) < self.group_level)
+                       for g in GROUPS}
+        for g in GROUPS:
+            sig_g[g] = _sigma_of(chi_g[g], dof_g[g])
+        kappa = math.log(2.0 * y.size)  # BIC penalty per real parameter
+        eps = cfg.signature_uncertainty
 
-        ev_common: dict[str, str] = {
-            "speed_rad_s": f"{f.speed_rad_s:.2f}",
-            "1x_measured_x": _cx(complex(f.x[j1])), "1x_measured_y": _cx(complex(f.y[j1])),
-        }
-        s_dev = 0.0
-        s_back = 0.0
-        if prediction is not None:
-            meas = np.array([f.x[j1], f.y[j1]])
-            pred = np.array([prediction.x, prediction.y])
-            dev = float(np.linalg.norm(meas - pred) / max(np.linalg.norm(pred), 1e-300))
-            s_dev = _ramp(dev, cfg.sync_deviation)
-            pb = abs(prediction.backward) / max(abs(prediction.forward), 1e-300)
-            s_back = _ramp(back_ratio - pb, cfg.backward_1x)
-            ev_common.update({
-                "1x_expected_x": _cx(prediction.x), "1x_expected_y": _cx(prediction.y),
-                "1x_deviation": f"{dev:.3f} (thresholds {cfg.sync_deviation[0]:g}.."
-                                f"{cfg.sync_deviation[1]:g})",
-                "1x_major_measured_vs_expected": f"{_um(a1)} vs {_um(prediction.major_m)}",
-            })
-        else:
-            ev_common["1x_expected"] = "no healthy prediction for this speed"
+        def misfit(yk: np.ndarray, fit: np.ndarray) -> float:
+            """−2 ln L of values ``yk`` (normalised) given the fitted signature ``fit``."""
+            infl = 1.0 + (eps * np.abs(fit)) ** 2
+            return float(np.sum(2.0 * np.abs(yk - fit) ** 2 / infl + 2.0 * np.log(infl)))
 
-        def crossed(name: str, value: float, lohi: tuple[float, float]) -> dict[str, str]:
-            if np.isfinite(value) and value >= lohi[0]:
-                return {name: f"{value:.4g} > {lohi[0]:g} (full at {lohi[1]:g})"}
-            return {}
+        base = {k: 2.0 * float(np.sum(np.abs(y[k]) ** 2)) for k in range(len(orders))}
+        total0 = sum(base.values())
+        line_sig = significant["subsync"]
+        line_chi = res.sub_chi2 if line_sig else 0.0
+        J0 = total0 + line_chi
+        cost: dict[str, list[tuple[float, str, dict[str, str]]]] = {k: [] for k in KINDS}
+        sigma = res.sigma
+        ev_common = self._common_evidence(res, sig_g, significant)
 
-        # --- rub. Reaching the clearance is necessary, not sufficient: the healthy model
-        # has no seal, so an orbit over the clearance that matches the healthy prediction
-        # says only that the prediction would touch the seal. A rub needs, on top, what
-        # the contact does to the motion: a 1× departure from the healthy prediction
-        # (amplitude and/or phase), rub harmonics (3×, 4-10×, 2× with 3×, ½×/⅓× locked)
-        # or a truncated (flattened) orbit. Without a known clearance only those effects
-        # count (docs/diagnosis.md, "Rub rule").
-        s_lock = s_sub * float(locked_half)
-        s_3r = s3 * (1.0 - s_dom)  # 3× comparable to 2×
-        s_2r = s2 * s3  # 2× together with 3× (a crack's 2× comes without 3×)
-        effect = _noisy_or(0.8 * s_flat, 0.6 * s_hi, 0.5 * s_3r, 0.4 * s_lock, 0.4 * s_2r)
-        if np.isfinite(contact):  # clearance known at this plane
-            rub = s_contact * _noisy_or(cfg.rub_departure_weight * s_dev,
-                                        0.3 * s_back, effect)
-        else:
-            rub_sign = max(s_flat, s_hi, s_3r, s_lock)
-            rub = _noisy_or(effect, 0.5 * s_dev * rub_sign, 0.3 * s_back * rub_sign)
-        ev_rub = dict(ev_common)
-        ev_rub |= crossed("contact_fraction", contact, cfg.contact_fraction)
-        ev_rub |= crossed("orbit_flat_fraction", f.flat_fraction, cfg.flat_fraction)
-        ev_rub |= crossed("high_harmonics_4_10x_over_1x", hi, cfg.high_harmonics)
-        ev_rub |= crossed("3x_over_1x", r3, cfg.ratio_3x)
-        ev_rub |= crossed("2x_over_1x", r2, cfg.ratio_2x)
-        if s_lock > 0:
-            ev_rub["subsync_locked_order"] = f"{o:+.3f} (1/2 or 1/3 of running speed)"
-        if f.max_radius_m > 0 and np.isfinite(contact):
-            ev_rub["orbit_max_radius"] = _um(f.max_radius_m)
-            if s_contact > 0 and rub < cfg.raise_confidence:
-                ev_rub["rub_rule"] = ("orbit at the clearance but it matches the healthy "
-                                      "prediction and shows no rub harmonics: not a rub")
+        # --- unbalance change (sync_change) at each node: a forward 1× force
+        U = sig.unbalance / sigma[j1][:, None]  # [2P, n_nodes]
+        num = U.conj().T @ y[j1]
+        den = np.sum(np.abs(U) ** 2, axis=0)
+        ok = den > 0
+        u = np.where(ok, num / np.where(ok, den, 1.0), 0.0)
+        fits = U * u[None, :]  # [2P, n_nodes]
+        infl = 1.0 + (eps * np.abs(fits)) ** 2
+        mis = np.sum(2.0 * np.abs(y[j1][:, None] - fits) ** 2 / infl + 2.0 * np.log(infl),
+                     axis=0)
+        for n in np.flatnonzero(ok):
+            J = J0 - base[j1] + float(mis[n]) + 2 * kappa
+            unb = abs(u[n]) / max(res.speed_rad_s ** 2, 1e-300)
+            ev = {"equivalent_unbalance": f"{unb * 1e3:.3g} g·m at node "
+                                          f"{self.model.node_labels[n]}"}
+            cost["sync_change"].append((J, f"node {self.model.node_labels[n]}", ev))
 
-        # --- breathing crack: 2× dominant over 3×, no contact, inner loops, 2× resonance
-        near_half = any(abs(f.speed_rad_s - 0.5 * wc) <= cfg.half_critical_tolerance * 0.5 * wc
-                        for wc in cfg.critical_speeds_rad_s)
-        s_loops = float(np.clip(f.inner_loops_per_rev, 0.0, 1.0))
-        base = s2 * (1.0 - s_contact) * (1.0 - s_flat) * (1.0 - 0.8 * s_hi) * (0.4 + 0.6 * s_dom)
-        crack = _noisy_or(base, 0.3 * s_loops * base, 0.3 * float(near_half) * base,
-                          0.2 * s_dev * base)
-        crack *= 1.0 - 0.8 * s_lock
-        ev_crack = dict(ev_common)
-        ev_crack |= crossed("2x_over_1x", r2, cfg.ratio_2x)
-        ev_crack["2x_over_3x"] = f"{r2 / max(r3, 1e-300):.3g} (2× dominant above "\
-                                 f"{cfg.dominance_2x_over_3x[0]:g})"
-        ev_crack["2x_measured"] = _um(f.major(2.0))
-        if s_loops > 0:
-            ev_crack["orbit_inner_loops_per_rev"] = f"{f.inner_loops_per_rev:.2f}"
-        if near_half:
-            ev_crack["near_half_critical"] = "speed within tolerance of a critical speed / 2"
+        # --- rubs at the planes with a known clearance
+        plane_index = {p.node: i for i, p in enumerate(self.planes)}
+        for cand in self.candidates.rubs:
+            i = plane_index.get(cand.node)
+            if i is not None:
+                zf, zb = res.measured[j1, 2 * i], res.measured[j1, 2 * i + 1]
+                radius = float(res.abs_max_radius_m[i])
+                r_min = float(res.abs_min_radius_m[i])
+            else:
+                zf, zb = sig.healthy_nodes[cand.node]
+                radius, r_min = float(abs(zf) + abs(zb)), float(abs(abs(zf) - abs(zb)))
+            tol = cfg.clearance_tolerance
+            contact = radius >= (1.0 - tol) * cand.clearance_m
+            # always touching a full ring (never below the clearance): a circular contact
+            # adds a stiffness and friction at 1x; it cannot make harmonics of its own
+            intermittent = cand.partial or r_min <= (1.0 + tol) * cand.clearance_m
+            ev = {"clearance": _um(cand.clearance_m),
+                  "orbit_radius_max_min": f"{_um(radius)} / {_um(r_min)}"
+                                          + ("" if i is not None else " (model)"),
+                  "orbit_reaches_clearance": str(contact),
+                  "contact": "intermittent" if intermittent else "full ring"}
+            if not contact:
+                continue
+            ff = sig.force_f[1.0][:, cand.node] / sigma[j1]
+            fb = sig.force_b[1.0][:, cand.node] / sigma[j1]
+            ga = -(ff * zf + fb * zb)
+            gb = -1j * (ff * zf - fb * zb)
+            ab = _cone_fit(ga, gb, y[j1], cfg.max_friction)
+            fit1 = ab[0] * ga + ab[1] * gb
+            J = J0 - base[j1] + misfit(y[j1], fit1) + 2 * kappa
+            harmonics: list[str] = []
+            if intermittent:
+                gain, harmonics = _free_forces(cand.node, [o for o in orders if o != 1.0],
+                                               res, sig, y, sigma, base, misfit, kappa)
+                J += gain
+            if (intermittent and line_sig
+                    and abs(abs(res.sub_order) - 1.0 / 3.0) * res.n_revs < 0.5):
+                J -= line_chi - 4 * kappa  # ⅓× sub-harmonic locked to the speed
+                harmonics.append("1/3x")
+            c = complex(ab[0], ab[1])
+            ev |= {"contact_stiffness_fitted": f"{abs(c.real):.3g} N/m (friction "
+                                               f"{(c.imag / c.real if c.real > 0 else 0):.2f})",
+                   "contact_force_1x": f"{abs(c) * (abs(zf) + abs(zb)):.3g} N",
+                   "harmonics_at_plane": ", ".join(harmonics) or "none"}
+            cost["rub"].append((J, cand.label, ev))
 
-        # --- oil whirl / whip: forward sub-synchronous line
-        lo, hi_b = cfg.whirl_band
-        in_band = lo <= o <= hi_b
-        f_sub = f.subsync_frequency_rad_s
-        nat = any(abs(f_sub - wn) <= cfg.whip_frequency_tolerance * wn
-                  for wn in cfg.natural_frequencies_rad_s)
-        locked = self._frequency_locked(f.speed_rad_s, f_sub)
-        whip_hint = forward_sub and o < hi_b and (nat or locked or (0 < o < lo))
-        fluid = s_sub * float(forward_sub) * (1.0 - float(locked_half)) * (1.0 - max(
-            s_contact, s_flat))
-        whirl = fluid * float(in_band and not whip_hint)
-        whip = fluid * float(whip_hint)
-        ev_fluid = dict(ev_common)
-        ev_fluid |= crossed("subsync_over_1x", f.subsync_ratio, cfg.subsync_ratio)
-        whirl_dir = "forward" if forward_sub else "backward"
-        ev_fluid["subsync_order"] = f"{o:+.3f} x running speed ({whirl_dir})"
-        ev_fluid["subsync_frequency_rad_s"] = f"{f_sub:.2f}"
-        ev_whip = dict(ev_fluid)
-        if nat:
-            ev_whip["near_natural_frequency"] = "within tolerance of a natural frequency"
-        if locked:
-            ev_whip["frequency_locked"] = "sub-sync frequency constant while speed changed"
+        # --- breathing cracks at the candidate elements: losses β_ξ ≥ β_η ≥ 0 and the
+        # crack's angle φ tie every order together
+        if self.candidates.cracks:
+            ks = [res.order_index(o) for o in CRACK_ORDERS]
+            yk = y[ks]  # [n_o, 2P]
+            sk = sigma[ks]
+            A = sig.crack_a / sk[None, None]  # [n_c, 2, n_o, 2P]
+            B = sig.crack_b / sk[None, None]
+            kk = np.array([int(o) for o in CRACK_ORDERS])
+            phi = 2 * np.pi * np.arange(_N_PHI) / _N_PHI
+            ea = np.exp(1j * np.outer(phi, kk - 1))  # [n_phi, n_o]
+            eb = np.exp(1j * np.outer(phi, kk + 1))
+            # m_d(φ) = Σ_k e^{i(k−1)φ} A_dk + e^{i(k+1)φ} B_dk, for d = ξ, η: [n_c, 2, n_phi, ...]
+            M = (np.einsum("fo,cdok->cdfok", ea, A) + np.einsum("fo,cdok->cdfok", eb, B))
+            r = np.real(np.einsum("cdfok,ok->cdf", M.conj(), yk))  # [n_c, 2, n_phi]
+            G = np.real(np.einsum("cdfok,cefok->cfde", M.conj(), M))  # [n_c, n_phi, 2, 2]
+            base_c = sum(base[k] for k in ks)
+            X, gain = _ordered_nonneg_fits(G, np.moveaxis(r, 1, 2))  # [n_c, n_phi, 2], [..]
+            best_phi = np.argmax(gain, axis=1)
+            for ci, cand in enumerate(self.candidates.cracks):
+                fi = int(best_phi[ci])
+                sx, se = X[ci, fi]
+                if sx <= 0:
+                    continue
+                fit = sx * M[ci, 0, fi] + se * M[ci, 1, fi]
+                J = J0 - base_c + misfit(yk, fit) + 3 * kappa
+                ev = {"crack_loss": f"{sx:.3g} / {se:.3g}",
+                      "crack_angle_deg": f"{math.degrees(phi[fi]):.0f}"}
+                cost["crack"].append((J, cand.label, ev))
 
-        # --- 1× change without a fault signature (e.g. unbalance change)
-        sync = s_dev * (1.0 - max(rub, crack, whirl, whip))
-        ev_sync = dict(ev_common)
+        # --- oil whirl / whip: a persistent forward sub-synchronous line (or a ½× locked
+        # to the speed) with the film's forces at its journal at every order
+        line = self._line_verdict(res)
+        o = abs(res.sub_order)
+        line_ok = line_sig and line["forward"] and line["persistent"]
+        kind = "oil_whip" if line["locked"] else "oil_whirl"
+        ev_line = {"subsync_order": f"{res.sub_order:+.3f}",
+                   "subsync_amplitude": _um(res.sub_amplitude_m),
+                   "subsync_persistent": str(line["persistent"]),
+                   "subsync_locked_frequency": str(line["locked"])}
+        for film in self.candidates.films:
+            lam = film.whirl_ratio
+            in_band = (abs(o - lam) <= cfg.whirl_ratio_tolerance if np.isfinite(lam)
+                       else cfg.whirl_band[0] <= o < cfg.whirl_band[1])
+            with_line = line_ok and (in_band or kind == "oil_whip")
+            if not (with_line or significant["0.5x"]):
+                continue
+            J = J0 - (line_chi - 3 * kappa if with_line else 0.0)
+            gain, used = _free_forces(film.node, orders, res, sig, y, sigma, base, misfit,
+                                      kappa)
+            ev = dict(ev_line) | {"film_forces_at": ", ".join(used) or "none"}
+            cost[kind if with_line else "oil_whirl"].append((J + gain, film.label, ev))
+        if not self.candidates.films and line_ok and \
+                cfg.whirl_band[0] <= o < cfg.whirl_band[1]:
+            cost[kind].append((J0 - line_chi + 3 * kappa, "unknown fluid film or seal",
+                               dict(ev_line)))
 
-        scores = {"rub": rub, "crack": crack, "oil_whirl": whirl, "oil_whip": whip,
-                  "sync_change": sync}
-        evidence = {"rub": ev_rub, "crack": ev_crack, "oil_whirl": ev_fluid,
-                    "oil_whip": ev_whip, "sync_change": ev_sync}
-        return scores, evidence
+        # --- the "unexplained" alternative: every significant group fitted freely (its
+        # values, and which lines they are)
+        n_free = sum(dof_g[g] + 2 for g in GROUPS if significant[g])
+        J_free = J0 - sum(chi_g[g] - dof_g[g] for g in GROUPS if significant[g]) \
+            + kappa * n_free
 
-    def _frequency_locked(self, speed: float, f_sub: float) -> bool:
+        # --- posterior over kinds (locations of one kind share its prior)
+        best: dict[str, tuple[float, str, dict[str, str]]] = {}
+        logw = {}
+        for kind, lst in cost.items():
+            if not lst:
+                continue
+            Js = np.array([c[0] for c in lst])
+            jmin = float(Js.min())
+            logw[kind] = -0.5 * jmin + math.log(np.mean(np.exp(-0.5 * (Js - jmin))))
+            best[kind] = min(lst, key=lambda c: c[0])
+        if "crack" in best:  # how deep (first order: an upper bound), for the best only
+            J, label, ev_c = best["crack"]
+            cand = next(c for c in self.candidates.cracks if c.label == label)
+            el = self.model.elements[cand.element]
+            zone = min(el.od_m, el.length_m) / el.length_m
+            depth = crack_depth_from_scale(float(ev_c["crack_loss"].split("/")[0]), zone)
+            ev_c["depth_first_order"] = f"a/D <~ {depth:.2f} (first-order upper bound)"
+        logw_all = dict(logw)
+        logw_all["unexplained"] = -0.5 * J_free
+        mx = max(logw_all.values()) if logw_all else 0.0
+        z = sum(math.exp(v - mx) for v in logw_all.values())
+        post = {k: math.exp(v - mx) / z for k, v in logw_all.items()}
+        need = {"rub": any(significant[g] for g in ("1x", "0.5x", "2x", "3x", "4-10x")),
+                "crack": significant["2x"] or significant["3x"],
+                "sync_change": significant["1x"],
+                "oil_whirl": line_sig, "oil_whip": line_sig}
+        scores, locations, evidence = {}, {}, {}
+        for kind in KINDS:
+            scores[kind] = float(post.get(kind, 0.0)) if need[kind] else 0.0
+            ev = dict(ev_common)
+            if kind in best:
+                J, loc, ev_k = best[kind]
+                locations[kind] = loc
+                ev["location"] = loc
+                ev |= ev_k
+                ranked = sorted(cost[kind], key=lambda c: c[0])[:3]
+                ev["locations_ranked"] = ", ".join(
+                    f"{c[1]} (ΔJ {c[0] - ranked[0][0]:.1f})" for c in ranked)
+            evidence[kind] = ev
+        evidence["unexplained"] = {"posterior": f"{post.get('unexplained', 0.0):.2f}"}
+        return Assessment(res.t_start_s, res.t_end_s, res.speed_rad_s, scores, locations,
+                          evidence, significant, sig_g, res)
+
+    def _common_evidence(self, res: Residual, sig_g: dict[str, float],
+                         significant: dict[str, bool]) -> dict[str, str]:
+        j1 = res.order_index(1.0)
+        ev = {"speed_rad_s": f"{res.speed_rad_s:.2f}",
+              "residual_sigma": ", ".join(f"{g} {sig_g[g]:.1f}" + ("*" if significant[g]
+                                                                  else "")
+                                          for g in GROUPS)}
+        for i, name in enumerate(self.plane_names):
+            mf, mb = res.measured[j1, 2 * i], res.measured[j1, 2 * i + 1]
+            hf, hb = res.healthy[j1, 2 * i], res.healthy[j1, 2 * i + 1]
+            ev[f"1x_forward_{name}"] = f"{_cx(mf)} (healthy {_cx(hf)})"
+            ev[f"1x_major_{name}"] = f"{_um(abs(mf) + abs(mb))} vs {_um(abs(hf) + abs(hb))}"
+            k2 = res.order_index(2.0)
+            ev[f"2x_{name}"] = _um(abs(res.measured[k2, 2 * i]) + abs(res.measured[k2, 2 * i + 1]))
+        return ev
+
+    def _line_verdict(self, res: Residual) -> dict[str, bool]:
+        """Is the strongest sub-synchronous line forward, persistent (not decaying like a
+        free vibration of the healthy model), locked in frequency across a speed change?"""
         cfg = self.config
-        for w_old, f_old in self._subsync_history:
-            if abs(speed - w_old) >= cfg.lock_speed_change * w_old and f_old > 0 and abs(
-                    f_sub - f_old) <= cfg.lock_frequency_tolerance * f_old:
-                return True
-        return False
+        t_mid = 0.5 * (res.t_start_s + res.t_end_s)
+        freq = abs(res.sub_order) * res.speed_rad_s
+        sig_now = res.sub_chi2 > stats.chi2.isf(self.group_level, 2)
+        persistent = False
+        prev = self._last_line
+        if sig_now and prev is not None and prev[4]:
+            t0, o0, a0, w0, _ = prev
+            f0 = abs(o0) * w0
+            same = abs(freq - f0) <= max(2.0 / res.n_revs * res.speed_rad_s,
+                                         0.03 * freq) and np.sign(o0) == np.sign(res.sub_order)
+            if same:
+                wn, decay = self.reference.modes(res.speed_rad_s)
+                rate = float(decay[np.argmin(np.abs(wn - freq))]) if wn.size else 0.0
+                ratio = res.sub_amplitude_m / max(a0, 1e-300)
+                persistent = ratio > math.exp(-cfg.transient_decay_fraction * rate
+                                              * max(t_mid - t0, 0.0))
+        locked = False
+        if sig_now and persistent:
+            for w_old, f_old in self._line_history:
+                if (abs(res.speed_rad_s - w_old) >= cfg.lock_speed_change * w_old
+                        and abs(freq - f_old) <= cfg.lock_frequency_tolerance * f_old):
+                    locked = True
+            self._line_history.append((res.speed_rad_s, freq))
+            self._line_history = self._line_history[-64:]
+        self._last_line = (t_mid, res.sub_order, res.sub_amplitude_m, res.speed_rad_s, sig_now)
+        return {"forward": res.sub_order > 0, "persistent": persistent, "locked": locked}
 
     # ------------------------------------------------------------------ hysteresis
-    def _hysteresis(self, kind: str, conf: float, ev: dict[str, str],
-                    f: FeatureSet) -> FaultFlag | None:
+    def _hysteresis(self, kind: str, a: Assessment) -> FaultFlag | None:
         cfg = self.config
         st = self._state[kind]
+        conf = a.scores[kind]
+        ev = a.evidence[kind]
+        where = a.locations.get(kind, "")
         active = st.flag is not None and st.flag.active
         if conf >= cfg.raise_confidence:
             if st.above == 0:
-                st.streak_start = f.t_start_s
+                st.streak_start = a.t_start_s
             st.above += 1
             st.below = 0
         elif conf < cfg.clear_confidence:
@@ -357,7 +523,7 @@ class Comparator:
             st.above = 0
             st.below = 0
         if not active and st.above >= cfg.raise_windows:
-            st.flag = FaultFlag(kind, f.plane, WARN, conf, "", ev, st.streak_start, True)
+            st.flag = FaultFlag(kind, where, WARN, conf, "", ev, st.streak_start, True)
             active = True
         if active:
             fl = st.flag
@@ -365,15 +531,82 @@ class Comparator:
                 fl.active = False
                 fl.level = OK
                 fl.confidence = conf
-                fl.message = f"{kind} at {f.plane}: cleared"
+                fl.message = f"{kind} at {fl.plane}: cleared"
                 return _snapshot(fl)
             if conf >= cfg.clear_confidence:
                 fl.confidence = conf
                 fl.evidence = ev
+                if where:
+                    fl.plane = where
             fl.level = ERROR if fl.confidence >= cfg.error_confidence else WARN
-            fl.message = _MESSAGES[kind].format(plane=f.plane, conf=fl.confidence)
+            fl.message = _MESSAGES[kind].format(plane=fl.plane, conf=fl.confidence)
             return _snapshot(fl)
         return None
+
+
+def _free_forces(node: int, orders, res: Residual, sig: SpeedSignatures, y: np.ndarray,
+                 sigma: np.ndarray, base: dict[int, float], misfit, kappa: float
+                 ) -> tuple[float, list[str]]:
+    """Change in cost when a free force (forward and backward circles) at ``node`` may
+    explain each of ``orders`` — taken per order only where it pays for its four
+    numbers; (cost change, the orders used)."""
+    gain, used = 0.0, []
+    for o in orders:
+        k = res.order_index(o)
+        B = np.stack([sig.force_f[o][:, node], sig.force_b[o][:, node]], axis=1) \
+            / sigma[k][:, None]
+        coef, *_ = np.linalg.lstsq(B, y[k], rcond=None)
+        m = misfit(y[k], B @ coef) + 4 * kappa
+        if m < base[k]:
+            gain += m - base[k]
+            used.append(f"{o:g}x")
+    return gain, used
+
+
+def _ordered_nonneg_fits(G: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per problem (leading axes), x = (a, b) maximising the explained ``2 r·x − xᵀGx``
+    with a ≥ b ≥ 0 (a crack loses more stiffness across its front than along it);
+    returns (x ``[..., 2]``, the explained value)."""
+    g00, g01, g11 = G[..., 0, 0], G[..., 0, 1], G[..., 1, 1]
+    r0, r1 = r[..., 0], r[..., 1]
+    det = g00 * g11 - g01 * g01
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a = np.where(det > 0, (g11 * r0 - g01 * r1) / det, -1.0)
+        b = np.where(det > 0, (g00 * r1 - g01 * r0) / det, -1.0)
+        ok = (a >= b) & (b >= 0)
+        v_free = np.where(ok, a * r0 + b * r1, -np.inf)
+        a0 = np.maximum(np.where(g00 > 0, r0 / g00, 0.0), 0.0)  # edge b = 0
+        v0 = a0 * r0
+        g = g00 + 2 * g01 + g11
+        a1 = np.maximum(np.where(g > 0, (r0 + r1) / g, 0.0), 0.0)  # edge b = a
+        v1 = a1 * (r0 + r1)
+    x = np.stack([np.where(ok, a, 0.0), np.where(ok, b, 0.0)], axis=-1)
+    v = np.where(ok, v_free, 0.0)
+    for vv, xx in ((v0, np.stack([a0, np.zeros_like(a0)], -1)), (v1, np.stack([a1, a1], -1))):
+        better = vv > v
+        x = np.where(better[..., None], xx, x)
+        v = np.where(better, vv, v)
+    return x, np.maximum(v, 0.0)
+
+
+def _cone_fit(ga: np.ndarray, gb: np.ndarray, y: np.ndarray, mu_max: float) -> np.ndarray:
+    """Real (a, b) minimising |y − a ga − b gb|² with a ≥ 0 and 0 ≤ b ≤ μ_max a (a contact
+    force that pushes back along the displacement, friction at right angles)."""
+    G = np.stack([np.concatenate([ga.real, ga.imag]), np.concatenate([gb.real, gb.imag])],
+                 axis=1)
+    yy = np.concatenate([y.real, y.imag])
+    sol, *_ = np.linalg.lstsq(G, yy, rcond=None)
+    a, b = sol
+    if a >= 0 and -0.05 * a <= b <= mu_max * a:
+        return sol
+    best, best_r = np.zeros(2), float(yy @ yy)
+    for d in (np.array([1.0, 0.0]), np.array([1.0, mu_max])):
+        g = G @ d
+        t = max(float(g @ yy) / max(float(g @ g), 1e-300), 0.0)
+        r = float(np.sum((yy - t * g) ** 2))
+        if r < best_r:
+            best, best_r = t * d, r
+    return best
 
 
 def _snapshot(fl: FaultFlag) -> FaultFlag:
@@ -383,9 +616,12 @@ def _snapshot(fl: FaultFlag) -> FaultFlag:
 
 _MESSAGES = {
     "rub": "rub suspected at {plane} (confidence {conf:.2f}): contact signature",
-    "crack": "breathing crack suspected at {plane} (confidence {conf:.2f}): 2x growth",
-    "oil_whirl": "oil whirl at {plane} (confidence {conf:.2f}): forward sub-synchronous line",
-    "oil_whip": "oil whip at {plane} (confidence {conf:.2f}): sub-synchronous line locked at "
-                "a natural frequency",
-    "sync_change": "1x departs from the healthy model at {plane} (confidence {conf:.2f})",
+    "crack": "breathing crack suspected at {plane} (confidence {conf:.2f}): harmonics "
+             "fit a crack there",
+    "oil_whirl": "oil whirl at {plane} (confidence {conf:.2f}): persistent forward "
+                 "sub-synchronous line",
+    "oil_whip": "oil whip at {plane} (confidence {conf:.2f}): sub-synchronous line locked "
+                "in frequency",
+    "sync_change": "1x departs from the healthy model (confidence {conf:.2f}): like an "
+                   "unbalance change at {plane}",
 }

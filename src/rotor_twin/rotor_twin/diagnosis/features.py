@@ -13,8 +13,10 @@ import numpy as np
 from rotor_twin.signals import order_tracking as ot
 
 #: Orders tracked exactly (order × n_revs must be an integer: n_revs a multiple of 6
-#: gives ⅓× too; the default 1/2/3 and ½× need an even n_revs).
-TRACKED_ORDERS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0)
+#: gives ⅓× too; ½× needs an even n_revs): ½×, 1×, 2×, 3× and the contact harmonics 4–10×.
+TRACKED_ORDERS: tuple[float, ...] = (0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0, 10.0)
+#: The full spectrum kept per window reaches this order (both whirl directions).
+SPECTRUM_MAX_ORDER = 10.5
 SUBSYNC_BAND = (0.05, 0.95)  # orders: the whole sub-synchronous range, 1× excluded
 HALF_BAND = (0.3, 0.7)  # orders: oil whirl / half-order rub band
 HIGH_HARMONICS = (4.0, 10.0)  # orders: sharp-contact (rub) signature
@@ -59,6 +61,15 @@ class FeatureSet:
     inner_loops_per_rev: float
     flat_fraction: float  # dwell at the maximum radius beyond the 1× ellipse's
     contact_fraction: float  # NaN without a clearance
+    # for model-based residuals: the orbit's full spectrum (rectangular window, circles
+    # Z(order) as in ``order_tracking.full_spectrum``) up to ±SPECTRUM_MAX_ORDER, the
+    # window's revolution boundary times (speed profile) and its start angle
+    spectrum_orders: np.ndarray | None = None
+    spectrum: np.ndarray | None = None
+    rev_times_s: np.ndarray | None = None
+    theta_start_rad: float = 0.0
+    abs_max_radius_m: float = float("nan")  # max |x + iy| (from the probes' zero)
+    abs_min_radius_m: float = float("nan")  # min |x + iy|
 
     # ------------------------------------------------------------------ helpers
     def _j(self, order: float) -> int:
@@ -96,12 +107,22 @@ class FeatureSet:
         """(max − min) instantaneous speed over the mean, within the window."""
         return (self.speed_max_rad_s - self.speed_min_rad_s) / max(self.speed_rad_s, 1e-300)
 
+    @property
+    def rev_speeds_rad_s(self) -> np.ndarray:
+        """Mean speed of each revolution of the window (rad/s)."""
+        if self.rev_times_s is None:
+            return np.full(self.n_revs, self.speed_rad_s)
+        return 2.0 * np.pi / np.diff(self.rev_times_s)
+
     def as_dict(self) -> dict:
-        """Plain-Python form (complex numbers as [re, im]) for JSON and messages."""
+        """Plain-Python form (complex numbers as [re, im]) for JSON and messages;
+        the spectrum and the revolution times are left out."""
         d = asdict(self)
         for k in ("x", "y", "forward", "backward"):
             d[k] = [[float(v.real), float(v.imag)] for v in getattr(self, k)]
         d["orders"] = [float(v) for v in self.orders]
+        for k in ("spectrum_orders", "spectrum", "rev_times_s"):
+            d.pop(k, None)
         return d
 
 
@@ -137,6 +158,10 @@ def features_from_windows(
     sel = (o >= SUBSYNC_BAND[0]) & (o <= SUBSYNC_BAND[1]) & (o < 1.0 - 1.0 / windows.n_revs)
     pk = ot.peak_order(fo, Z, sel)
     shape = ot.orbit_shape(windows, ix, iy, clearance_m)
+    keep = np.abs(fo_r) <= SPECTRUM_MAX_ORDER + 1e-9
+    spr = windows.samples_per_rev
+    rabs = np.hypot(windows.samples[:, ix, :], windows.samples[:, iy, :])
+    zabs, zmin = rabs.max(axis=-1), rabs.min(axis=-1)
     out = []
     for w in range(nw):
         out.append(FeatureSet(
@@ -164,6 +189,12 @@ def features_from_windows(
             inner_loops_per_rev=float(shape.inner_loops_per_rev[w]),
             flat_fraction=float(shape.flat_fraction[w]),
             contact_fraction=float(shape.contact_fraction[w]),
+            spectrum_orders=fo_r[keep],
+            spectrum=Z_r[w, keep].copy(),
+            rev_times_s=np.concatenate([windows.t[w, ::spr], windows.t_end[w:w + 1]]),
+            theta_start_rad=float(windows.theta[w, 0]),
+            abs_max_radius_m=float(zabs[w]),
+            abs_min_radius_m=float(zmin[w]),
         ))
     return out
 

@@ -23,7 +23,8 @@ class PlaneSpec:
     """A measurement plane: two probe channels (indices into the block) and their angles.
 
     ``clearance_m``, when known (a seal or a rub-prone location), enables the orbit's
-    contact fraction.
+    contact fraction; ``node`` (the model's node index) ties the plane to the rotor model
+    for model-based residuals.
     """
 
     name: str
@@ -32,6 +33,7 @@ class PlaneSpec:
     angle_a_rad: float = 0.0
     angle_b_rad: float = np.pi / 2
     clearance_m: float | None = None
+    node: int | None = None
 
 
 class OrderTracker:

@@ -17,6 +17,8 @@ import yaml
 from rotor_twin.errors import RotorFileError
 from rotor_twin.model.description import (
     BearingSpec,
+    ClearanceSpec,
+    DiagnosisSpec,
     DiskSpec,
     FaultSpec,
     MaterialSpec,
@@ -69,6 +71,7 @@ _TOP_KEYS = {
     "probes",
     "faults",
     "speed",
+    "diagnosis",
 }
 
 
@@ -373,6 +376,8 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
                 node_ref(params, key, entry)
         faults.append(FaultSpec(str(fname), kind, params, active, entry))
 
+    diagnosis = _diagnosis(ck, data.get("diagnosis"), node_ref)
+
     speed = ck.mapping(data.get("speed", {}) or {}, "speed")
     ck.keys(speed, "speed", {"max_rad_s", "default_rad_s"}, set())
     vmax = ck.number(speed, "max_rad_s", "speed", default=2000.0, positive=True)
@@ -397,8 +402,46 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         faults=faults,
         speed_max_rad_s=vmax,
         speed_default_rad_s=vdef,
+        diagnosis=diagnosis,
         raw=data,
     )
+
+
+def _diagnosis(ck: _Checker, value: Any, node_ref) -> DiagnosisSpec:
+    """``diagnosis:`` — rub planes with a known clearance and the crack candidates."""
+    if value is None:
+        return DiagnosisSpec()
+    d = ck.mapping(value, "diagnosis")
+    ck.keys(d, "diagnosis", {"clearances", "crack_candidates"}, set())
+    clearances = []
+    for i, c in enumerate(ck.sequence(d.get("clearances"), "diagnosis.clearances")):
+        entry = f"diagnosis.clearances[{i}]"
+        c = ck.mapping(c, entry)
+        ck.keys(c, entry, {"name", "node", "clearance_m", "contact_stiffness_n_per_m",
+                           "friction"}, {"node", "clearance_m"})
+        node = node_ref(c, "node", entry)
+        opt = {k: ck.number(c, k, entry, positive=k != "friction", nonnegative=True)
+               if k in c else None for k in ("contact_stiffness_n_per_m", "friction")}
+        clearances.append(ClearanceSpec(ck.string(c, "name", entry, f"clearance_node_{node}"),
+                                        node, ck.number(c, "clearance_m", entry, positive=True),
+                                        opt["contact_stiffness_n_per_m"], opt["friction"],
+                                        entry))
+    if len({c.name for c in clearances}) != len(clearances):
+        ck.fail("diagnosis.clearances", "names must be unique")
+    cracks = d.get("crack_candidates", "all")
+    if cracks == "all":
+        pairs = None
+    else:
+        pairs = []
+        for i, pr in enumerate(ck.sequence(cracks, "diagnosis.crack_candidates")):
+            entry = f"diagnosis.crack_candidates[{i}]"
+            if (not isinstance(pr, list) or len(pr) != 2):
+                ck.fail(entry, f"expected a pair of node numbers [i, j] of one element "
+                        f"(or crack_candidates: all), got {pr!r}")
+            a, b = (node_ref({"node": n}, "node", entry) for n in pr)
+            pairs.append((min(a, b), max(a, b)))
+        pairs = tuple(pairs)
+    return DiagnosisSpec(tuple(clearances), pairs)
 
 
 def load_model(path: str | Path) -> RotorModel:

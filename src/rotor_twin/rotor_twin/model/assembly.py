@@ -16,7 +16,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from rotor_twin.errors import RotorFileError
-from rotor_twin.model.description import FaultSpec, RotorDescription
+from rotor_twin.model.description import DiagnosisSpec, FaultSpec, RotorDescription
 from rotor_twin.model.elements import Material, bearing_block, disk_matrices, shaft_element
 
 DOF_NAMES = ("x", "y", "rx", "ry")
@@ -115,6 +115,7 @@ class RotorModel:
     fault_specs: list[FaultSpec]
     max_speed_rad_s: float
     default_speed_rad_s: float
+    diagnosis: DiagnosisSpec = field(default_factory=DiagnosisSpec)
 
     # --- sizes and names ------------------------------------------------
     @property
@@ -349,6 +350,7 @@ def build_model(desc: RotorDescription) -> RotorModel:
         fault_specs=list(desc.faults),
         max_speed_rad_s=desc.speed_max_rad_s,
         default_speed_rad_s=desc.speed_default_rad_s,
+        diagnosis=desc.diagnosis,
     )
 
 

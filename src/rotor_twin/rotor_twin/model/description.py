@@ -90,6 +90,27 @@ class FaultSpec:
 
 
 @dataclass(frozen=True)
+class ClearanceSpec:
+    """A plane with a known radial clearance (a seal): a rub candidate for diagnosis."""
+
+    name: str
+    node: int
+    clearance_m: float
+    contact_stiffness_n_per_m: float | None
+    friction: float | None
+    entry: str
+
+
+@dataclass(frozen=True)
+class DiagnosisSpec:
+    """What the comparator may suspect (``diagnosis:``): extra rub planes and the
+    elements that may crack (None: every solid shaft element, ranked)."""
+
+    clearances: tuple[ClearanceSpec, ...] = ()
+    crack_candidates: tuple[tuple[int, int], ...] | None = None
+
+
+@dataclass(frozen=True)
 class RotorSpec:
     name: str
     speed_ratio: float
@@ -115,4 +136,5 @@ class RotorDescription:
     faults: list[FaultSpec]
     speed_max_rad_s: float
     speed_default_rad_s: float
+    diagnosis: DiagnosisSpec = field(default_factory=DiagnosisSpec)
     raw: dict[str, Any] = field(repr=False, default_factory=dict)

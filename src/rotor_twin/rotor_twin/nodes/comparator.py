@@ -3,8 +3,9 @@
 Subscribes ``/rotor/probes`` (ProbeBlock; reliable, compatible with the integrator) and
 ``/rotor/prediction`` (SteadyStatePrediction, transient_local). Blocks go through the
 library's :class:`~rotor_twin.diagnosis.tracker.OrderTracker` (one measurement plane per
-probe pair at a node); each window's features go to a per-plane
-:class:`~rotor_twin.diagnosis.comparator.Comparator` with the predicted 1×. Publishes
+probe pair at a node); each window's features of all planes go to the library's
+model-based :class:`~rotor_twin.diagnosis.comparator.Comparator` (it evaluates the healthy
+model itself at every window's speed profile, so ramps are scored too). Publishes
 ``/diagnostics`` (one status per detector: "comparator: rub", "comparator: crack",
 "comparator: oil_whirl", plus "comparator: input" with the blocks taken) when a flag
 changes and once per second of wall time (a steady timer: it also reports while simulated
@@ -45,12 +46,12 @@ PROBES_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
 
 
 def measurement_planes(model: RotorModel) -> list[PlaneSpec]:
-    """One plane per node with two probes at different angles; the clearance of a rub
-    fault declared at that node (if any) enables the contact fraction."""
-    clearance = {}
-    for spec in model.fault_specs:
-        if "rub" in spec.kind and "node" in spec.params and "clearance_m" in spec.params:
-            clearance[model.node_index(spec.params["node"])] = float(spec.params["clearance_m"])
+    """One plane per node with two probes at different angles; a known clearance there
+    (a rub candidate of the rotor file) enables the contact fraction."""
+    from rotor_twin.diagnosis.candidates import candidates_from_model
+
+    clearance = {c.node: c.clearance_m
+                 for c in candidates_from_model(model, film_thresholds=False).rubs}
     planes, seen = [], set()
     for i, a in enumerate(model.probes):
         if a.node in seen:
@@ -59,7 +60,7 @@ def measurement_planes(model: RotorModel) -> list[PlaneSpec]:
             b = model.probes[j]
             if b.node == a.node and abs(math.sin(b.angle_rad - a.angle_rad)) > 0.5:
                 planes.append(PlaneSpec(f"node {model.node_labels[a.node]}", i, j, a.angle_rad,
-                                        b.angle_rad, clearance.get(a.node)))
+                                        b.angle_rad, clearance.get(a.node), a.node))
                 seen.add(a.node)
                 break
     if not planes:
@@ -100,7 +101,7 @@ class ComparatorNode(Node):
         self.planes = measurement_planes(model)
         self.n_revs, self.step_revs = int(p["n_revs"]), int(p["step_revs"])
         self.tracker = self.new_tracker()
-        self.comparators = {pl.name: Comparator() for pl in self.planes}
+        self.comparator = Comparator(model, self.planes)
         # predictions by speed: a comparator lagging behind (fast mode) compares each window
         # with the prediction for the speed of that window, not the newest one
         self.predictions: dict[float, SteadyStatePrediction] = {}
@@ -157,10 +158,7 @@ class ComparatorNode(Node):
         changed = False
         for f in features:
             self.windows += 1
-            plane = next(pl for pl in self.planes if pl.name == f.plane)
-            msg_pred = self.prediction_for(f.speed_rad_s)
-            pred = sync_prediction(msg_pred, plane) if msg_pred is not None else None
-            for flag in self.comparators[f.plane].update(f, pred):
+            for flag in self.comparator.update(f):
                 changed |= self.track_flag(flag, f.t_end_s)
         if changed:
             self.publish_diagnostics()
@@ -194,10 +192,11 @@ class ComparatorNode(Node):
         statuses = []
         for kind in DETECTORS:
             flags = [f for (k, _), f in self.active.items() if k == kind]
-            scores = {pl: c.last_scores.get(kind, 0.0) for pl, c in self.comparators.items()}
-            values: dict[str, object] = {f"confidence {pl}": s for pl, s in scores.items()}
+            values: dict[str, object] = {
+                "confidence": self.comparator.last_scores.get(kind, 0.0),
+                "design_false_alarms_per_hour": self.comparator.design_false_alarms_per_hour}
             values.update(windows=self.windows, block_gaps=self.gaps,
-                          settled=all(c.settled for c in self.comparators.values()))
+                          settled=self.comparator.settled)
             if flags:
                 worst = max(flags, key=lambda f: (f.level, f.confidence))
                 level, message = LEVEL_NAMES.get(worst.level, "WARN"), worst.message
