@@ -189,9 +189,10 @@ def generate_cases(quick: bool = False) -> list[Case]:
               {"node": 8, "clearance_m": c8, "contact_stiffness_n_per_m": 5e8,
                "friction": 0.15}, {8: (c8, 5e8), 24: (2.0 * 116e-6, 1e9)})
     if quick:
-        keep = {"rub n24 430 medium", "rub n8 600 heavy", "crack 21-22 a/D 0.3 300",
-                "crack 23-24 a/D 0.4 450", "oil whirl to 1.10x threshold",
-                "crack 21-22 a/D 0.3 run-up 50", "rub n24 run-up 50"}
+        keep = {"rub n24 430 medium", "rub n8 600 heavy", "crack 19-20 a/D 0.3 300",
+                "crack 10-11 a/D 0.4 450", "oil whirl to 1.10x threshold",
+                "oil film to 0.80x threshold", "crack 21-22 a/D 0.3 run-up 50",
+                "rub n24 run-up 50"}
         cases = [c for c in cases if c.name in keep]
     return cases
 
@@ -285,7 +286,7 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
             raise RuntimeError(f"{label}: solver failure: {sim.last_failure}")
         noisy = b.probes + rng.normal(0.0, NOISE_M, b.probes.shape)
         t = b.t0_s + np.arange(noisy.shape[1]) / b.sample_rate_hz
-        c0 = time.process_time()
+        c0 = time.perf_counter()
         for f in tracker.push(t, noisy, shaft_angle_rad=b.shaft_angle_rad):
             for fl in comp.update(f):
                 if fl.active and not any(e.kind == fl.kind and e.active and
@@ -294,7 +295,7 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
                 elif not fl.active:
                     out.append(FlagEvent(f.t_end_s, fl.kind, fl.plane, fl.confidence, False))
             windows += f.plane == planes[-1].name
-        cpu += time.process_time() - c0
+        cpu += time.perf_counter() - c0
     if bar is not None:
         bar.close()
     return CaseResult(label, "", "", "", "", math.nan, math.nan, [asdict(e) for e in out],
@@ -521,8 +522,9 @@ def main() -> int:
         f"- Flags before an injection: {before}. Flags still active or raised after the "
         f"clear: {len(after)}{' (' + '; '.join(after) + ')' if after else ''}.",
         f"- Missed: {', '.join(misses) or 'none'}.",
-        f"- Cost: comparator (tracker + comparator) {cpu / max(data, 1e-9) * 1e3:.1f} ms CPU "
-        f"per second of probe data over {data:.0f} s of data ({windows} windows); study wall "
+        f"- Cost: comparator (tracker + comparator) {cpu / max(data, 1e-9) * 1e3:.1f} ms "
+        f"(single-thread wall time on the shared machine) per second of probe data over "
+        f"{data:.0f} s of data ({windows} windows); study wall "
         f"time {wall / 60:.1f} min with {a.jobs} processes.",
         "",
         "Confidence at raise against the fraction of those flags that were the injected "

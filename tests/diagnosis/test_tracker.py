@@ -64,3 +64,18 @@ def test_tracker_rejects_bad_blocks():
         tr.push(np.arange(10.0), np.zeros((1, 10)), shaft_angle_rad=np.arange(10.0))
     with pytest.raises(ValueError, match="even"):
         OrderTracker([PlaneSpec("p", 0, 1)], n_revs=15)
+
+
+def test_feature_orders_are_the_order_tracking_amplitudes():
+    # the features read every order's x/y from one full spectrum of the orbit: the same
+    # numbers as order_amplitudes on each channel (½× included, with its phase origin)
+    from rotor_twin.diagnosis.features import TRACKED_ORDERS, features_from_windows
+    from rotor_twin.signals.order_tracking import order_amplitudes, track_orders
+
+    t, theta, z = _record()
+    win = track_orders(np.vstack([z.real, z.imag]), FS, shaft_angle_rad=theta, n_revs=16)
+    feats = features_from_windows(win)
+    ref = order_amplitudes(win, TRACKED_ORDERS)
+    for w, f in enumerate(feats):
+        np.testing.assert_allclose(f.x, ref[w, 0], atol=1e-12)
+        np.testing.assert_allclose(f.y, ref[w, 1], atol=1e-12)

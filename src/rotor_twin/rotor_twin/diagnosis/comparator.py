@@ -33,7 +33,7 @@ import math
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy import stats
+from scipy import special
 
 from rotor_twin.diagnosis.candidates import Candidates, candidates_from_model
 from rotor_twin.diagnosis.features import TRACKED_ORDERS, FeatureSet, SyncPrediction
@@ -45,6 +45,9 @@ from rotor_twin.diagnosis.signatures import (
     SpeedSignatures,
     crack_depth_from_scale,
 )
+
+__all__ = ["Comparator", "ComparatorConfig", "FaultFlag", "DiagnosticSummary", "Assessment",
+           "SpeedSignatures"]
 from rotor_twin.model.assembly import RotorModel
 
 OK, WARN, ERROR = 0, 1, 2
@@ -132,8 +135,8 @@ def _cx(v: complex) -> str:
 
 def _sigma_of(chi2: float, dof: int) -> float:
     """Significance of a χ² value as a one-sided normal deviate."""
-    p = float(stats.chi2.sf(chi2, dof))
-    return float(stats.norm.isf(max(p, 1e-300))) if p < 0.5 else 0.0
+    p = float(special.gammaincc(0.5 * dof, 0.5 * chi2))
+    return float(-special.ndtri(max(p, 1e-300))) if p < 0.5 else 0.0
 
 
 class Comparator:
@@ -214,8 +217,7 @@ class Comparator:
         """Score one complete window (no hysteresis, no state change but the line memory)."""
         res = window_residual(features, self.reference, self.orders,
                               self.config.model_uncertainty)
-        sig = self.bank.at(res.speed_rad_s)
-        return self._assess(res, sig)
+        return self._assess(res, self.bank)
 
     def status(self) -> DiagnosticSummary:
         """Worst level over the active flags, for /diagnostics."""
@@ -248,7 +250,7 @@ class Comparator:
         return out
 
     # ------------------------------------------------------------------ scoring
-    def _assess(self, res: Residual, sig: SpeedSignatures) -> Assessment:
+    def _assess(self, res: Residual, bank: SignatureBank) -> Assessment:
         cfg = self.config
         orders = self.orders
         y = res.y
@@ -266,10 +268,18 @@ class Comparator:
                 c = float(np.sum(res.chi2_equiv[idx]))
             chi_g[g], dof_g[g] = c, 2 * y.shape[1] * len(idx)
         chi_g["subsync"], dof_g["subsync"] = res.sub_chi2, 2
-        significant = {g: bool(stats.chi2.sf(chi_g[g], dof_g[g]) < self.group_level)
+        significant = {g: bool(special.gammaincc(0.5 * dof_g[g], 0.5 * chi_g[g])
+                               < self.group_level)
                        for g in GROUPS}
         for g in GROUPS:
             sig_g[g] = _sigma_of(chi_g[g], dof_g[g])
+        if not any(significant.values()):  # nothing to explain: no fits (most windows)
+            self._line_verdict(res)
+            ev = self._common_evidence(res, sig_g, significant)
+            return Assessment(res.t_start_s, res.t_end_s, res.speed_rad_s,
+                              dict.fromkeys(KINDS, 0.0), {}, {k: dict(ev) for k in KINDS},
+                              significant, sig_g, res)
+        sig = bank.at(res.speed_rad_s)
         kappa = math.log(2.0 * y.size)  # BIC penalty per real parameter
         eps = cfg.signature_uncertainty
 
@@ -362,10 +372,18 @@ class Comparator:
             phi = 2 * np.pi * np.arange(_N_PHI) / _N_PHI
             ea = np.exp(1j * np.outer(phi, kk - 1))  # [n_phi, n_o]
             eb = np.exp(1j * np.outer(phi, kk + 1))
-            # m_d(φ) = Σ_k e^{i(k−1)φ} A_dk + e^{i(k+1)φ} B_dk, for d = ξ, η: [n_c, 2, n_phi, ...]
-            M = (np.einsum("fo,cdok->cdfok", ea, A) + np.einsum("fo,cdok->cdfok", eb, B))
-            r = np.real(np.einsum("cdfok,ok->cdf", M.conj(), yk))  # [n_c, 2, n_phi]
-            G = np.real(np.einsum("cdfok,cefok->cfde", M.conj(), M))  # [n_c, n_phi, 2, 2]
+            # m_d(φ) = Σ_k e^{i(k−1)φ} A_dk + e^{i(k+1)φ} B_dk for d = ξ, η; r_d = Re m_d·y,
+            # G_de = Re m_d·m_e as trigonometric polynomials in φ of per-order products
+            pa = np.einsum("cdok,ok->cdo", A.conj(), yk)
+            pb = np.einsum("cdok,ok->cdo", B.conj(), yk)
+            r = np.real(pa @ ea.conj().T + pb @ eb.conj().T)  # [n_c, 2, n_phi]
+            gaa = np.einsum("cdok,ceok->cde", A.conj(), A)
+            gbb = np.einsum("cdok,ceok->cde", B.conj(), B)
+            gab = np.einsum("cdok,ceok->cde", A.conj(), B)
+            gba = np.einsum("cdok,ceok->cde", B.conj(), A)
+            e2 = np.exp(2j * phi)
+            G = np.real((gaa + gbb)[:, None] + gab[:, None] * e2[None, :, None, None]
+                        + gba[:, None] * np.conj(e2)[None, :, None, None])  # [n_c, n_phi, 2, 2]
             base_c = sum(base[k] for k in ks)
             X, gain = _ordered_nonneg_fits(G, np.moveaxis(r, 1, 2))  # [n_c, n_phi, 2], [..]
             best_phi = np.argmax(gain, axis=1)
@@ -374,7 +392,8 @@ class Comparator:
                 sx, se = X[ci, fi]
                 if sx <= 0:
                     continue
-                fit = sx * M[ci, 0, fi] + se * M[ci, 1, fi]
+                m_phi = (ea[fi][:, None] * A[ci] + eb[fi][:, None] * B[ci])  # [2, n_o, 2P]
+                fit = sx * m_phi[0] + se * m_phi[1]
                 J = J0 - base_c + misfit(yk, fit) + 3 * kappa
                 ev = {"crack_loss": f"{sx:.3g} / {se:.3g}",
                       "crack_angle_deg": f"{math.degrees(phi[fi]):.0f}"}
@@ -478,7 +497,7 @@ class Comparator:
         cfg = self.config
         t_mid = 0.5 * (res.t_start_s + res.t_end_s)
         freq = abs(res.sub_order) * res.speed_rad_s
-        sig_now = res.sub_chi2 > stats.chi2.isf(self.group_level, 2)
+        sig_now = res.sub_chi2 > -2.0 * math.log(self.group_level)
         persistent = False
         prev = self._last_line
         if sig_now and prev is not None and prev[4]:

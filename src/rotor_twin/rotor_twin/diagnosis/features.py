@@ -141,15 +141,21 @@ def features_from_windows(
     if windows.n_revs < 4:
         raise ValueError(f"n_revs must be >= 4 to resolve sub-synchronous lines, got "
                          f"{windows.n_revs}")
-    amps = ot.order_amplitudes(windows, orders)
-    X, Y = amps[:, ix, :], amps[:, iy, :]
-    Xf, Xb = ot.forward_backward(X, Y)
+    bins = np.asarray(orders, float) * windows.n_revs
+    if np.any(np.abs(bins - np.round(bins)) > 1e-9):
+        raise ValueError(f"orders {list(orders)} do not fall on bins of a {windows.n_revs}-"
+                         "revolution window (order x n_revs must be an integer)")
+    # one rectangular full spectrum of the orbit gives every order's circles exactly
+    # (Z(+k) = X_f, Z(−k) = conj(X_b)); harmonics are read on their bins, so broadband
+    # noise does not pass for sharp-contact harmonics
+    fo_r, Z_r = ot.full_spectrum(windows, ix, iy, hann=False)
+    centre = int(np.searchsorted(fo_r, -1e-9))
+    jb = np.round(bins).astype(int)
+    Xf, Xb = Z_r[:, centre + jb], np.conj(Z_r[:, centre - jb])
+    X, Y = Xf + Xb, -1j * (Xf - Xb)
     fo, Z = ot.full_spectrum(windows, ix, iy, hann=True)
     sub = ot.band_amplitude(fo, Z, *SUBSYNC_BAND, exclude=(0.0, 1.0), n_revs=windows.n_revs)
     half = ot.band_amplitude(fo, Z, *HALF_BAND, exclude=(0.0, 1.0), n_revs=windows.n_revs)
-    # harmonics are exact integer orders: read them on their bins (rectangular window),
-    # so broadband noise does not pass for sharp-contact harmonics
-    fo_r, Z_r = ot.full_spectrum(windows, ix, iy, hann=False)
     ks = np.arange(int(HIGH_HARMONICS[0]), int(HIGH_HARMONICS[1]) + 1)
     ks = ks[ks * windows.n_revs < fo_r.size // 2]
     cols = np.concatenate([np.searchsorted(fo_r, ks - 1e-9), np.searchsorted(fo_r, -ks - 1e-9)])
@@ -157,7 +163,9 @@ def features_from_windows(
     o = np.abs(fo)
     sel = (o >= SUBSYNC_BAND[0]) & (o <= SUBSYNC_BAND[1]) & (o < 1.0 - 1.0 / windows.n_revs)
     pk = ot.peak_order(fo, Z, sel)
-    shape = ot.orbit_shape(windows, ix, iy, clearance_m)
+    j1 = int(np.argmin(np.abs(np.asarray(orders) - 1.0)))
+    shape = ot.orbit_shape(windows, ix, iy, clearance_m, sync=(X[:, j1], Y[:, j1])
+                           if abs(orders[j1] - 1.0) < 1e-12 else None)
     keep = np.abs(fo_r) <= SPECTRUM_MAX_ORDER + 1e-9
     spr = windows.samples_per_rev
     rabs = np.hypot(windows.samples[:, ix, :], windows.samples[:, iy, :])

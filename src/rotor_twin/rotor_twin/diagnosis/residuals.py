@@ -21,10 +21,10 @@ sub-harmonics, free transients), with its order refined by interpolation.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import stats
 
 from rotor_twin.diagnosis.features import FeatureSet
 from rotor_twin.diagnosis.reference import HealthyReference
@@ -67,6 +67,12 @@ class Residual:
 
     def order_index(self, order: float) -> int:
         return int(np.argmin(np.abs(np.asarray(self.orders) - order)))
+
+
+def f2_logsf(x: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """ln P(F > x) for F(2, 2m) — exactly ``−m ln(1 + x/m)`` (|R|²/v̂ of one complex value
+    against a floor from m bins)."""
+    return -m * np.log1p(np.maximum(x, 0.0) / m)
 
 
 def _floors(power: np.ndarray, excluded: np.ndarray, n: int = NOISE_BINS,
@@ -139,12 +145,12 @@ def window_residual(features: list[FeatureSet], reference: HealthyReference,
     sig = np.sqrt(var)
     y = raw / sig
     # F(2, 2m) test of each value against its floor, as a χ²(2) equivalent
-    pv = stats.f.sf(fstat, 2, 2 * mbins)
-    chi = stats.chi2.isf(np.maximum(pv, 1e-300), 2)
+    chi = -2.0 * f2_logsf(fstat, mbins)  # χ²(2) has ln P(> c) = −c/2
     fs, idx, m = best
     if np.isfinite(fs):
-        pv_sub = min(1.0, len(sub_idx) * P * float(stats.f.sf(fs, 2, 2 * m)))
-        sub_chi2 = float(stats.chi2.isf(max(pv_sub, 1e-300), 2))
+        # the largest of the bins searched: P ≈ n · P(one), as a χ²(2) equivalent
+        log_p = min(0.0, math.log(len(sub_idx) * P) + float(f2_logsf(np.array(fs), m)))
+        sub_chi2 = -2.0 * log_p
         plane_amps = np.array([R[idx] for R in residual_spectra])
         k_best = int(np.argmax(np.abs(plane_amps)))
         # back to the window's own DFT phases (the spectrum is referred to θ = 0)

@@ -166,19 +166,22 @@ class OrderTracker:
         return out
 
     def _window_features(self, t, s, theta, a0) -> list[FeatureSet]:
-        feats = []
-        # shift the angle so the window is the first complete one of the slice
+        # every plane's x and y resampled together (one spline), then features per plane
+        xy = []
         for p in self.planes:
-            x, y = ot.probes_to_xy(s[p.channel_a], s[p.channel_b], p.angle_a_rad, p.angle_b_rad)
-            win = ot.resample_to_angle(t, np.vstack([x, y]), theta, self.n_revs,
-                                       self.n_revs, self.samples_per_rev)
-            k = int(np.argmin(np.abs(win.theta[:, 0] - a0))) if win.theta.shape[0] else -1
-            if k < 0 or abs(win.theta[k, 0] - a0) > 1e-6:
-                continue
-            sub = ot.AngleWindows(win.samples[k:k + 1], win.theta[k:k + 1], win.t[k:k + 1],
-                                  win.n_revs, win.samples_per_rev, win.speed_rad_s[k:k + 1],
-                                  win.speed_min_rad_s[k:k + 1], win.speed_max_rad_s[k:k + 1])
-            feats.extend(features_from_windows(sub, p.name, 0, 1, p.clearance_m))
+            xy.extend(ot.probes_to_xy(s[p.channel_a], s[p.channel_b], p.angle_a_rad,
+                                      p.angle_b_rad))
+        win = ot.resample_to_angle(t, np.vstack(xy), theta, self.n_revs, self.n_revs,
+                                   self.samples_per_rev)
+        k = int(np.argmin(np.abs(win.theta[:, 0] - a0))) if win.theta.shape[0] else -1
+        if k < 0 or abs(win.theta[k, 0] - a0) > 1e-6:
+            return []
+        sub = ot.AngleWindows(win.samples[k:k + 1], win.theta[k:k + 1], win.t[k:k + 1],
+                              win.n_revs, win.samples_per_rev, win.speed_rad_s[k:k + 1],
+                              win.speed_min_rad_s[k:k + 1], win.speed_max_rad_s[k:k + 1])
+        feats = []
+        for i, p in enumerate(self.planes):
+            feats.extend(features_from_windows(sub, p.name, 2 * i, 2 * i + 1, p.clearance_m))
         return feats
 
     def _trim(self) -> None:

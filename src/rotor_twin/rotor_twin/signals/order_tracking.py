@@ -322,14 +322,18 @@ class OrbitShape:
 
 def orbit_shape(
     windows: AngleWindows, ix: int = 0, iy: int = 1, clearance_m: float | None = None,
-    contact_tolerance: float = 0.02,
+    contact_tolerance: float = 0.02, sync: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> OrbitShape:
-    """Shape features of the orbit traced by channels ``ix``/``iy`` in each window."""
+    """Shape features of the orbit traced by channels ``ix``/``iy`` in each window.
+    ``sync``: the windows' 1× x and y amplitudes when the caller has them already."""
     x = windows.samples[:, ix, :]
     y = windows.samples[:, iy, :]
     z = x + 1j * y
     zc = z - z.mean(axis=-1, keepdims=True)
-    X1, Y1 = (order_amplitudes(windows, (1.0,))[:, c, 0] for c in (ix, iy))
+    if sync is None:
+        X1, Y1 = (order_amplitudes(windows, (1.0,))[:, c, 0] for c in (ix, iy))
+    else:
+        X1, Y1 = sync
     Xf, Xb = forward_backward(X1, Y1)
     af, ab = np.abs(Xf), np.abs(Xb)
     major = af + ab
