@@ -56,6 +56,32 @@ def test_deeper_crack_below_half_critical_is_flagged():
     assert s["location_near"] and s["wrong_kinds"] == []
 
 
+def test_rub_report_carries_evidence_levels_and_clears_once():
+    # the rotor file's own rub (node 24, 80 µm, 1e9 N/m) at 450 rad/s, then cleared
+    model = study._load()
+    kept: list = []
+    study.simulate(model, 450.0, [(1.0, "inject", "rub"), (3.0, "clear", "rub")], 5.5, 1,
+                   keep=kept)
+    comp, flags = kept[0], kept[1:]
+    raised = [f for f in flags if f.kind == "rub" and f.active]
+    assert raised and raised[0].plane == "node 24"
+    ev = raised[0].evidence
+    for key in ("residual_sigma", "location", "locations_ranked", "clearance",
+                "contact_stiffness_fitted", "1x_major_node 24"):
+        assert key in ev, key
+    assert all(isinstance(v, str) for v in ev.values())
+    assert raised[0].level in (1, 2) and 0.5 <= raised[0].confidence <= 1.0
+    # onset: the start of the first window that showed it (one 32-revolution window, 0.45 s,
+    # may start before the injection at 1 s)
+    assert 1.0 - 0.45 <= raised[0].onset_time_s <= 1.5
+    cleared = [f for f in flags if f.kind == "rub" and not f.active]
+    assert len(cleared) == 1 and cleared[0].level == 0 and cleared[0].message.endswith(
+        "cleared")
+    assert comp.flags == [] and comp.status().level == 0
+    cal = comp.calibration()
+    assert cal["windows"] > 15 and cal["monitor_exceedance_fraction"] < 0.5
+
+
 def test_rub_at_a_seal_of_the_other_plane():
     # a light seal rub at node 8 (the file's rub is at node 24): clearance 15 % inside the
     # healthy orbit there; the comparator knows both seals' clearances

@@ -53,6 +53,7 @@ from rotor_twin.model.assembly import RotorModel
 OK, WARN, ERROR = 0, 1, 2
 KINDS = ("rub", "crack", "oil_whirl", "oil_whip", "sync_change")
 GROUPS = ("1x", "0.5x", "2x", "3x", "4-10x", "subsync")
+MONITOR_LEVEL = 1e-3  # loose per-group level of the self-calibration count
 _N_PHI = 72
 
 
@@ -175,6 +176,10 @@ class Comparator:
         self.last_evidence: dict[str, dict[str, str]] = {}
         self.last: Assessment | None = None
         self._settled = False
+        # self-calibration: how often a scored window passes a loose monitor level; with
+        # the uncertainties right that is MONITOR_LEVEL per group per healthy window
+        self.windows_scored = 0
+        self.monitor_exceedances = 0
 
     # ------------------------------------------------------------------ public
     @property
@@ -191,6 +196,17 @@ class Comparator:
     @property
     def design_false_alarms_per_hour(self) -> float:
         return self.config.false_alarms_per_hour
+
+    def calibration(self) -> dict[str, float]:
+        """The comparator's own check of its noise model on the windows it has scored:
+        the fraction of windows in which some group passed the loose monitor level
+        (expected ``len(GROUPS) × MONITOR_LEVEL`` on a healthy machine), and the false-alarm
+        rate per hour the design level implies."""
+        n = max(self.windows_scored, 1)
+        return {"windows": float(self.windows_scored),
+                "monitor_exceedance_fraction": self.monitor_exceedances / n,
+                "monitor_expected_fraction": len(GROUPS) * MONITOR_LEVEL,
+                "design_false_alarms_per_hour": self.config.false_alarms_per_hour}
 
     def update(self, features: FeatureSet | list[FeatureSet],
                prediction: SyncPrediction | None = None) -> list[FaultFlag]:
@@ -223,8 +239,12 @@ class Comparator:
         """Worst level over the active flags, for /diagnostics."""
         flags = self.flags
         if not flags:
+            cal = self.calibration()
             vals = {"settled": str(self._settled),
-                    "design_false_alarms_per_hour": f"{self.config.false_alarms_per_hour:g}"}
+                    "design_false_alarms_per_hour": f"{self.config.false_alarms_per_hour:g}",
+                    "monitor_exceedance": f"{cal['monitor_exceedance_fraction']:.4f} of "
+                                          f"{int(cal['windows'])} windows (expected "
+                                          f"{cal['monitor_expected_fraction']:.4f})"}
             if self.last is not None:
                 vals["speed_rad_s"] = f"{self.last.speed_rad_s:.2f}"
             return DiagnosticSummary(OK, "OK", vals)
@@ -273,6 +293,9 @@ class Comparator:
                        for g in GROUPS}
         for g in GROUPS:
             sig_g[g] = _sigma_of(chi_g[g], dof_g[g])
+        self.windows_scored += 1
+        self.monitor_exceedances += any(
+            special.gammaincc(0.5 * dof_g[g], 0.5 * chi_g[g]) < MONITOR_LEVEL for g in GROUPS)
         if not any(significant.values()):  # nothing to explain: no fits (most windows)
             self._line_verdict(res)
             ev = self._common_evidence(res, sig_g, significant)

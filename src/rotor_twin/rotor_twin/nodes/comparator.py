@@ -194,7 +194,7 @@ class ComparatorNode(Node):
             flags = [f for (k, _), f in self.active.items() if k == kind]
             values: dict[str, object] = {
                 "confidence": self.comparator.last_scores.get(kind, 0.0),
-                "design_false_alarms_per_hour": self.comparator.design_false_alarms_per_hour}
+                **self.comparator.calibration()}
             values.update(windows=self.windows, block_gaps=self.gaps,
                           settled=self.comparator.settled)
             if flags:
