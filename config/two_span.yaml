@@ -131,3 +131,12 @@ faults:
     viscosity_pa_s: 0.04
     load_n: 16000.0
     active: false
+
+diagnosis:
+  # Where the comparator looks (docs/diagnosis.md). The rub fault above makes node 24 a rub
+  # candidate (80 um); a labyrinth seal at node 8 (left span, the second probe plane) is one
+  # too. ASSUMPTION: clearance 60 um (the healthy orbit there reaches it only between ~480
+  # and ~650 rad/s, near the second critical), contact stiffness 5e8 N/m.
+  clearances:
+    - {name: seal_8, node: 8, clearance_m: 6.0e-5, contact_stiffness_n_per_m: 5.0e8, friction: 0.15}
+  crack_candidates: all   # every solid shaft element, ranked by the comparator

@@ -53,7 +53,9 @@ NOISE_M = 0.5e-6  # probe noise, rms per sample at 10 kHz
 SAMPLE_RATE = 10_000.0
 N_MODES = 20  # the integrator's default
 BLOCK = 100
-RUB_PLANES = {24: (1.0e9, [300.0, 430.0, 550.0, 800.0]), 8: (5.0e8, [300.0, 500.0, 600.0, 800.0])}
+# (node 8 at 800 rad/s: the seal rub turns into dry-friction backward whip that diverges in
+# the model; 700 rad/s is the highest speed of the four there)
+RUB_PLANES = {24: (1.0e9, [300.0, 430.0, 550.0, 800.0]), 8: (5.0e8, [300.0, 500.0, 600.0, 700.0])}
 SEVERITIES = {"light": 0.05, "medium": 0.15, "heavy": 0.30}
 CRACK_DEPTHS = [0.2, 0.3, 0.4, 0.5]
 CRACK_SPEEDS = [150.0, 214.5, 300.0, 450.0, 600.0]
@@ -316,9 +318,13 @@ def _cleared_after(events: list[FlagEvent], e: FlagEvent) -> bool:
 
 def run_case(case: Case) -> CaseResult:
     model = machine(case)
-    res = simulate(model, case.speed0, case.events, case.duration, case.seed, film=case.film,
-                   label=case.name)
-    res.klass, res.severity = case.klass, case.severity
+    try:
+        res = simulate(model, case.speed0, case.events, case.duration, case.seed,
+                       film=case.film, label=case.name)
+    except RuntimeError as exc:  # a solver failure of the twin: reported, not scored
+        res = CaseResult(case.name, "", "", "", "", math.nan, math.nan, [], 0.0, 0.0, 0,
+                         {"error": str(exc)})
+    res.case, res.klass, res.severity = case.name, case.klass, case.severity
     res.truth_kind, res.truth_location = case.truth_kind, case.truth_location
     res.t_inject, res.t_clear = case.t_inject, case.t_clear
     return res
@@ -360,6 +366,12 @@ def run_healthy(args: tuple[float, float, int]) -> CaseResult:
 
 # --------------------------------------------------------------------------- scoring
 def score(res: CaseResult) -> dict:
+    if "error" in res.calibration:
+        return {"case": res.case, "klass": res.klass, "severity": res.severity,
+                "error": res.calibration["error"], "detected": False, "delay_s": math.nan,
+                "location_ok": False, "location_near": False, "confidence": math.nan,
+                "wrong_kinds": [], "false_before": 0, "flags_after_clear": 0,
+                "still_active": [], "first_kind_location": None, "all_flags": []}
     ev = [FlagEvent(**e) for e in res.events]
     raised = [e for e in ev if e.active]
     before = [e for e in raised if e.t_s < res.t_inject]
@@ -402,7 +414,7 @@ def table(scores: list[dict]) -> str:
     rows = []
     groups: dict[tuple[str, str], list[dict]] = {}
     for s in scores:
-        if s["klass"] in ("healthy",):
+        if s["klass"] in ("healthy",) or "error" in s:
             continue
         groups.setdefault((s["klass"], s["severity"]), []).append(s)
     rows.append("| class | severity | cases | right kind | median delay (s) | worst delay "
@@ -422,7 +434,8 @@ def table(scores: list[dict]) -> str:
         rows.append(f"| {klass} | {sev} | {n} | {len(det)}/{n} | {np.nanmedian(d):.2f} | "
                     f"{np.nanmax(d):.2f} | {loc}/{len(det)} | {near}/{len(det)} | "
                     f"{_kinds(ss)} |")
-    fault = [s for s in scores if s["klass"] not in ("healthy", "oil_film_stable")]
+    fault = [s for s in scores if s["klass"] not in ("healthy", "oil_film_stable")
+             and "error" not in s]
     det = [s for s in fault if s["detected"]]
     rows.append(f"| **all faults** | | {len(fault)} | **{len(det)}/{len(fault)} = "
                 f"{100 * len(det) / max(len(fault), 1):.0f} %** | "
@@ -480,6 +493,9 @@ def main() -> int:
     ap.add_argument("--quick", action="store_true", help="a few cases, 5 min healthy")
     ap.add_argument("--no-write", action="store_true", help="do not touch docs/diagnosis.md")
     ap.add_argument("--json", type=Path, default=None)
+    ap.add_argument("--results", type=Path, default=None,
+                    help="JSON-lines checkpoint: finished runs are appended and, when the "
+                         "file exists, not run again")
     a = ap.parse_args()
     if a.quick:
         a.healthy_s = min(a.healthy_s, 300.0)
@@ -490,18 +506,35 @@ def main() -> int:
     n_h = max(1, a.jobs)
     chunk = a.healthy_s / n_h
     healthy_jobs = [(i * chunk, chunk, 1000 + i) for i in range(n_h)]
+    done: dict[str, CaseResult] = {}
+    if a.results and a.results.exists():
+        for line in a.results.read_text().splitlines():
+            r = CaseResult(**json.loads(line))
+            done[r.case] = r
+
+    def keep(r: CaseResult) -> CaseResult:
+        if a.results:
+            with a.results.open("a") as fh:
+                fh.write(json.dumps(asdict(r), default=str) + "\n")
+        return r
+
+    def h_name(j):
+        return f"healthy {j[0]:.0f}-{j[0] + j[1]:.0f} s"
+
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
-        fut_h = [pool.submit(run_healthy, j) for j in healthy_jobs]
-        futs = [pool.submit(run_case, c) for c in cases]
+        fut_h = [None if h_name(j) in done else pool.submit(run_healthy, j)
+                 for j in healthy_jobs]
+        futs = [None if c.name in done else pool.submit(run_case, c) for c in cases]
         results = []
-        for i, f in enumerate(futs):
-            results.append(f.result())
+        for i, (c, f) in enumerate(zip(cases, futs, strict=True)):
+            results.append(done[c.name] if f is None else keep(f.result()))
             s = score(results[-1])
             print(f"[{i + 1}/{len(cases)}] {s['case']}: "
                   f"{'OK' if s['detected'] else 'MISSED'} "
                   f"delay {s['delay_s']:.2f} s {s['first_kind_location']} "
                   f"flags {s['all_flags']}", file=sys.stderr, flush=True)
-        healthy = [f.result() for f in fut_h]
+        healthy = [done[h_name(j)] if f is None else keep(f.result())
+                   for j, f in zip(healthy_jobs, fut_h, strict=True)]
     wall = time.time() - t0
     scores = [score(r) for r in results]
     h_flags = [e for r in healthy for e in r.events if e["active"]]
@@ -510,7 +543,8 @@ def main() -> int:
     data = sum(r.data_s for r in results + healthy)
     windows = sum(r.windows for r in results + healthy)
     misses = [s["case"] for s in scores if s["klass"] != "oil_film_stable" and
-              not s["detected"]]
+              not s["detected"] and "error" not in s]
+    errors = [f"{s['case']} ({s['error'][:80]})" for s in scores if "error" in s]
     before = sum(s["false_before"] for s in scores)
     h_win = sum(r.calibration.get("windows", 0) for r in healthy)
     h_exc = sum(r.calibration.get("windows", 0) * r.calibration.get(
@@ -537,6 +571,7 @@ def main() -> int:
         f"- Flags before an injection: {before}. Flags still active or raised after the "
         f"clear: {len(after)}{' (' + '; '.join(after) + ')' if after else ''}.",
         f"- Missed: {', '.join(misses) or 'none'}.",
+        f"- Not scored (the twin's solver failed): {'; '.join(errors) or 'none'}.",
         f"- Cost: comparator (tracker + comparator) {cpu / max(data, 1e-9) * 1e3:.1f} ms "
         f"(single-thread wall time on the shared machine) per second of probe data over "
         f"{data:.0f} s of data ({windows} windows); study wall "

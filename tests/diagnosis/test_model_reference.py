@@ -120,8 +120,8 @@ def test_first_order_crack_signature_is_harmonic_balance_at_small_depth(model, r
 
 def test_candidates_from_the_rotor_file(model):
     c = candidates_from_model(model)
-    assert [r.label for r in c.rubs] == ["node 24"]
-    assert c.rubs[0].clearance_m == pytest.approx(80e-6)
+    # the rub fault's plane (node 24, 80 µm) and the seal of diagnosis.clearances (node 8)
+    assert [(r.label, r.clearance_m) for r in c.rubs] == [("node 8", 60e-6), ("node 24", 80e-6)]
     labels = [x.label for x in c.cracks]
     assert "element 21-22" in labels and "element 16-17" not in labels  # hollow coupling
     assert len(labels) == len(model.elements) - 1

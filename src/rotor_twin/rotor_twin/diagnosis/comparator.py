@@ -69,7 +69,7 @@ class ComparatorConfig:
     error_confidence: float = 0.8
     false_alarms_per_hour: float = 0.01  # design rate of one window passing a test
     window_step_revs: int = 16  # window advance assumed for the design rate
-    model_uncertainty: float = 0.02  # relative uncertainty of the healthy 1× (and leakage)
+    model_uncertainty: float = 0.01  # relative (1σ) uncertainty of the healthy 1× and leakage
     signature_uncertainty: float = 0.25  # relative uncertainty of a fitted fault signature
     clearance_tolerance: float = 0.05  # the orbit must reach (1 − tol) × a known clearance
     max_friction: float = 0.6  # largest friction a rub fit may show (Im c / Re c)
