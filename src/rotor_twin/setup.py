@@ -26,6 +26,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "tests", "tests.*"]),
+    # the Fast DDS loopback profile, found beside rotor_twin/nodes/loopback.py at run time
+    package_data={"rotor_twin.nodes": ["*.xml"]},
     data_files=data_files,
     python_requires=">=3.11",
     install_requires=[

@@ -14,6 +14,7 @@ import pkgutil
 import sys
 
 from rotor_twin.errors import UserError
+from rotor_twin.nodes.loopback import apply_loopback_profile
 
 __all__ = ["UserError", "build_parser", "main"]
 
@@ -44,6 +45,12 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if argv is None:  # run as a program (console script, -m): this process's DDS on loopback
+        try:
+            apply_loopback_profile()
+        except ValueError as exc:
+            print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
+            return 2
     try:
         return int(args.func(args) or 0)
     except UserError as exc:  # RotorFileError is one

@@ -22,6 +22,8 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
+from rotor_twin.nodes.loopback import apply_loopback_profile
+
 # ---------------------------------------------------------------- names
 PROBES_TOPIC = "/rotor/probes"
 PREDICTION_TOPIC = "/rotor/prediction"
@@ -137,6 +139,11 @@ def resolve_config(path: str, default: str) -> Path:
 def run_node(factory: Callable[[], Node], args: list[str] | None = None,
              threads: int = 1) -> int:
     """Create the node, spin it until Ctrl-C / SIGTERM / shutdown, clean up; exit status."""
+    try:
+        apply_loopback_profile()  # DDS sockets on 127.0.0.1 / shared memory only
+    except ValueError as exc:
+        print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
+        return 2
     rclpy.init(args=args)
     node = None
     status = 0

@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+from rotor_twin.nodes.loopback import loopback_env
 from rotor_twin.nodes.scenario import Scenario
 
 NODES = (  # (node name, console script, module)
@@ -110,6 +111,7 @@ def child_env() -> dict[str, str]:
         prefixes.append(sys.prefix)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(prefixes)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    env.update(loopback_env(env))  # DDS on 127.0.0.1 / shared memory only (nodes/loopback.py)
     return env
 
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import signal
 import socket
+import sys
 import time
 from datetime import UTC, datetime
 from types import FrameType
@@ -43,6 +44,7 @@ from rclpy.subscription import Subscription
 
 from rotor_twin.io.bag_writer import BagWriter
 from rotor_twin.io.msgdef import MessageDefinitionError, message_class
+from rotor_twin.nodes.loopback import apply_loopback_profile
 
 __all__ = ["Recorder", "main", "qos_to_dict"]
 
@@ -302,6 +304,10 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point: ``python -m rotor_twin.nodes.recorder --ros-args -p bag_dir:=...``."""
+    try:
+        apply_loopback_profile()  # DDS sockets on 127.0.0.1 / shared memory only
+    except ValueError as exc:
+        sys.exit(f"{sys.argv[0]}: error: {exc}")
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: Recorder | None = None
     try:

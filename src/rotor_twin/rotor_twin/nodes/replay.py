@@ -26,6 +26,7 @@ from rosgraph_msgs.msg import Clock
 from rotor_twin.io.bag_reader import Bag
 from rotor_twin.io.msgdef import MessageDefinitionError, message_class
 from rotor_twin.io.replay import ReplayPlan
+from rotor_twin.nodes.loopback import apply_loopback_profile
 
 
 def qos_from_offers(offered: str) -> QoSProfile:
@@ -161,4 +162,5 @@ def main(args: list[str] | None = None) -> None:
     """Console entry: ``rotor-twin-replay BAG [--rate R] ...`` (same options as the CLI)."""
     from rotor_twin.cli.main import main as cli_main
 
+    apply_loopback_profile()  # a process entry: DDS sockets on 127.0.0.1 / shared memory only
     sys.exit(cli_main(["replay", *(sys.argv[1:] if args is None else args)]))
