@@ -6,8 +6,11 @@ order across split files. Complete files are read through their summary (chunk
 indexes); a file without a footer/summary (the writer was killed) is scanned record by
 record and read up to its last complete chunk, and the bag reports ``truncated`` with a
 message instead of raising. :func:`decode` turns CDR bytes into a message object with
-rclpy when the type is importable, else from the schema text embedded in the bag, so
-bags decode without the project's (or anyone's) message packages. No rclpy is required.
+rclpy for types of allow-listed packages (:data:`rotor_twin.io.msgdef.TRUSTED_PACKAGES`)
+whose local definition matches, else from the schema text embedded in the bag
+(mcap_ros2's dynamic decoder), so bags decode without the project's (or anyone's) message
+packages, and a type name in a bag never makes the reader import the module it names.
+No rclpy is required.
 """
 
 from __future__ import annotations
@@ -489,8 +492,9 @@ def decode(
 ) -> Any:
     """Decode CDR bytes of ``type_name``.
 
-    Uses rclpy's ``deserialize_message`` when the message class is importable (and its
-    local RIHS01 hash matches ``type_hash`` if given), else mcap_ros2's dynamic decoder
+    Uses rclpy's ``deserialize_message`` when the type belongs to an allow-listed package
+    and is installed (and its local RIHS01 hash matches ``type_hash`` if given; no other
+    module is ever imported), else mcap_ros2's dynamic decoder
     from ``schema_text`` (the bag's embedded ``ros2msg`` schema) or, lacking that, from
     the local ``.msg`` files. Raises :class:`DecodeError` when neither works.
     """

@@ -7,6 +7,10 @@ rosbag2 stores, per topic type, the "full text" of the definition: the type's ow
 and in the same layout. The files are read from ``<prefix>/share/<pkg>/msg/`` over the
 prefixes in ``AMENT_PREFIX_PATH`` plus ``sys.prefix`` (the PyPI ROS wheels install
 there but do not set ``AMENT_PREFIX_PATH``). No rclpy is needed.
+
+Type names read from a bag (or the graph) are data: :func:`message_class` imports a
+generated module only for an allow-listed package (:data:`TRUSTED_PACKAGES`) or, for live
+graph types, one registered as a ROS interface in the ament index.
 """
 
 from __future__ import annotations
@@ -24,10 +28,15 @@ __all__ = [
     "DELIMITER",
     "MessageDefinition",
     "MessageDefinitionError",
+    "TRUSTED_PACKAGES",
+    "UntrustedTypeError",
     "full_text",
+    "message_class",
     "message_definition",
+    "registered_interface",
     "search_prefixes",
     "split_type_name",
+    "trusted_packages",
     "type_hash",
 ]
 
@@ -82,13 +91,76 @@ def split_type_name(type_name: str) -> tuple[str, str, str]:
     return pkg, namespace or "msg", name
 
 
-def message_class(type_name: str) -> type:
+class UntrustedTypeError(MessageDefinitionError):
+    """A type name from a bag or the graph names a package this process does not import."""
+
+
+#: Interface packages whose generated Python modules may be imported to decode or publish
+#: a type named in a bag: this project's and the standard ROS 2 message packages. A type
+#: name read from a file is data; importing the module it names would run that module's
+#: code (``this/msg/Zen`` prints the Zen of Python). Extend with
+#: ``ROTOR_TWIN_TRUSTED_MSG_PACKAGES`` (comma-separated package names).
+TRUSTED_PACKAGES = frozenset({
+    "rotor_twin_msgs",
+    "action_msgs", "actionlib_msgs", "builtin_interfaces", "diagnostic_msgs",
+    "geometry_msgs", "lifecycle_msgs", "nav_msgs", "rcl_interfaces", "rmw_dds_common",
+    "rosgraph_msgs", "sensor_msgs", "service_msgs", "shape_msgs", "statistics_msgs",
+    "std_msgs", "std_srvs", "stereo_msgs", "tf2_msgs", "trajectory_msgs",
+    "type_description_interfaces", "unique_identifier_msgs", "visualization_msgs",
+})
+TRUSTED_PACKAGES_ENV = "ROTOR_TWIN_TRUSTED_MSG_PACKAGES"
+_NAMESPACES = ("msg", "srv", "action")
+
+
+def trusted_packages() -> frozenset[str]:
+    """:data:`TRUSTED_PACKAGES` plus the packages named in ``ROTOR_TWIN_TRUSTED_MSG_PACKAGES``."""
+    extra = re.split(r"[,\s]+", os.environ.get(TRUSTED_PACKAGES_ENV, "").strip())
+    return TRUSTED_PACKAGES | {e for e in extra if re.fullmatch(_NAME, e)}
+
+
+def registered_interface(type_name: str) -> bool:
+    """True if an install prefix's ament index registers ``type_name`` as a ROS interface.
+
+    The rosidl build of an interface package writes
+    ``share/ament_index/resource_index/rosidl_interfaces/<pkg>`` (lines like
+    ``msg/Name.msg``); a Python module that merely has the package's name has no such entry.
+    Reads files only, imports nothing."""
+    pkg, namespace, name = split_type_name(type_name)
+    base = name if namespace == "msg" else name.split("_", 1)[0]  # Foo_Request -> Foo
+    wanted = {f"{namespace}/{base}.{ext}" for ext in (namespace, "idl")}
+    for prefix in search_prefixes():
+        index = prefix / "share" / "ament_index" / "resource_index" / "rosidl_interfaces" / pkg
+        try:
+            entries = index.read_text(encoding="utf-8").split()
+        except OSError:
+            continue
+        if wanted & set(entries):
+            return True
+    return False
+
+
+def message_class(type_name: str, *, allow_registered: bool = False) -> type:
     """The generated Python class of ``pkg/msg/Name`` (e.g. to create a publisher).
 
-    Raises ImportError, AttributeError or MessageDefinitionError when the type's
-    package is not importable here or has no such type."""
+    Imports ``pkg.msg`` only for a package in :func:`trusted_packages` or, with
+    ``allow_registered`` (types seen on the live graph, e.g. by the recorder), for a type
+    that :func:`registered_interface` finds in the ament index. Anything else raises
+    :class:`UntrustedTypeError` without importing. Raises ImportError, AttributeError or
+    MessageDefinitionError when the type's package is not importable here or has no such
+    type."""
     pkg, namespace, name = split_type_name(type_name)
-    return getattr(importlib.import_module(f"{pkg}.{namespace}"), name)
+    if namespace not in _NAMESPACES:
+        raise UntrustedTypeError(f"{type_name!r}: not a msg/srv/action type name")
+    if pkg not in trusted_packages() and not (allow_registered
+                                              and registered_interface(type_name)):
+        raise UntrustedTypeError(
+            f"{type_name!r}: package {pkg!r} is not among the interface packages this twin "
+            f"imports (add it to {TRUSTED_PACKAGES_ENV} to trust it)")
+    cls = getattr(importlib.import_module(f"{pkg}.{namespace}"), name)
+    if not (isinstance(cls, type) and hasattr(cls, "__import_type_support__")):
+        raise MessageDefinitionError(f"{type_name!r}: {pkg}.{namespace}.{name} is not a "
+                                     "generated ROS interface class")
+    return cls
 
 
 def _find_file(type_name: str, extension: str) -> Path | None:

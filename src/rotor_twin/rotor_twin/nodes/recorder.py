@@ -171,7 +171,8 @@ class Recorder(Node):
 
     def _subscribe(self, topic: str, type_name: str, offers: list[Any]) -> None:
         try:
-            msg_type = message_class(type_name)
+            # a name from the graph: import only registered ROS interface packages
+            msg_type = message_class(type_name, allow_registered=True)
         except (ImportError, AttributeError, ValueError, MessageDefinitionError) as exc:
             self._skip(topic, f"type {type_name} is not importable here ({exc})")
             return

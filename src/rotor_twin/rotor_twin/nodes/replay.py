@@ -4,8 +4,11 @@ Thin shell over :class:`rotor_twin.io.replay.ReplayPlan`: messages go out as
 the recorded CDR bytes (no decode), at their original log-time spacing scaled
 by ``rate``; ``/clock`` carries the bag's log time so nodes started with
 ``use_sim_time:=true`` (the comparator, the steady-state node) run against a
-replay exactly as against the live integrator. Topics whose type cannot be
-imported here are skipped and named.
+replay exactly as against the live integrator. A publisher needs the type's generated
+class: only types of allow-listed packages (:data:`rotor_twin.io.msgdef.TRUSTED_PACKAGES`)
+are imported, and only when their recorded type hash matches the local definition; other
+topics are skipped, named in one warning. A type name in a bag never makes this process
+import the module it names.
 """
 
 from __future__ import annotations
@@ -24,7 +27,12 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from rosgraph_msgs.msg import Clock
 
 from rotor_twin.io.bag_reader import Bag
-from rotor_twin.io.msgdef import MessageDefinitionError, message_class
+from rotor_twin.io.msgdef import (
+    MessageDefinitionError,
+    UntrustedTypeError,
+    message_class,
+    type_hash,
+)
 from rotor_twin.io.replay import ReplayPlan
 from rotor_twin.nodes.loopback import apply_loopback_profile
 
@@ -49,6 +57,27 @@ def qos_from_offers(offered: str) -> QoSProfile:
     return qos
 
 
+def replayable_type(type_name: str, recorded_hash: str = "") -> tuple[type | None, str]:
+    """The local class to republish ``type_name`` with, or (None, why not).
+
+    Imports only allow-listed packages (never a module just because a bag names it); a
+    recorded RIHS01 hash that differs from the local one means other bytes: not replayed."""
+    try:
+        cls = message_class(type_name)
+    except UntrustedTypeError as exc:
+        return None, str(exc).split(": ", 1)[-1]
+    except (ImportError, AttributeError, ValueError, MessageDefinitionError):
+        return None, "type not installed here"
+    if recorded_hash:
+        try:
+            local = type_hash(type_name)
+        except MessageDefinitionError:
+            local = ""
+        if local and local != recorded_hash:
+            return None, "recorded definition differs from the local one (type hash)"
+    return cls, ""
+
+
 class Replayer(Node):
     """Publish the messages of a :class:`ReplayPlan` in time."""
 
@@ -60,16 +89,16 @@ class Replayer(Node):
         for name, info in plan.topics.items():
             if name == "/clock":
                 continue
-            try:
-                msg_type = message_class(info.type_name)
-            except (ImportError, AttributeError, ValueError, MessageDefinitionError):
-                self.skipped[name] = info.type_name
+            msg_type, why = replayable_type(info.type_name, info.type_hash)
+            if msg_type is None:
+                self.skipped[name] = f"{info.type_name}: {why}"
                 continue
             self.publishers_by_topic[name] = self.create_publisher(
                 msg_type, name, qos_from_offers(info.offered_qos_profiles))
-        for name, type_name in self.skipped.items():
+        if self.skipped:
             self.get_logger().warning(
-                f"skipping {name}: type {type_name!r} is not available here")
+                f"not replaying {len(self.skipped)} topic(s): "
+                + "; ".join(f"{k} [{v}]" for k, v in self.skipped.items()))
         self.clock_pub = (self.create_publisher(Clock, "/clock", 10) if publish_clock else None)
         self.published = 0
         self._stop = threading.Event()
