@@ -11,20 +11,33 @@ Foxglove, rosbags and the ``mcap`` tools read the result:
 * a ``"rosbag2"`` metadata record and ``<bag_dir>/metadata.yaml`` (version 9).
 
 Crash safety: chunks are closed after ``chunk_size`` bytes or ``chunk_interval_s`` of
-log time (and on :meth:`BagWriter.poll` after that much wall time), then flushed to the
-OS, so a SIGKILLed writer leaves every complete chunk readable. ``metadata.yaml`` is
-written at open and rewritten on new topics, splits, periodically and at close.
+log time (and on :meth:`BagWriter.poll` after that much wall time), then handed to the
+OS in one piece, so a SIGKILLed writer leaves every complete chunk readable.
+``metadata.yaml`` is rewritten (temp file + rename) after every chunk (at most every
+``metadata_interval_s``), on new topics, splits and at close, and counts only what is in
+complete chunks: after a crash it describes what survived, up to the last chunk or so.
+``rotor-twin reindex`` (:mod:`rotor_twin.io.reindex`) makes such a bag whole again.
+
+A full disk (ENOSPC, quota, file size limit) stops the writer with
+:class:`BagFullError`, one line that says what is left: the file is cut back to its last
+complete record, a reserve of disk space held for this moment (a hidden file in the bag
+directory, grown with the index it has to cover) is released, and the file is indexed in
+place, so the bag stays readable by every reader with everything written before.
 """
 
 from __future__ import annotations
 
+import contextlib
+import errno
+import fcntl
 import os
 import threading
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
-from typing import Any, BinaryIO, Self
+from typing import Any, Self
 
 import yaml
 from mcap import __version__ as _mcap_version
@@ -37,9 +50,15 @@ from rotor_twin.io.msgdef import MessageDefinition, message_definition, type_has
 __all__ = [
     "QOS_DEFAULTS",
     "BagExistsError",
+    "BagFullError",
+    "BagWriteError",
     "BagWriter",
+    "FileStats",
     "TopicInfo",
+    "TopicStats",
+    "bag_metadata",
     "dump_qos_profiles",
+    "dump_yaml",
     "normalize_qos_profile",
 ]
 
@@ -49,6 +68,10 @@ ROS_DISTRO = "jazzy"
 _INFINITE = {"sec": 9223372036, "nsec": 854775807}
 _EMPTY_START_NS = 2**63 - 1  # rosbag2's time_point::max() for a bag without messages
 _RECORD_OVERHEAD = 31  # opcode, length, channel id, sequence, two times, data length
+_NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+_RESERVE_BASE = 256 * 1024  # disk space held back for indexing after ENOSPC, bytes
+_RESERVE_PER_CHUNK = 256  # chunk index + message index offsets, generously
+_RESERVE_NAME = ".rotor_twin_reserve"
 
 #: A rosbag2 v9 QoS profile with every key, as the graph reports an unknown publisher.
 QOS_DEFAULTS: dict[str, Any] = {
@@ -68,6 +91,14 @@ class BagExistsError(FileExistsError):
     """The bag directory already exists; bags are never overwritten."""
 
 
+class BagWriteError(OSError):
+    """Writing the bag failed (an OS error); the message says what is left of the bag."""
+
+
+class BagFullError(BagWriteError):
+    """No space left (ENOSPC, quota or file size limit): recording stopped, bag readable."""
+
+
 class _Dumper(yaml.SafeDumper):
     """YAML dumper that writes ``None`` as ``~`` like yaml-cpp does in rosbag2 files."""
 
@@ -77,8 +108,12 @@ _Dumper.add_representer(
 )
 
 
-def _dump(data: Any) -> str:
+def dump_yaml(data: Any) -> str:
+    """YAML as rosbag2 writes it (key order kept, ``~`` for None)."""
     return yaml.dump(data, Dumper=_Dumper, sort_keys=False, default_flow_style=False)
+
+
+_dump = dump_yaml
 
 
 def normalize_qos_profile(profile: dict[str, Any]) -> dict[str, Any]:
@@ -118,6 +153,72 @@ class TopicInfo:
     message_count: int = 0
     next_sequence: int = 0
     channel_id: int = field(default=0, repr=False)
+    committed_count: int = field(default=0, repr=False)  # messages in complete chunks
+
+
+@dataclass
+class FileStats:
+    """One ``.mcap`` file of a bag as metadata.yaml lists it."""
+
+    path: str
+    start_ns: int = _EMPTY_START_NS
+    end_ns: int = 0
+    message_count: int = 0
+
+
+@dataclass
+class TopicStats:
+    """One topic as metadata.yaml lists it."""
+
+    name: str
+    type_name: str
+    qos_profiles: list[dict[str, Any]]
+    type_hash: str
+    message_count: int = 0
+    serialization_format: str = "cdr"
+
+
+def bag_metadata(files: list[FileStats], topics: list[TopicStats]) -> dict[str, Any]:
+    """rosbag2's ``BagMetadata`` (version 9, without the top-level wrapper)."""
+    counted = [f for f in files if f.message_count > 0]
+    start = min((f.start_ns for f in counted), default=_EMPTY_START_NS)
+    end = max((f.end_ns for f in counted), default=0)
+    return {
+        "version": METADATA_VERSION,
+        "storage_identifier": "mcap",
+        "duration": {"nanoseconds": end - start if counted else 0},
+        "starting_time": {"nanoseconds_since_epoch": start},
+        "message_count": sum(f.message_count for f in files),
+        "topics_with_message_count": [
+            {
+                "topic_metadata": {
+                    "name": t.name,
+                    "type": t.type_name,
+                    "serialization_format": t.serialization_format,
+                    "offered_qos_profiles": [dict(p) for p in t.qos_profiles],
+                    "type_description_hash": t.type_hash,
+                },
+                "message_count": t.message_count,
+            }
+            for t in topics
+        ],
+        "compression_format": "",
+        "compression_mode": "",
+        "relative_file_paths": [f.path for f in files],
+        "files": [
+            {
+                "path": f.path,
+                "starting_time": {
+                    "nanoseconds_since_epoch": f.start_ns if f.message_count else _EMPTY_START_NS
+                },
+                "duration": {"nanoseconds": f.end_ns - f.start_ns if f.message_count else 0},
+                "message_count": f.message_count,
+            }
+            for f in files
+        ],
+        "custom_data": None,
+        "ros_distro": ROS_DISTRO,
+    }
 
 
 @dataclass
@@ -127,6 +228,82 @@ class _FileInfo:
     end_ns: int = 0
     message_count: int = 0
     bytes_written: int = 0
+    committed: FileStats | None = None  # what is in complete chunks (metadata.yaml)
+    chunks: int = 0
+
+
+class _BagFile:
+    """The ``.mcap`` file being written, as the MCAP writer's output stream.
+
+    Bytes are buffered and handed to the OS only in :meth:`flush` (the writer calls it once
+    per chunk), in a loop that survives short writes. When a write fails the file is cut
+    back to ``committed``, the end of the last complete flush, so it always ends at a
+    record boundary."""
+
+    def __init__(self, path: Path) -> None:
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_CLOEXEC, 0o644)
+        self._buf = bytearray()
+        self.committed = 0
+
+    def write(self, data: bytes) -> int:
+        self._buf += data
+        return len(data)
+
+    def tell(self) -> int:
+        return self.committed + len(self._buf)
+
+    def flush(self) -> None:
+        done = 0
+        with memoryview(self._buf) as view:
+            try:
+                while done < len(view):
+                    done += os.write(self._fd, view[done:])
+            except OSError:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(self._fd, self.committed)
+                self._buf.clear()
+                raise
+        self.committed += done
+        self._buf.clear()
+
+    def fsync(self) -> None:
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        if self._fd >= 0:
+            fd, self._fd = self._fd, -1
+            os.close(fd)
+
+
+class _Reserve:
+    """Disk space held back in the bag directory so that a full disk still leaves room
+    to index the bag and rewrite metadata.yaml (released when that moment comes). Its
+    exclusive lock marks the bag as being written (see :mod:`rotor_twin.io.reindex`)."""
+
+    def __init__(self, path: Path) -> None:
+        self.path = path
+        self.size = 0
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_CLOEXEC, 0o600)
+        # held while writing: tells reindex the bag is live (the kernel drops it on death)
+        fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+
+    def ensure(self, size: int) -> None:
+        if size <= self.size or self._fd < 0:
+            return
+        try:
+            os.posix_fallocate(self._fd, 0, size)
+        except OSError as exc:
+            if exc.errno not in (errno.EOPNOTSUPP, errno.EINVAL):
+                raise
+            os.pwrite(self._fd, b"\0" * (size - self.size), self.size)
+            os.fsync(self._fd)
+        self.size = size
+
+    def release(self) -> None:
+        if self._fd >= 0:
+            fd, self._fd = self._fd, -1
+            os.close(fd)
+        self.path.unlink(missing_ok=True)
 
 
 def _unique_dir(path: Path) -> Path:
@@ -146,6 +323,10 @@ class BagWriter:
     compression). ``split_size_bytes`` / ``split_duration_s`` start a new ``_<i>.mcap``
     file when exceeded. ``if_exists="error"`` refuses an existing ``bag_dir``;
     ``"rename"`` picks ``<bag_dir>_1``, ``_2``... instead. Thread-safe.
+
+    An OS error while writing (a full disk: :class:`BagFullError`) closes the writer
+    and raises :class:`BagWriteError` from the call that hit it; what was written before
+    stays readable and indexed (see the module docstring). Later calls raise it again.
     """
 
     def __init__(
@@ -157,7 +338,7 @@ class BagWriter:
         chunk_interval_s: float = 1.0,
         split_size_bytes: int | None = None,
         split_duration_s: float | None = None,
-        metadata_interval_s: float = 5.0,
+        metadata_interval_s: float = 0.0,
         if_exists: str = "error",
         fsync: bool = False,
     ) -> None:
@@ -203,21 +384,28 @@ class BagWriter:
         self._lock = threading.RLock()
         self._topics: dict[str, TopicInfo] = {}
         self._files: list[_FileInfo] = []
-        self._stream: BinaryIO | None = None
+        self._stream: _BagFile | None = None
         self._mcap: _McapWriter | None = None
         self._chunk_bytes = 0
         self._chunk_start_log_ns: int | None = None
         self._chunk_start_wall = 0.0
         self._last_metadata_wall = 0.0
         self._metadata_dirty = False
+        self._metadata_bytes = 0
         self._closed = False
-        self._open_file()
+        self._error: BagWriteError | None = None
+        try:
+            self._reserve = _Reserve(path / _RESERVE_NAME)
+            self._reserve.ensure(_RESERVE_BASE)
+            self._open_file()
+        except OSError as exc:
+            self._fail(exc, "starting the bag")
 
     # ------------------------------------------------------------------ public API
 
     @property
     def message_count(self) -> int:
-        """Messages written so far (all files)."""
+        """Messages written so far (all files; the open chunk included)."""
         return sum(f.message_count for f in self._files)
 
     @property
@@ -225,7 +413,7 @@ class BagWriter:
         """Bytes handed to the OS so far (all files; the open chunk not included)."""
         with self._lock:
             done = sum(f.bytes_written for f in self._files[:-1])
-            current = self._stream.tell() if self._stream is not None else 0
+            current = self._stream.committed if self._stream is not None else 0
             return done + current
 
     @property
@@ -243,6 +431,11 @@ class BagWriter:
         """Registered topics by name."""
         return dict(self._topics)
 
+    @property
+    def error(self) -> BagWriteError | None:
+        """The write error that closed the writer, if any."""
+        return self._error
+
     def add_topic(
         self,
         name: str,
@@ -258,8 +451,7 @@ class BagWriter:
         unless given (raises :class:`~rotor_twin.io.msgdef.MessageDefinitionError` if absent).
         Registering the same topic again with the same type returns the existing handle.
         """
-        with self._lock:
-            self._check_open()
+        with self._lock, self._guard("registering a topic"):
             existing = self._topics.get(name)
             if existing is not None:
                 if existing.type_name != type_name:
@@ -293,8 +485,7 @@ class BagWriter:
         ``publish_time_ns`` defaults to ``log_time_ns``; ``sequence`` defaults to a
         per-topic counter (0, 1, ...) that continues across split files.
         """
-        with self._lock:
-            self._check_open()
+        with self._lock, self._guard("writing a message"):
             name = topic.name if isinstance(topic, TopicInfo) else topic
             info = self._topics.get(name)
             if info is None:
@@ -335,36 +526,39 @@ class BagWriter:
         """
         with self._lock:
             if self._closed:
+                if self._error is not None:
+                    raise self._error
                 return
-            now = time.monotonic()
-            if (
-                self._chunk_start_log_ns is not None
-                and now - self._chunk_start_wall >= self._chunk_interval_ns / 1e9
-            ):
-                self._flush_chunk()
+            with self._guard("writing a chunk"):
+                now = time.monotonic()
+                if (
+                    self._chunk_start_log_ns is not None
+                    and now - self._chunk_start_wall >= self._chunk_interval_ns / 1e9
+                ):
+                    self._flush_chunk()
 
     def flush(self) -> None:
         """Close the open chunk, hand all data to the OS and rewrite metadata.yaml."""
-        with self._lock:
-            self._check_open()
-            self._flush_chunk()
-            self._write_metadata_yaml()
+        with self._lock, self._guard("flushing"):
+            self._flush_chunk(force_metadata=True)
 
     def close(self) -> None:
         """Finish the current file (summary, footer, final ``"rosbag2"`` record) and metadata.yaml.
 
-        Idempotent.
+        Idempotent; after a write error it does nothing (the bag was closed then).
         """
         with self._lock:
             if self._closed:
                 return
-            self._close_file()
-            self._closed = True
-            self._write_metadata_yaml()
+            with self._guard("closing the bag"):
+                self._close_file()
+                self._closed = True
+                self._write_metadata_yaml()
+                self._reserve.release()
 
     @property
     def closed(self) -> bool:
-        """True once :meth:`close` has run."""
+        """True once :meth:`close` has run (or a write error closed the writer)."""
         return self._closed
 
     def __enter__(self) -> Self:
@@ -379,62 +573,71 @@ class BagWriter:
         self.close()
 
     def metadata(self) -> dict[str, Any]:
-        """The bag metadata as rosbag2's ``BagMetadata`` (without the top-level wrapper)."""
+        """The bag metadata as rosbag2's ``BagMetadata`` (without the top-level wrapper).
+
+        Counts what is in complete chunks (all of it once closed)."""
         with self._lock:
-            files = [f for f in self._files]
-            counted = [f for f in files if f.message_count > 0]
-            start = min((f.start_ns for f in counted), default=_EMPTY_START_NS)
-            end = max((f.end_ns for f in counted), default=0)
-            return {
-                "version": METADATA_VERSION,
-                "storage_identifier": "mcap",
-                "duration": {"nanoseconds": end - start if counted else 0},
-                "starting_time": {"nanoseconds_since_epoch": start},
-                "message_count": sum(f.message_count for f in files),
-                "topics_with_message_count": [
-                    {
-                        "topic_metadata": {
-                            "name": t.name,
-                            "type": t.type_name,
-                            "serialization_format": "cdr",
-                            "offered_qos_profiles": [dict(p) for p in t.qos_profiles],
-                            "type_description_hash": t.type_hash,
-                        },
-                        "message_count": t.message_count,
-                    }
-                    for t in self._topics.values()
-                ],
-                "compression_format": "",
-                "compression_mode": "",
-                "relative_file_paths": [f.path for f in files],
-                "files": [
-                    {
-                        "path": f.path,
-                        "starting_time": {"nanoseconds_since_epoch": f.start_ns},
-                        "duration": {
-                            "nanoseconds": f.end_ns - f.start_ns if f.message_count else 0
-                        },
-                        "message_count": f.message_count,
-                    }
-                    for f in files
-                ],
-                "custom_data": None,
-                "ros_distro": ROS_DISTRO,
-            }
+            files = [f.committed or FileStats(path=f.path) for f in self._files]
+            topics = [
+                TopicStats(name=t.name, type_name=t.type_name, qos_profiles=t.qos_profiles,
+                           type_hash=t.type_hash, message_count=t.committed_count)
+                for t in self._topics.values()
+            ]
+            return bag_metadata(files, topics)
 
     # ------------------------------------------------------------------ internals
 
-    def _check_open(self) -> None:
+    @contextlib.contextmanager
+    def _guard(self, doing: str) -> Iterator[None]:
+        """Refuse a closed writer; turn an OS error into a closed, indexed bag + BagWriteError."""
         if self._closed:
+            if self._error is not None:
+                raise self._error
             raise ValueError(f"bag {str(self.path)!r} is closed")
+        try:
+            yield
+        except BagWriteError:
+            raise
+        except OSError as exc:
+            self._fail(exc, doing)
+
+    def _fail(self, exc: OSError, doing: str) -> None:
+        """Stop writing after an OS error: cut, release the reserve, index, say what is left."""
+        self._closed = True
+        lost = sum(f.message_count - (f.committed.message_count if f.committed else 0)
+                   for f in self._files)
+        if self._stream is not None:
+            self._stream.close()
+            self._stream = None
+        self._mcap = None
+        reserve = getattr(self, "_reserve", None)
+        if reserve is not None:
+            reserve.release()
+        what = "no space left" if exc.errno in _NO_SPACE else "write error"
+        where = self.current_file if self._files else self.path
+        try:
+            from rotor_twin.io.reindex import reindex_bag
+
+            report = reindex_bag(self.path, in_place=True, quiet_s=0.0)
+            left = (f"the bag is closed and indexed with the {report.message_count} messages "
+                    f"written before")
+        except Exception as err:  # noqa: BLE001 (the bag stays readable by rotor_twin anyway)
+            left = (f"the bag is readable up to its last complete chunk; run `rotor-twin "
+                    f"reindex {self.path}` once the disk has room ({err})")
+        if lost:
+            left += f"; {lost} messages of the unfinished chunk are lost"
+        cls = BagFullError if exc.errno in _NO_SPACE else BagWriteError
+        self._error = cls(exc.errno, f"{what} ({exc.strerror}) {doing} to {where}: recording "
+                          f"stopped; {left}")
+        raise self._error from exc
 
     def _open_file(self) -> None:
         name = f"{self.path.name}_{len(self._files)}.mcap"
-        stream = open(self.path / name, "xb")  # noqa: SIM115 (closed in _close_file)
+        stream = _BagFile(self.path / name)
         self._stream = stream
-        self._files.append(_FileInfo(path=name))
+        self._files.append(_FileInfo(path=name, committed=FileStats(path=name)))
         self._mcap = _McapWriter(
-            stream,
+            stream,  # type: ignore[arg-type] (write/tell/flush is all it uses)
             chunk_size=2**62,  # chunks are closed here, see _flush_chunk
             compression=self._compression,
         )
@@ -467,17 +670,36 @@ class BagWriter:
             },
         )
 
-    def _flush_chunk(self) -> None:
+    def _commit(self) -> None:
+        """Everything written so far is on disk: count it in metadata.yaml."""
+        current = self._files[-1]
+        current.committed = FileStats(path=current.path, start_ns=current.start_ns,
+                                      end_ns=current.end_ns, message_count=current.message_count)
+        for info in self._topics.values():
+            info.committed_count = info.message_count
+
+    def _flush_chunk(self, force_metadata: bool = False) -> None:
         if self._mcap is None or self._stream is None:
             return
+        had_chunk = self._chunk_start_log_ns is not None
         self._mcap.flush()  # finalizes the chunk (if it has messages) and flushes the stream
         if self._fsync:
-            os.fsync(self._stream.fileno())
+            self._stream.fsync()
         self._chunk_bytes = 0
         self._chunk_start_log_ns = None
+        self._commit()
+        if had_chunk:
+            self._files[-1].chunks += 1
+            self._reserve.ensure(self._reserve_needed())
         now = time.monotonic()
-        if self._metadata_dirty and now - self._last_metadata_wall >= self._metadata_interval_s:
+        if force_metadata or (self._metadata_dirty
+                              and now - self._last_metadata_wall >= self._metadata_interval_s):
             self._write_metadata_yaml()
+
+    def _reserve_needed(self) -> int:
+        schemas = sum(len(t.definition.text) for t in self._topics.values())
+        return (_RESERVE_BASE + _RESERVE_PER_CHUNK * self._files[-1].chunks + schemas
+                + 4 * self._metadata_bytes)
 
     def _maybe_split(self, log_time_ns: int) -> None:
         current = self._files[-1]
@@ -500,12 +722,13 @@ class BagWriter:
         if self._mcap is None or self._stream is None:
             return
         self._mcap.flush()
+        self._commit()
         self._mcap.add_metadata("rosbag2", {"serialized_metadata": _dump(self.metadata())})
         self._mcap.finish()
-        self._files[-1].bytes_written = self._stream.tell()
         self._stream.flush()
+        self._files[-1].bytes_written = self._stream.committed
         if self._fsync:
-            os.fsync(self._stream.fileno())
+            self._stream.fsync()
         self._stream.close()
         self._stream = None
         self._mcap = None
@@ -514,11 +737,16 @@ class BagWriter:
         text = _dump({"rosbag2_bagfile_information": self.metadata()})
         target = self.path / "metadata.yaml"
         tmp = self.path / ".metadata.yaml.tmp"
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            if self._fsync:
-                os.fsync(fh.fileno())
-        os.replace(tmp, target)
+        try:
+            with open(tmp, "w", encoding="utf-8") as fh:
+                fh.write(text)
+                fh.flush()
+                if self._fsync:
+                    os.fsync(fh.fileno())
+            os.replace(tmp, target)
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
+        self._metadata_bytes = len(text)
         self._last_metadata_wall = time.monotonic()
         self._metadata_dirty = False

@@ -7,7 +7,9 @@ receive time; discovery still runs on a steady timer) and
 ``publish_time`` = source time, adapts its QoS to what the publishers offer (as rosbag2
 does) and stores those offers in the bag. Status goes to ``/diagnostics`` at 1 Hz.
 SIGINT/SIGTERM stop it cleanly: messages already received by the middleware are
-drained into the bag before it is closed.
+drained into the bag before it is closed. A full disk (or another write error) stops it
+with one error line saying what the bag holds (closed and indexed by the writer) and exit
+status 1.
 
 Parameters: ``bag_dir`` (default ``bags/twin_<UTC timestamp>``), ``topics`` (string
 array; empty = every topic seen that has a publisher other than this node),
@@ -42,7 +44,7 @@ from rclpy.qos import (
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 
-from rotor_twin.io.bag_writer import BagWriter
+from rotor_twin.io.bag_writer import BagWriteError, BagWriter
 from rotor_twin.io.msgdef import MessageDefinitionError, message_class
 from rotor_twin.nodes.loopback import apply_loopback_profile
 
@@ -107,6 +109,7 @@ class Recorder(Node):
         self._received = 0
         self._counts: dict[str, int] = {}  # messages written per topic
         self._stopping = False
+        self.write_error: BagWriteError | None = None  # what stopped the recording, if any
         self._hardware_id = socket.gethostname()
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._own_topics = {"/diagnostics", "/rosout", "/parameter_events"}
@@ -181,6 +184,9 @@ class Recorder(Node):
         except MessageDefinitionError as exc:
             self._skip(topic, str(exc))
             return
+        except BagWriteError as exc:
+            self._write_failed(exc)
+            return
         qos = self._adapted_qos(offers)
         self._reliability[topic] = qos.reliability
 
@@ -225,14 +231,22 @@ class Recorder(Node):
         else:
             log_time = int(info.get("received_timestamp") or time.time_ns())
         publish_time = int(info.get("source_timestamp") or log_time)
-        self.writer.write(topic, data, log_time, publish_time)
+        try:
+            self.writer.write(topic, data, log_time, publish_time)
+        except BagWriteError as exc:
+            self._write_failed(exc)
+            return
         self._counts[topic] = self._counts.get(topic, 0) + 1
         self._received += 1
 
     def _publish_status(self) -> None:
         if self.writer.closed:
             return
-        self.writer.poll()  # bound crash loss when traffic is slow
+        try:
+            self.writer.poll()  # bound crash loss when traffic is slow
+        except BagWriteError as exc:
+            self._write_failed(exc)
+            return
         status = DiagnosticStatus()
         status.name = STATUS_NAME
         status.hardware_id = self._hardware_id
@@ -250,6 +264,13 @@ class Recorder(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]
         self._diag_pub.publish(msg)
+
+    def _write_failed(self, exc: BagWriteError) -> None:
+        """The bag cannot be written (disk full): say so once and stop recording."""
+        if self.write_error is None:
+            self.write_error = exc
+            self.get_logger().error(str(exc))
+        self.request_stop()
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -297,7 +318,11 @@ class Recorder(Node):
             self.destroy_subscription(sub)
         self._subs.clear()
         if not self.writer.closed:
-            self.writer.close()
+            try:
+                self.writer.close()
+            except BagWriteError as exc:
+                self._write_failed(exc)
+                return
             self.get_logger().info(
                 f"bag closed: {self.writer.path} ({self.writer.message_count} messages)"
             )
@@ -311,17 +336,25 @@ def main(args: list[str] | None = None) -> None:
         sys.exit(f"{sys.argv[0]}: error: {exc}")
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: Recorder | None = None
+    status = 0
     try:
         node = Recorder()
         node.install_signal_handlers()
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (BagWriteError, FileExistsError) as exc:  # cannot start the bag
+        print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
+        status = 1
     finally:
         if node is not None:
             node.close()
             node.destroy_node()
+            if node.write_error is not None:
+                status = 1
         rclpy.try_shutdown()
+    if status:
+        sys.exit(status)
 
 
 if __name__ == "__main__":
