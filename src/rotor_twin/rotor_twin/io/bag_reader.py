@@ -19,7 +19,6 @@ import heapq
 import io
 import os
 import re
-import struct
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -31,10 +30,11 @@ import yaml
 from mcap.data_stream import ReadDataStream
 from mcap.opcode import Opcode
 from mcap.reader import SeekingReader
-from mcap.records import Channel, Chunk, Footer, Message, Schema
+from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import breakup_chunk
 
 from rotor_twin.io import msgdef
+from rotor_twin.io.reindex import scan_file
 
 __all__ = [
     "Bag",
@@ -129,20 +129,23 @@ def _chunk_records(chunk: Chunk) -> list[Any]:
     return breakup_chunk(chunk, validate_crc=chunk.uncompressed_crc != 0)
 
 
-def _open_file(path: Path) -> _File:
+def _open_file(path: Path, *, part_of_bag: bool = False) -> _File:
     try:
         stream: BinaryIO = open(path, "rb")  # noqa: SIM115 - closed by Bag.close
     except OSError as exc:
         raise BagError(f"{path}: cannot open: {exc.strerror}") from exc
     size = os.fstat(stream.fileno()).st_size
     head = stream.read(len(_MAGIC))
-    if head != _MAGIC:
+    if head != _MAGIC and not (part_of_bag and _MAGIC.startswith(head)):
         stream.close()
         what = "empty file" if size == 0 else "no MCAP magic bytes at the start"
         raise BagError(f"{path}: not an MCAP file ({what})")
     f = _File(path=path, stream=stream)
-    if not _index_from_summary(f, size):
-        _index_by_scan(f, size)
+    if head != _MAGIC:  # a split file created, then cut off before its first bytes
+        f.truncated = True
+        f.problem = f"{path.name}: cut off before the MCAP magic bytes; no messages"
+    elif not _index_from_summary(f, size):
+        _index_by_scan(f)
     return f
 
 
@@ -154,6 +157,7 @@ def _index_from_summary(f: _File, size: int) -> bool:
     if f.stream.read(len(_MAGIC)) != _MAGIC:
         return False
     try:
+        f.stream.seek(0)
         summary = SeekingReader(f.stream).get_summary()
     except Exception:  # noqa: BLE001 (a damaged summary just means: scan the records)
         return False
@@ -172,69 +176,22 @@ def _index_from_summary(f: _File, size: int) -> bool:
     return True
 
 
-def _index_by_scan(f: _File, size: int) -> None:
-    """Walk the records from the start; stop at the footer or at the first damaged record."""
-    stream = f.stream
-    stream.seek(len(_MAGIC))
-    n_chunks = 0
-    n_messages = 0
-    while True:
-        pos = stream.tell()
-        head = stream.read(9)
-        if not head:
-            f.problem = "ends without MCAP footer/summary (writer did not close it)"
-            break
-        if len(head) < 9:
-            f.problem = f"cut off inside a record header at byte {pos}"
-            break
-        opcode, length = struct.unpack("<BQ", head)
-        if length > size - pos - 9:
-            what = "chunk" if opcode == Opcode.CHUNK else f"record (opcode {opcode:#x})"
-            f.problem = f"cut off inside a {what} at byte {pos}"
-            break
-        body = stream.read(length)
-        try:
-            record_stream = ReadDataStream(io.BytesIO(body))
-            if opcode == Opcode.CHUNK:
-                chunk = Chunk.read(record_stream)
-                records = _chunk_records(chunk)
-                for rec in records:
-                    if isinstance(rec, Schema):
-                        f.schemas[rec.id] = rec
-                    elif isinstance(rec, Channel):
-                        f.channels[rec.id] = rec
-                    elif isinstance(rec, Message):
-                        f.counts[rec.channel_id] = f.counts.get(rec.channel_id, 0) + 1
-                        n_messages += 1
-                f.chunks.append(
-                    _Chunk(offset=pos, start_ns=chunk.message_start_time, order=n_chunks)
-                )
-                n_chunks += 1
-            elif opcode == Opcode.SCHEMA:
-                schema = Schema.read(record_stream)
-                f.schemas[schema.id] = schema
-            elif opcode == Opcode.CHANNEL:
-                channel = Channel.read(record_stream)
-                f.channels[channel.id] = channel
-            elif opcode == Opcode.MESSAGE:
-                message = Message.read(record_stream, length)
-                f.loose.append(message)
-                f.counts[message.channel_id] = f.counts.get(message.channel_id, 0) + 1
-                n_messages += 1
-            elif opcode == Opcode.FOOTER:
-                Footer.read(record_stream)
-                if stream.read(len(_MAGIC)) == _MAGIC:
-                    return  # complete file, just not indexed (or with a damaged summary)
-                pos = stream.tell()
-                f.problem = "ends after the footer without the closing MCAP magic"
-                break
-        except Exception as exc:  # noqa: BLE001 (damaged record: keep what was read)
-            f.problem = f"damaged record (opcode {opcode:#x}) at byte {pos}: {exc}"
-            break
+def _index_by_scan(f: _File) -> None:
+    """Walk the records from the start (:func:`rotor_twin.io.reindex.scan_file`) up to the
+    end of the data or the first damaged record."""
+    scan = scan_file(f.path, keep_loose=True)
+    f.schemas, f.channels = scan.schemas, scan.channels
+    f.counts = dict(scan.channel_counts)
+    f.loose = scan.loose_messages
+    f.chunks = [_Chunk(offset=ci.chunk_start_offset, start_ns=ci.message_start_time, order=i)
+                for i, ci in enumerate(scan.chunk_indexes)]
+    if scan.complete:
+        return  # complete file, just not indexed (or with a damaged summary)
     f.truncated = True
     f.problem = (
-        f"{f.path.name}: {f.problem}; read {n_chunks} complete chunks, {n_messages} messages "
-        f"(bytes {pos}..{size} unreadable or missing)"
+        f"{f.path.name}: {scan.problem}; read {len(f.chunks)} complete chunks, "
+        f"{scan.message_count} messages (bytes {scan.data_end}..{scan.size} unreadable or "
+        "missing); `rotor-twin reindex` repairs it"
     )
 
 
@@ -286,7 +243,7 @@ class Bag:
         self._files: list[_File] = []
         try:
             for p in paths:
-                self._files.append(_open_file(p))
+                self._files.append(_open_file(p, part_of_bag=self.path.is_dir()))
         except BaseException:
             self.close()
             raise

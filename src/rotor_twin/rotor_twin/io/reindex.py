@@ -183,7 +183,7 @@ def _walk(stream: BinaryIO, scan: FileScan, keep_loose: bool) -> None:
         stream.seek(pos)
         head = stream.read(9)
         if not head:
-            scan.problem = "ends without DataEnd, summary or footer (the writer did not close it)"
+            scan.problem = "ends without summary or footer (not closed by its writer)"
             break
         if len(head) < 9:
             scan.problem = f"cut off inside a record header at byte {pos}"
@@ -389,10 +389,10 @@ class FileRepair:
             return f"{self.path.name}: complete, {self.messages} messages in {self.chunks} chunks"
         out = (f"{self.path.name}: repaired, {self.messages} messages in {self.chunks} chunks "
                f"recovered")
+        if self.problem:
+            out += f"; it {self.problem}"
         if self.dropped_bytes:
             out += f"; {self.dropped_bytes} bytes after the last intact record dropped"
-        if self.problem:
-            out += f" (the file {self.problem})"
         if self.original is not None:
             out += f"; original kept as {self.original.name}"
         return out
@@ -423,6 +423,8 @@ class ReindexReport:
             before = ("absent" if self.metadata_before is None
                       else f"said {self.metadata_before} messages")
             lines.append(f"metadata.yaml: rewritten ({before}, now {self.message_count})")
+        elif self.path.is_dir():
+            lines.append(f"metadata.yaml: already right ({self.message_count} messages)")
         lines.append(f"{self.message_count} messages in {self.chunks} chunks, "
                      f"{len(self.repaired)} file(s) repaired, in {self.seconds:.2f} s")
         return "\n".join(lines)
@@ -602,13 +604,14 @@ def _repair_file(scan: FileScan, tail: bytes, *, in_place: bool,
         raise
 
 
-def _check_not_being_written(path: Path, files: list[Path], quiet_s: float) -> None:
-    """Refuse a bag that a writer may still append to: repairing it would fork the file.
+def _check_not_being_written(path: Path) -> bool:
+    """Refuse a bag that a rotor_twin writer is still appending to (repairing it would
+    fork the file); True if it was written by one that died.
 
-    A rotor_twin BagWriter holds an exclusive lock on its reserve file while it writes
-    (the kernel drops it when the writer dies): locked means live, unlocked means a dead
-    writer's leftover (removed here). Without that file (another tool's bag), a file
-    modified less than ``quiet_s`` ago may be live."""
+    A BagWriter holds an exclusive lock on its reserve file while it writes (the kernel
+    drops it when the writer dies): locked means live, unlocked means a dead writer's
+    leftover (removed here). Without that file (another tool's bag, or ours closed), the
+    caller judges by the files' age."""
     reserve = path / _WRITER_RESERVE if path.is_dir() else None
     if reserve is not None and reserve.exists():
         fd = os.open(reserve, os.O_RDONLY | os.O_CLOEXEC)
@@ -622,22 +625,19 @@ def _check_not_being_written(path: Path, files: list[Path], quiet_s: float) -> N
                 leftover.unlink(missing_ok=True)
         finally:
             os.close(fd)
-        return
-    if quiet_s > 0:
-        age = time.time() - max(f.stat().st_mtime for f in files)
-        if age < quiet_s:
-            raise ReindexError(f"{path}: changed {age:.1f} s ago, a writer may still be "
-                               f"appending to it; wait until it has stopped (or force it)")
+        return True
+    return False
 
 
 def reindex_bag(path: str | os.PathLike[str], *, in_place: bool = False,
                 keep_original: bool = False, quiet_s: float = 5.0) -> ReindexReport:
     """Repair every cut-off file of a bag (directory or one ``.mcap``) and its metadata.yaml.
 
-    See the module docstring. Refuses a bag a writer may still be appending to (see
-    :func:`_check_not_being_written`; ``quiet_s=0`` skips the age test for bags of other
-    tools). Raises :class:`ReindexError` (nothing changed in the file it names) when a file
-    is not MCAP, cannot be written, or space runs out.
+    See the module docstring. Refuses a bag a writer may still be appending to: one a
+    live rotor_twin writer holds, or (another tool's) one whose cut-off files changed less
+    than ``quiet_s`` ago (0 skips that test). Raises :class:`ReindexError` (nothing
+    changed in the file it names) when a file is not MCAP, cannot be written, or space
+    runs out.
     """
     from rotor_twin.io.bag_writer import LIBRARY, dump_yaml
 
@@ -647,8 +647,14 @@ def reindex_bag(path: str | os.PathLike[str], *, in_place: bool = False,
     t0 = time.perf_counter()
     path = Path(path)
     files, old = bag_files(path)
-    _check_not_being_written(path, files, quiet_s)
+    ours = _check_not_being_written(path)
     scans = [(_summary_scan(f) if has_valid_summary(f) else scan_file(f)) for f in files]
+    cut = [s.path for s in scans if not (s.complete and s.data_end == s.size)]
+    if cut and not ours and quiet_s > 0:
+        age = time.time() - max(f.stat().st_mtime for f in cut)
+        if age < quiet_s:
+            raise ReindexError(f"{path}: changed {age:.1f} s ago, a writer may still be "
+                               f"appending to it; wait until it has stopped (or force it)")
     meta = _bag_metadata(scans, old)
     results: list[FileRepair] = []
     for scan in scans:
