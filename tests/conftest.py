@@ -181,6 +181,34 @@ class NodeProcesses:
 
 
 @pytest.fixture
+def small_disk(tmp_path):
+    """``make(size_kb) -> Path``: a tmpfs of that size, a disk that really fills up (ENOSPC).
+
+    Needs root and a working ``mount`` (skips, saying so, otherwise); unmounted at teardown."""
+    import subprocess
+
+    mounts: list[Path] = []
+
+    def make(size_kb: int) -> Path:
+        if os.geteuid() != 0:
+            pytest.skip("a small disk is a tmpfs mount, which needs root")
+        where = tmp_path / f"disk{len(mounts)}"
+        where.mkdir()
+        res = subprocess.run(["mount", "-t", "tmpfs", "-o", f"size={int(size_kb)}k", "tmpfs",
+                              str(where)], capture_output=True, text=True)
+        if res.returncode != 0:
+            pytest.skip(f"cannot mount a tmpfs here: {res.stderr.strip()}")
+        mounts.append(where)
+        return where
+
+    try:
+        yield make
+    finally:
+        for m in reversed(mounts):
+            subprocess.run(["umount", "-l", str(m)], capture_output=True)
+
+
+@pytest.fixture
 def node_processes():
     """Start twin nodes in separate processes; all are stopped at teardown."""
     procs = NodeProcesses()

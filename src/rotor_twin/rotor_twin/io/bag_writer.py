@@ -254,17 +254,17 @@ class _BagFile:
 
     def flush(self) -> None:
         done = 0
-        with memoryview(self._buf) as view:
-            try:
+        try:
+            with memoryview(self._buf) as view:
                 while done < len(view):
                     done += os.write(self._fd, view[done:])
-            except OSError:
-                with contextlib.suppress(OSError):
-                    os.ftruncate(self._fd, self.committed)
-                self._buf.clear()
-                raise
+        except OSError:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, self.committed)
+            self._buf = bytearray()  # (a traceback may still hold a view of the old one)
+            raise
         self.committed += done
-        self._buf.clear()
+        self._buf = bytearray()
 
     def fsync(self) -> None:
         os.fsync(self._fd)
@@ -299,11 +299,17 @@ class _Reserve:
             os.fsync(self._fd)
         self.size = size
 
-    def release(self) -> None:
+    def release(self, keep_marker: bool = False) -> None:
+        """Give the space back; ``keep_marker`` leaves the empty, unlocked file, which tells
+        reindex that the bag's writer is gone (so it need not wait to be sure)."""
         if self._fd >= 0:
             fd, self._fd = self._fd, -1
+            if keep_marker:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(fd, 0)
             os.close(fd)
-        self.path.unlink(missing_ok=True)
+        if not keep_marker:
+            self.path.unlink(missing_ok=True)
 
 
 def _unique_dir(path: Path) -> Path:
@@ -612,7 +618,7 @@ class BagWriter:
         self._mcap = None
         reserve = getattr(self, "_reserve", None)
         if reserve is not None:
-            reserve.release()
+            reserve.release(keep_marker=True)  # reindex removes it
         what = "no space left" if exc.errno in _NO_SPACE else "write error"
         where = self.current_file if self._files else self.path
         try:

@@ -29,6 +29,7 @@ counts) and repairs a cut-off one, saying so in one line.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import fcntl
 import io
@@ -563,10 +564,16 @@ def _repair_file(scan: FileScan, tail: bytes, *, in_place: bool,
     if in_place:
         with open(path, "r+b") as fh:
             fh.truncate(scan.data_end)  # only the unreadable tail (or an old broken summary)
-            fh.seek(scan.data_end)
-            fh.write(tail)
-            fh.flush()
-            os.fsync(fh.fileno())
+            try:
+                fh.seek(scan.data_end)
+                fh.write(tail)
+                fh.flush()
+                os.fsync(fh.fileno())
+            except OSError as exc:
+                with contextlib.suppress(OSError):  # back to the intact records alone
+                    fh.truncate(scan.data_end)
+                raise ReindexError(f"{path}: cannot append the index ({exc.strerror}); the "
+                                   "file holds its intact records, as before") from None
         return None
     tmp = path.with_name(f".{path.name}.reindex")
     try:
@@ -610,8 +617,8 @@ def _check_not_being_written(path: Path) -> bool:
 
     A BagWriter holds an exclusive lock on its reserve file while it writes (the kernel
     drops it when the writer dies): locked means live, unlocked means a dead writer's
-    leftover (removed here). Without that file (another tool's bag, or ours closed), the
-    caller judges by the files' age."""
+    leftover (removed once the bag is repaired). Without that file (another tool's bag,
+    or ours closed), the caller judges by the files' age."""
     reserve = path / _WRITER_RESERVE if path.is_dir() else None
     if reserve is not None and reserve.exists():
         fd = os.open(reserve, os.O_RDONLY | os.O_CLOEXEC)
@@ -621,8 +628,6 @@ def _check_not_being_written(path: Path) -> bool:
             except OSError:
                 raise ReindexError(f"{path}: is being recorded (a running rotor_twin writer "
                                    "holds it); stop the recorder first") from None
-            for leftover in (reserve, path / ".metadata.yaml.tmp"):
-                leftover.unlink(missing_ok=True)
         finally:
             os.close(fd)
         return True
@@ -682,6 +687,9 @@ def reindex_bag(path: str | os.PathLike[str], *, in_place: bool = False,
             except OSError as exc:
                 raise ReindexError(f"{path / 'metadata.yaml'}: cannot write it: {exc}") from None
             written = True
+    if path.is_dir():  # what a dead writer left besides the files
+        for leftover in (_WRITER_RESERVE, ".metadata.yaml.tmp"):
+            (path / leftover).unlink(missing_ok=True)
     return ReindexReport(path, results, written, before, int(meta["message_count"]),
                          time.perf_counter() - t0)
 
