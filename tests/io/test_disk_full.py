@@ -21,7 +21,8 @@ from mcap.reader import SeekingReader
 from rclpy.serialization import serialize_message
 from rotor_twin.io import bag_writer
 from rotor_twin.io.bag_writer import BagFullError, BagWriter
-from rotor_twin.io.reindex import ReindexError, has_valid_summary, needs_reindex, reindex_bag
+from rotor_twin.io.mcap_scan import has_valid_summary
+from rotor_twin.io.reindex import ReindexError, needs_reindex, reindex_bag
 from std_msgs.msg import String
 
 PKG_ROOT = Path(__file__).resolve().parents[2] / "src" / "rotor_twin"

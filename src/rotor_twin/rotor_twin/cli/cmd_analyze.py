@@ -24,7 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from rotor_twin.analysis.recording import load_recording
     from rotor_twin.analysis.report import write_report
+    from rotor_twin.io.reindex import repair_for_tools
 
+    repair_for_tools(args.bag)  # a bag cut off by a crash: indexed first (rotor-twin reindex)
     try:
         rec = load_recording(args.bag, probe_topic=args.probe_topic, progress=True)
     except BagError as exc:

@@ -31,8 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from rotor_twin.io.reindex import repair_for_tools
     from rotor_twin.nodes.replay import replay
 
+    repair_for_tools(args.bag)  # a bag cut off by a crash: indexed first (rotor-twin reindex)
     try:
         n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
                    start_s=args.start, duration_s=args.duration,

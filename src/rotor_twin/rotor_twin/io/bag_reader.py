@@ -34,7 +34,7 @@ from mcap.records import Channel, Chunk, Message, Schema
 from mcap.stream_reader import breakup_chunk
 
 from rotor_twin.io import msgdef
-from rotor_twin.io.reindex import scan_file
+from rotor_twin.io.mcap_scan import scan_file
 
 __all__ = [
     "Bag",
@@ -177,7 +177,7 @@ def _index_from_summary(f: _File, size: int) -> bool:
 
 
 def _index_by_scan(f: _File) -> None:
-    """Walk the records from the start (:func:`rotor_twin.io.reindex.scan_file`) up to the
+    """Walk the records from the start (:func:`rotor_twin.io.mcap_scan.scan_file`) up to the
     end of the data or the first damaged record."""
     scan = scan_file(f.path, keep_loose=True)
     f.schemas, f.channels = scan.schemas, scan.channels

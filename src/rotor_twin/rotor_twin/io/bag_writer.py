@@ -633,8 +633,9 @@ class BagWriter:
         if lost:
             left += f"; {lost} messages of the unfinished chunk are lost"
         cls = BagFullError if exc.errno in _NO_SPACE else BagWriteError
-        self._error = cls(exc.errno, f"{what} ({exc.strerror}) {doing} to {where}: recording "
-                          f"stopped; {left}")
+        self._error = cls(f"{what} ({exc.strerror}) {doing} to {where}: recording stopped; "
+                          f"{left}")
+        self._error.errno = exc.errno  # (given apart, so the message has no "[Errno n]")
         raise self._error from exc
 
     def _open_file(self) -> None:

@@ -504,7 +504,11 @@ def _execute(monitor: _Monitor, step) -> tuple[bool, str]:
 
 def _read_back(result: LaunchResult) -> None:
     from rotor_twin.io.bag_reader import BagError, open_bag
+    from rotor_twin.io.reindex import repair_for_tools
 
+    # a recorder that died leaves a cut-off bag: index it for every reader (io/reindex.py)
+    repair_for_tools(result.bag_dir, say=lambda s: print(f"rotor-twin launch: {s}",
+                                                         file=sys.stderr))
     try:
         with open_bag(result.bag_dir) as bag:
             result.mcap_files = bag.files
