@@ -255,3 +255,14 @@ def test_empty_file_left_by_a_split_becomes_an_empty_mcap(tmp_path: Path) -> Non
     with open(bag / "full_1.mcap", "rb") as fh:
         assert SeekingReader(fh).get_summary().statistics.message_count == 0
     assert rosbags_read(bag)["/chatter"] == list(range(100))
+
+
+def test_analyze_repairs_a_cut_off_bag_on_open(tmp_path: Path, capsys) -> None:
+    from rotor_twin.cli.main import main
+
+    bag = killed_bag(tmp_path, n=500)
+    before = own_read(bag)
+    assert main(["analyze", str(bag), "--out", str(tmp_path / "report")]) == 0
+    out = capsys.readouterr().out
+    assert f"note: repaired {bag}" in out and "cut off" in out
+    assert seeking_read([bag / "killed_0.mcap"]) == before == rosbags_read(bag)

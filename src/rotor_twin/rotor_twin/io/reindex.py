@@ -386,9 +386,12 @@ def _scan(path: Path) -> FileScan:
 
 
 def _metadata_differs(old: dict[str, Any], new: dict[str, Any]) -> bool:
+    """True if ``old`` miscounts what the files hold (an older layout is not a reason)."""
+    with_files = "files" in old  # (rosbag2 metadata before version 5 has no "files")
+
     def key(m: dict[str, Any]) -> Any:
         files = [(f.get("path"), f.get("message_count")) for f in m.get("files") or []
-                 if isinstance(f, dict)]
+                 if isinstance(f, dict)] if with_files else []
         topics = sorted((t.get("topic_metadata", {}).get("name"), t.get("message_count"))
                         for t in m.get("topics_with_message_count") or [] if isinstance(t, dict))
         return (m.get("message_count"), list(m.get("relative_file_paths") or []), files, topics)
