@@ -184,3 +184,9 @@ def test_injected_enospc_mid_chunk(tmp_path, monkeypatch) -> None:
     # the short write was cut back to the last complete chunk before the index was added
     n = check_readable(bag, written)
     assert mcap.stat().st_size < 300_000 + 50_000 and n > 500
+
+
+def test_no_room_to_start_says_nothing_was_recorded(small_disk) -> None:
+    disk = small_disk(64)  # less than the writer's reserve
+    with pytest.raises(BagFullError, match="no space left .* starting the bag .*nothing recorded"):
+        BagWriter(disk / "bag")

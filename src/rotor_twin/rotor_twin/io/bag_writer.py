@@ -621,6 +621,11 @@ class BagWriter:
             reserve.release(keep_marker=True)  # reindex removes it
         what = "no space left" if exc.errno in _NO_SPACE else "write error"
         where = self.current_file if self._files else self.path
+        if not any(f.message_count for f in self._files):
+            cls = BagFullError if exc.errno in _NO_SPACE else BagWriteError
+            self._error = cls(f"{what} ({exc.strerror}) {doing} to {where}: nothing recorded")
+            self._error.errno = exc.errno
+            raise self._error from exc
         try:
             from rotor_twin.io.reindex import reindex_bag
 
