@@ -84,3 +84,14 @@ def test_bad_profile_choice_is_one_clear_line(tmp_path):
                           capture_output=True, text=True, timeout=60, cwd=tmp_path)
     assert proc.returncode != 0
     assert "ROTOR_TWIN_DDS_PROFILE='lan'" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_discovery_stays_localhost_without_the_profile_file(monkeypatch, tmp_path):
+    """A missing profile never widens discovery: LOCALHOST is kept."""
+    from rotor_twin.nodes import loopback
+
+    monkeypatch.setattr(loopback, "profile_path", lambda: tmp_path / "absent.xml")
+    env = {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+    assert loopback.loopback_env(env) == {}
+    assert loopback.apply_loopback_profile(env) is False
+    assert env == {"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}

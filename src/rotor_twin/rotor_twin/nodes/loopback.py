@@ -69,6 +69,9 @@ def loopback_env(env: Mapping[str, str]) -> dict[str, str]:
     current = env.get(PROFILE_ENV, "")
     if current and not _is_ours(current):
         return {}  # the user's own profile
+    if not profile_path().is_file():
+        # never widen discovery without the profile that confines it: LOCALHOST stays
+        return {}
     return {PROFILE_ENV: str(profile_path()), _RANGE_ENV: "SYSTEM_DEFAULT"}
 
 
