@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+from rotor_twin.nodes.loopback import loopback_env
 from rotor_twin.nodes.scenario import Scenario
 
 NODES = (  # (node name, console script, module)
@@ -110,6 +111,7 @@ def child_env() -> dict[str, str]:
         prefixes.append(sys.prefix)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(prefixes)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    env.update(loopback_env(env))  # DDS on 127.0.0.1 / shared memory only (nodes/loopback.py)
     return env
 
 
@@ -502,7 +504,11 @@ def _execute(monitor: _Monitor, step) -> tuple[bool, str]:
 
 def _read_back(result: LaunchResult) -> None:
     from rotor_twin.io.bag_reader import BagError, open_bag
+    from rotor_twin.io.reindex import repair_for_tools
 
+    # a recorder that died leaves a cut-off bag: index it for every reader (io/reindex.py)
+    repair_for_tools(result.bag_dir, say=lambda s: print(f"rotor-twin launch: {s}",
+                                                         file=sys.stderr))
     try:
         with open_bag(result.bag_dir) as bag:
             result.mcap_files = bag.files
