@@ -131,12 +131,12 @@ def candidates_from_model(model: RotorModel, film_thresholds: bool = True) -> Ca
                                      "model needs a solid section")
             add_crack(e)
     if film_thresholds:
-        films = [_with_threshold(model, f) for f in films]
+        films = [with_threshold(model, f) for f in films]
     return Candidates(tuple(rubs[k] for k in sorted(rubs)),
                       tuple(cracks[k] for k in sorted(cracks)), tuple(films))
 
 
-def _with_threshold(model: RotorModel, film: FilmCandidate) -> FilmCandidate:
+def with_threshold(model: RotorModel, film: FilmCandidate) -> FilmCandidate:
     """The film's linearised whirl onset and frequency ratio (NaN when none is found
     below the model's maximum speed)."""
     from dataclasses import replace

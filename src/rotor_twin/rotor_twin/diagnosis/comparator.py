@@ -35,7 +35,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy import special
 
-from rotor_twin.diagnosis.candidates import Candidates, candidates_from_model
+from rotor_twin.diagnosis.candidates import (
+    Candidates,
+    FilmCandidate,
+    candidates_from_model,
+    with_threshold,
+)
 from rotor_twin.diagnosis.features import TRACKED_ORDERS, FeatureSet, SyncPrediction
 from rotor_twin.diagnosis.reference import HealthyReference
 from rotor_twin.diagnosis.residuals import Residual, window_residual
@@ -162,7 +167,10 @@ class Comparator:
         self.orders = tuple(float(o) for o in orders)
         self.reference = HealthyReference(model, [p.node for p in self.planes],
                                           model_faults=model_faults)
-        self.candidates = candidates if candidates is not None else candidates_from_model(model)
+        # (an oil film's whirl threshold is found when a line first needs it: start-up cost)
+        self.candidates = (candidates if candidates is not None
+                           else candidates_from_model(model, film_thresholds=False))
+        self._films: dict[str, FilmCandidate] = {}
         self.bank = SignatureBank(model, self.reference, self.candidates, self.orders)
         cfg = self.config
         windows_per_hour = 3600.0 * model.max_speed_rad_s / (2 * math.pi * cfg.window_step_revs)
@@ -432,7 +440,8 @@ class Comparator:
                    "subsync_amplitude": _um(res.sub_amplitude_m),
                    "subsync_persistent": str(line["persistent"]),
                    "subsync_locked_frequency": str(line["locked"])}
-        for film in self.candidates.films:
+        for film in self.candidates.films if (line_ok or significant["0.5x"]) else ():
+            film = self._film(film)
             lam = film.whirl_ratio
             in_band = (abs(o - lam) <= cfg.whirl_ratio_tolerance if np.isfinite(lam)
                        else cfg.whirl_band[0] <= o < cfg.whirl_band[1])
@@ -497,6 +506,13 @@ class Comparator:
         evidence["unexplained"] = {"posterior": f"{post.get('unexplained', 0.0):.2f}"}
         return Assessment(res.t_start_s, res.t_end_s, res.speed_rad_s, scores, locations,
                           evidence, significant, sig_g, res)
+
+    def _film(self, film: FilmCandidate) -> FilmCandidate:
+        """The film candidate with its linearised whirl threshold and ratio (found once)."""
+        if film.name not in self._films:
+            self._films[film.name] = (film if np.isfinite(film.whirl_ratio)
+                                      else with_threshold(self.model, film))
+        return self._films[film.name]
 
     def _common_evidence(self, res: Residual, sig_g: dict[str, float],
                          significant: dict[str, bool]) -> dict[str, str]:

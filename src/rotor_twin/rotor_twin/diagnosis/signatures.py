@@ -102,8 +102,7 @@ class SignatureBank:
         self.reference = reference
         self.candidates = candidates
         self.orders = tuple(float(o) for o in orders)
-        self._dk = np.array([crack_stiffness_harmonics(model, c) for c in candidates.cracks]
-                            ).reshape(len(candidates.cracks), 2, -1, 8, 8)
+        self._dk: np.ndarray | None = None  # the cracks' stiffness series, on first use
         self._crack_dofs = np.array([c.dofs for c in candidates.cracks], dtype=int
                                     ).reshape(len(candidates.cracks), 8)
         self._cache: OrderedDict[int, SpeedSignatures] = OrderedDict()
@@ -140,6 +139,9 @@ class SignatureBank:
         hn = np.stack([x1[0::4][:nn], x1[1::4][:nn]], axis=1)  # x, y per node
         healthy_nodes = to_circles(hn.reshape(-1)).reshape(nn, 2)
         nc = len(self.candidates.cracks)
+        if self._dk is None:
+            self._dk = np.array([crack_stiffness_harmonics(m, c)
+                                 for c in self.candidates.cracks]).reshape(nc, 2, -1, 8, 8)
         n_obs = ref.rows.size
         ca = np.zeros((nc, 2, len(CRACK_ORDERS), n_obs), complex)
         cb = np.zeros_like(ca)
