@@ -274,12 +274,12 @@ def sweeps():
     speeds = np.linspace(5.0, 1000.0, 200)
     t0 = time.perf_counter()
     z = None
-    from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError
+    from rotor_twin.errors import HarmonicBalanceConvergenceError
 
     for w in speeds:
         try:
             s = prob.solve(w, z0=z)
-        except ConvergenceError:  # the jump at the fold: restart from the linear guess
+        except HarmonicBalanceConvergenceError:  # the jump at the fold: from the linear guess
             s = prob.solve(w)
         z = s.z
     t = time.perf_counter() - t0

@@ -23,8 +23,8 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from rotor_twin.errors import TimeStepConvergenceError
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.solvers.errors import ConvergenceError
 from rotor_twin.solvers.time_response import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,7 +58,7 @@ def case(label, path, fault, node, speed, revs, quick, gamma=0.5):
     for key, extra in todo:
         try:
             runs[key] = simulate(m, speed, T, **kw, **extra)
-        except ConvergenceError as exc:
+        except TimeStepConvergenceError as exc:
             print(f"  {key}: FAILED - {exc}")
     ref = runs["full"]
     print(f"{'method':<28}{'DOF':>5}{'steps':>8}{'wall s':>10}{'µs/step':>10}{'RTF':>9}"

@@ -6,12 +6,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 from nonlinearities import BreakingCubicSpring
+from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.solvers.harmonic_balance.api import resolve_faults, steady_state
 from rotor_twin.solvers.harmonic_balance.condensation import Excitation, LinearStructure
 from rotor_twin.solvers.harmonic_balance.continuation import ContinuationOptions, continue_branch
 from rotor_twin.solvers.harmonic_balance.harmonics import single_frequency
 from rotor_twin.solvers.harmonic_balance.solve import (
-    ConvergenceError,
     HarmonicBalanceProblem,
     NewtonOptions,
 )
@@ -24,7 +24,7 @@ def test_convergence_error_carries_speed_and_residual(two_span):
 
     _, objs = resolve_faults(two_span, ["rub"])
     p = problem_for(two_span, objs, single_frequency(3))
-    with pytest.raises(ConvergenceError) as e:
+    with pytest.raises(HarmonicBalanceConvergenceError) as e:
         p.solve(450.0, z0=p.pack(p.cache.get(450.0).Q_lin_nl),
                 options=NewtonOptions(max_iter=1))
     assert e.value.speed == 450.0 and e.value.residual > 1e-6
@@ -43,7 +43,7 @@ def test_non_finite_start_is_an_error_not_a_solution(dual_rotor, compiled):
     ).for_model(dual_rotor.speed_ratios, 3), 10)
     p.compiled_newton = compiled
     z = np.full(p.n_unknowns, np.nan)
-    with pytest.raises(ConvergenceError, match="not finite|non-finite"):
+    with pytest.raises(HarmonicBalanceConvergenceError, match="not finite|non-finite"):
         p.solve(100.0, z0=z, stability=False)
 
 

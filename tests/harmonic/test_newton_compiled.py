@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.solvers.harmonic_balance.api import linear_structure, resolve_faults
 from rotor_twin.solvers.harmonic_balance.fft_compiled import (
     fft_inplace,
@@ -21,7 +22,6 @@ from rotor_twin.solvers.harmonic_balance.harmonics import (
 )
 from rotor_twin.solvers.harmonic_balance.newton_compiled import lu_factor, lu_solve
 from rotor_twin.solvers.harmonic_balance.solve import (
-    ConvergenceError,
     HarmonicBalanceProblem,
     NewtonOptions,
 )
@@ -84,14 +84,14 @@ def prob(dual_cms):
 
 
 def _both(prob, z0, speed, lin, opt):
-    """(compiled, Python) Newton results, or the ConvergenceError raised."""
+    """(compiled, Python) Newton results, or the HarmonicBalanceConvergenceError raised."""
     out = []
     for flag in (True, False):
         prob.compiled_newton = flag
         assert (prob._compiled_newton() is not None) == flag
         try:
             out.append(prob.newton(z0, speed, lin, opt))
-        except ConvergenceError as exc:
+        except HarmonicBalanceConvergenceError as exc:
             out.append(exc)
     prob.compiled_newton = True
     return out
@@ -140,7 +140,8 @@ def test_same_failures(prob):
     lin = prob.cache.get(speed)
     z0 = prob.pack(lin.Q_lin_nl)
     fast, ref = _both(prob, z0, speed, lin, NewtonOptions(max_iter=2))
-    assert isinstance(fast, ConvergenceError) and isinstance(ref, ConvergenceError)
+    assert isinstance(fast, HarmonicBalanceConvergenceError)
+    assert isinstance(ref, HarmonicBalanceConvergenceError)
     assert fast.iterations == ref.iterations == 2
     assert fast.residual == pytest.approx(ref.residual, rel=1e-6)
     assert str(fast) == str(ref)
@@ -152,7 +153,8 @@ def test_same_failures(prob):
     sing = dataclasses.replace(lin, Zc=Zc, Q_lin=Q_lin)
     fast, ref = _both(prob, np.zeros(prob.n_unknowns), speed, sing, NewtonOptions())
     for exc in (fast, ref):
-        assert isinstance(exc, ConvergenceError) and str(exc).endswith("singular Jacobian")
+        assert isinstance(exc, HarmonicBalanceConvergenceError)
+        assert str(exc).endswith("singular Jacobian")
     assert str(fast) == str(ref)
 
 

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from rotor_twin.errors import TimeStepConvergenceError
 from rotor_twin.faults import build_faults
 from rotor_twin.reduction.craig_bampton import full_order
 from rotor_twin.solvers import speed_profile
-from rotor_twin.solvers.errors import ConvergenceError
 from rotor_twin.solvers.newmark import newmark_full
 from rotor_twin.solvers.stepper import NewmarkIntegrator
 from rotor_twin.solvers.time_response import reduce_model, simulate
@@ -69,7 +69,7 @@ def test_newton_failure_is_reported_with_time_and_state(two_span):
     faults = rub(two_span)
     rm = reduce_model(two_span, faults, 5)
     ig = NewmarkIntegrator(rm, 2 * np.pi / 450 / 100, speed=450.0, faults=faults, max_iter=1)
-    with pytest.raises(ConvergenceError) as exc:
+    with pytest.raises(TimeStepConvergenceError) as exc:
         ig.step_block(5000)
     e = exc.value
     assert e.time_s > 0 and e.speed_rad_s == 450.0 and e.residual > 0

@@ -4,9 +4,9 @@ import warnings
 
 import numpy as np
 import pytest
+from rotor_twin.errors import TimeStepWarning
 from rotor_twin.reduction.craig_bampton import craig_bampton, full_order
 from rotor_twin.solvers import speed_profile
-from rotor_twin.solvers.errors import TimeStepWarning
 from rotor_twin.solvers.newmark import newmark_full
 from rotor_twin.solvers.stepper import NewmarkIntegrator
 from rotor_twin.solvers.time_response import simulate

@@ -58,7 +58,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rotor_twin.solvers.errors import ConvergenceError, TimeStepWarning
+    from rotor_twin.errors import TimeStepWarning
     from rotor_twin.solvers.time_response import simulate
 
     model = load_case(args.case)
@@ -93,8 +93,6 @@ def run(args: argparse.Namespace) -> int:
                          ramp_rate=args.ramp_rate, nodes=nodes,
                          progress=not args.no_progress,
                          initial_displacement=q0, initial_velocity=qd0)
-        except ConvergenceError as exc:
-            raise UserError(str(exc)) from None
         except ValueError as exc:
             raise UserError(str(exc)) from None
     for w in caught:
@@ -139,7 +137,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _steady_start(model, speed: float, faults: list[str], harmonics: int):
     """Full-DOF state at t = 0 (shaft angle 0) of the harmonic-balance steady state."""
-    from rotor_twin.solvers.harmonic_balance import ConvergenceError as HBConvergenceError
+    from rotor_twin.errors import HarmonicBalanceConvergenceError
     from rotor_twin.solvers.harmonic_balance import periodic_state, steady_state
 
     if not faults:
@@ -147,7 +145,7 @@ def _steady_start(model, speed: float, faults: list[str], harmonics: int):
                         "steady state is the unbalance response")
     try:
         sol = steady_state(model, speed, faults=faults, harmonics=harmonics, stability=False)
-    except HBConvergenceError as exc:
+    except HarmonicBalanceConvergenceError as exc:
         raise UserError(f"no steady state to start from: {exc}") from None
     return periodic_state(sol, 0.0)
 

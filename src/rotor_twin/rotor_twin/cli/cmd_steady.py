@@ -115,8 +115,8 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
+    from rotor_twin.errors import HarmonicBalanceConvergenceError
     from rotor_twin.solvers.harmonic_balance.api import steady_state
-    from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError
 
     model = load_case(args.case)
     speed = speed_from_args(args, model)
@@ -126,7 +126,7 @@ def run(args) -> int:
     n_modes = modes_from_args(args, model, names)
     try:
         sol = steady_state(model, speed, names, hset=hset, n_modes=n_modes)
-    except ConvergenceError as exc:
+    except HarmonicBalanceConvergenceError as exc:
         print(f"rotor-twin steady: {exc}", file=sys.stderr)
         write_json({"speed": speed, "converged": False, "residual": exc.residual,
                     "iterations": exc.iterations,

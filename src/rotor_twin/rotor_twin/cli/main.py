@@ -2,8 +2,9 @@
 
 Each command module defines ``register(subparsers) -> None`` that adds its
 parser and sets ``func=handler`` (``handler(args) -> int``). User mistakes
-(:class:`rotor_twin.errors.UserError`, e.g. a :class:`RotorFileError`) are printed as one clear line
-and exit with status 2; no traceback.
+(:class:`rotor_twin.errors.UserError`, e.g. a :class:`RotorFileError`) and the other errors of
+the family (:class:`rotor_twin.errors.RotorTwinError`: a solver that did not converge, a node
+set that did not come up) are printed as one clear line and exit with status 2; no traceback.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import importlib
 import pkgutil
 import sys
 
-from rotor_twin.errors import UserError
+from rotor_twin.errors import RotorTwinError, UserError
 
 __all__ = ["UserError", "build_parser", "main"]
 
@@ -46,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     try:
         return int(args.func(args) or 0)
-    except UserError as exc:  # RotorFileError is one
+    except RotorTwinError as exc:  # UserError, RotorFileError, SolverError, ...
         print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -31,6 +31,7 @@ from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, Footer, Message, Schema
 from mcap.stream_reader import breakup_chunk
 
+from rotor_twin.errors import UserError
 from rotor_twin.io import msgdef
 
 __all__ = [
@@ -48,7 +49,7 @@ _MAGIC = bytes([137, 77, 67, 65, 80, 48, 13, 10])
 _FOOTER_LEN = 1 + 8 + 20
 
 
-class BagError(Exception):
+class BagError(UserError):
     """The path is not a readable bag; the message names the path and the problem."""
 
 

@@ -32,6 +32,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
 from rotor_twin import __version__ as _rotor_twin_version
+from rotor_twin.errors import UserError
 from rotor_twin.io.msgdef import MessageDefinition, message_definition, type_hash
 
 __all__ = [
@@ -64,7 +65,7 @@ QOS_DEFAULTS: dict[str, Any] = {
 }
 
 
-class BagExistsError(FileExistsError):
+class BagExistsError(UserError, FileExistsError):
     """The bag directory already exists; bags are never overwritten."""
 
 

@@ -20,6 +20,8 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 
+from rotor_twin.errors import UserError
+
 __all__ = [
     "DELIMITER",
     "MessageDefinition",
@@ -47,7 +49,7 @@ _TYPE_RE = re.compile(rf"^({_NAME})/(?:({_NAME})/)?({_NAME})$")
 _MAX_DEPTH = 50
 
 
-class MessageDefinitionError(LookupError):
+class MessageDefinitionError(UserError, LookupError):
     """A type's definition or hash could not be found or parsed."""
 
 

@@ -22,6 +22,8 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
+from rotor_twin.errors import RotorTwinError
+
 # ---------------------------------------------------------------- names
 PROBES_TOPIC = "/rotor/probes"
 PREDICTION_TOPIC = "/rotor/prediction"
@@ -150,7 +152,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
             rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (ValueError, FileNotFoundError, KeyError) as exc:  # bad parameters / files
+    except (RotorTwinError, ValueError, FileNotFoundError, KeyError) as exc:  # bad input
         print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
         status = 2
     finally:

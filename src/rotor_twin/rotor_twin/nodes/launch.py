@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+from rotor_twin.errors import RotorTwinError
 from rotor_twin.nodes.scenario import Scenario
 
 NODES = (  # (node name, console script, module)
@@ -41,7 +42,7 @@ DRAIN_TIMEOUT_S = 60.0  # wall time allowed for comparator/recorder to take the 
 PREDICTION_TIMEOUT_S = 60.0  # wall time a scenario waits for the new speed's prediction
 
 
-class LaunchError(RuntimeError):
+class LaunchError(RotorTwinError, RuntimeError):
     """The node set could not be started or died; the message says which node and why."""
 
 

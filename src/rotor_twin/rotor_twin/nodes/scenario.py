@@ -21,10 +21,12 @@ from typing import Any
 
 import yaml
 
+from rotor_twin.errors import UserError
+
 ACTIONS = ("set_speed", "fault", "stop")
 
 
-class ScenarioError(ValueError):
+class ScenarioError(UserError, ValueError):
     """A scenario file is malformed; the message names the file and the entry."""
 
 

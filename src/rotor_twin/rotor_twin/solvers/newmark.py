@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rotor_twin.errors import TimeStepConvergenceError
 from rotor_twin.model.assembly import RotorModel
-from rotor_twin.solvers.errors import ConvergenceError
 from rotor_twin.solvers.kernel import newmark_coefficients
 
 
@@ -123,7 +123,7 @@ def newmark_full(model: RotorModel, dt: float, omega: np.ndarray, theta: np.ndar
             states = {getattr(f, "name", f"fault{i}"): {
                 "q": last[0][np.asarray(f.dofs)].tolist(),
                 "qd": last[1][np.asarray(f.dofs)].tolist()} for i, f in enumerate(faults)}
-            raise ConvergenceError(dt * (k + 1), w, res, states)
+            raise TimeStepConvergenceError(dt * (k + 1), w, res, states)
         q[k + 1], qd[k + 1], qdd = x, v, a
         its[k + 1] = it
         w_prev, th_prev = w, th

@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rotor_twin.errors import TimeStepConvergenceError, TimeStepWarning
 from rotor_twin.reduction.craig_bampton import ReducedModel
 from rotor_twin.solvers import kernel as kn
 from rotor_twin.solvers import speed_profile
-from rotor_twin.solvers.errors import ConvergenceError, TimeStepWarning
 
 
 @dataclass
@@ -207,7 +207,7 @@ class NewmarkIntegrator:
 
         Give ``target`` (and ``ramp_rate``) to change the setpoint first, or
         ``speed`` (array of reference speeds at the step ends) for an arbitrary
-        profile. Raises :class:`ConvergenceError` if a step fails (the state is
+        profile. Raises :class:`TimeStepConvergenceError` if a step fails (the state is
         then that at the start of the failed step)."""
         if target is not None:
             self.set_speed(target, ramp_rate)
@@ -249,7 +249,7 @@ class NewmarkIntegrator:
                      contact=contact.astype(bool), output_names=self.output_names,
                      fault_names=self.fault_names)
 
-    def _failure(self, k: int, w: np.ndarray, status: int) -> ConvergenceError:
+    def _failure(self, k: int, w: np.ndarray, status: int) -> TimeStepConvergenceError:
         m = self.pos.size
         z, zd = self._diag[1:1 + m], self._diag[1 + m:1 + 2 * m]
         states = {}
@@ -257,7 +257,7 @@ class NewmarkIntegrator:
             sel = self.loc[self.loc_off[i]:self.loc_off[i + 1]]
             states[name] = {"q": z[sel].tolist(), "qd": zd[sel].tolist()}
         reason = "Newton" if status == kn.STATUS_NEWTON else "speed-change iteration"
-        return ConvergenceError(self.t + self.dt, float(w[k]), float(self._diag[0]), states,
+        return TimeStepConvergenceError(self.t + self.dt, float(w[k]), float(self._diag[0]), states,
                                 reason)
 
 

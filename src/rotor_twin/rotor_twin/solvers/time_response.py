@@ -124,7 +124,8 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     (compiled, blocks) or ``"reference"`` (full-order NumPy Newton, ignores
     ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
     :class:`NewmarkIntegrator`). Warns (:class:`TimeStepWarning`) when dt is too coarse;
-    raises :class:`ConvergenceError` when a step fails even with substeps.
+    raises :class:`~rotor_twin.errors.TimeStepConvergenceError` when a step fails even with
+    substeps.
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be positive, got {duration}")

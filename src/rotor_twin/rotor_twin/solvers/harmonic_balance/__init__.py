@@ -2,7 +2,8 @@
 continuation and Floquet stability (docs/harmonic-balance.md).
 
 High-level entry points: :func:`steady_state`, :func:`sweep`,
-:func:`periodic_state`; errors: :class:`ConvergenceError`.
+:func:`periodic_state`; failures raise
+:class:`rotor_twin.errors.HarmonicBalanceConvergenceError`.
 """
 
 from rotor_twin.solvers.harmonic_balance.api import resolve_faults, steady_state, sweep
@@ -19,11 +20,10 @@ from rotor_twin.solvers.harmonic_balance.results import (
     Stability,
     periodic_state,
 )
-from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError, HarmonicBalanceProblem
+from rotor_twin.solvers.harmonic_balance.solve import HarmonicBalanceProblem
 
 __all__ = [
     "Branch",
-    "ConvergenceError",
     "HarmonicBalanceProblem",
     "HarmonicSet",
     "PeriodicSolution",

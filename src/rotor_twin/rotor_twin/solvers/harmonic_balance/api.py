@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure, ReducedStructure
 from rotor_twin.solvers.harmonic_balance.continuation import (
     ContinuationOptions,
@@ -96,7 +97,8 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
     condensation of the full model; an int = the Craig–Bampton model with that
     many fixed-interface modes (the model Newmark ``n_modes`` integrates).
     Solutions are cached per speed and warm-start neighbours. Raises
-    ``ConvergenceError`` (speed, residual) when Newton fails.
+    :class:`~rotor_twin.errors.HarmonicBalanceConvergenceError` (speed, residual)
+    when Newton fails.
     """
     model2, objs = resolve_faults(model, faults)
     if not objs:
@@ -113,11 +115,9 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
         best = min(near, key=lambda s: abs(s.speed - speed))
         if abs(best.speed - speed) <= 0.02 * max(speed, 1.0):
             z0 = best.z
-    from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError
-
     try:
         sol = prob.solve(speed, z0=z0, stability=stability)
-    except ConvergenceError:
+    except HarmonicBalanceConvergenceError:
         if z0 is None:
             raise
         sol = prob.solve(speed, stability=stability)

@@ -20,9 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.solvers.harmonic_balance.results import Branch, BranchPoint, PeriodicSolution
 from rotor_twin.solvers.harmonic_balance.solve import (
-    ConvergenceError,
     HarmonicBalanceProblem,
     NewtonOptions,
 )
@@ -103,7 +103,7 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                 yc, its, sol_c = _correct(problem, yp, t, z_s, w_s, rws, fscale, opt)
                 ok = True
                 break
-            except ConvergenceError as exc:
+            except HarmonicBalanceConvergenceError as exc:
                 last = exc
                 ds *= 0.5
         if not ok:
@@ -143,7 +143,7 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                 sol_c = problem.solve(speed_to, z0=z + frac * (z_new - z), options=nopt,
                                       stability=False)
                 z_new, w_new = sol_c.z, float(speed_to)
-            except ConvergenceError:
+            except HarmonicBalanceConvergenceError:
                 pass
         z, w = z_new, w_new
         if opt.stability:
@@ -188,7 +188,7 @@ def _skip_gap(problem, w, sign, w_s, nopt, opt, z_last=None):
             try:
                 return problem.solve(w_try, z0=start, options=quick, stability=False,
                                      robust=False)
-            except ConvergenceError:
+            except HarmonicBalanceConvergenceError:
                 continue
     return None
 
@@ -209,7 +209,7 @@ def _through_corner(problem, y, t, points, z_s, w_s, rws, scale, opt):
     for ds in (10 * opt.ds_min, 100 * opt.ds_min, 0.1 * opt.ds_max):
         try:
             yc, its, sol = _correct(problem, y + ds * t_ref, t_ref, z_s, w_s, rws, scale, opt)
-        except ConvergenceError:
+        except HarmonicBalanceConvergenceError:
             continue
         if np.linalg.norm(yc - y_prev) > d0 and np.linalg.norm(yc - y) > 0.5 * ds:
             return yc, its, sol, t_ref
@@ -222,11 +222,11 @@ def _correct(problem, yp, t, z_s, w_s, rws, scale, opt):
     for it in range(1, opt.max_corrector_iterations + 1):
         z, w = y[:-1] * z_s, y[-1] * w_s
         if w <= 0:
-            raise ConvergenceError(w, res, it, "speed left the positive range")
+            raise HarmonicBalanceConvergenceError(w, res, it, "speed left the positive range")
         lin = problem.cache.get(w)
         r, J, F = problem.residual(z, w, True, lin)
         if not np.all(np.isfinite(r)):
-            raise ConvergenceError(w, res, it, "fault forces not finite here")
+            raise HarmonicBalanceConvergenceError(w, res, it, "fault forces not finite here")
         res = np.abs(r).max() / max(scale, problem.force_scale(lin, F))
         g = t @ (y - yp)
         if res < opt.tol and abs(g) < 1e-9:
@@ -240,11 +240,12 @@ def _correct(problem, yp, t, z_s, w_s, rws, scale, opt):
         try:
             dy = -np.linalg.solve(A, np.r_[r / scale, g])
         except np.linalg.LinAlgError:
-            raise ConvergenceError(w, res, it, "singular extended Jacobian") from None
+            raise HarmonicBalanceConvergenceError(w, res, it,
+                                                  "singular extended Jacobian") from None
         y = y + dy
         if not np.all(np.isfinite(y)):
             break
-    raise ConvergenceError(y[-1] * w_s, res, opt.max_corrector_iterations,
+    raise HarmonicBalanceConvergenceError(y[-1] * w_s, res, opt.max_corrector_iterations,
                            "corrector did not converge")
 
 
@@ -343,7 +344,7 @@ def fixed_speed_sweep(problem: HarmonicBalanceProblem, speeds,
                 sol = problem.solve(float(w), z0=z0, options=nopt, stability=False,
                                     robust=False)
                 break
-            except ConvergenceError as exc:
+            except HarmonicBalanceConvergenceError as exc:
                 last = exc
         if bar is not None:
             bar.update(1)

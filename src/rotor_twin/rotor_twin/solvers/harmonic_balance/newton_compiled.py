@@ -20,6 +20,7 @@ from llvmlite import binding as _llvm
 from numba import njit, types
 from numba.extending import get_cython_function_address
 
+from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.faults import kernels as _kernels_module
 from rotor_twin.numba_cache import drop_stale
 from rotor_twin.solvers.harmonic_balance import aft as _aft_module
@@ -34,7 +35,6 @@ from rotor_twin.solvers.harmonic_balance.fft_compiled import (
     rfft_two,
 )
 from rotor_twin.solvers.harmonic_balance.solve import (
-    ConvergenceError,
     _broyden_direction,
     _dot,
     _norms,
@@ -252,7 +252,7 @@ class CompiledNewton:
 
     def __call__(self, z, speed: float, lin, opt, factor: float, scale_lin: float):
         """``(z, iterations, residual, F)`` as ``HarmonicBalanceProblem.newton``;
-        raises :class:`solve.ConvergenceError` with the same reasons."""
+        raises :class:`~rotor_twin.errors.HarmonicBalanceConvergenceError` with the same reasons."""
         c = self.residual
         nu, params, spins = c._at_speed(speed)
         faults = (c.codes, params, c.locs, c.n_loc, c.thetas, spins)
@@ -263,7 +263,7 @@ class CompiledNewton:
             (c.pair_rows, c.pair_signs), lin.Zc, lin.Q_lin_nl, float(factor),
             float(scale_lin), options)
         if status != CONVERGED:
-            raise ConvergenceError(speed, res, it, REASONS[status])
+            raise HarmonicBalanceConvergenceError(speed, res, it, REASONS[status])
         return z, it, res, F
 
 

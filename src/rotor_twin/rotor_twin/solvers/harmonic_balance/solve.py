@@ -15,6 +15,7 @@ import numpy as np
 import scipy.linalg as sla
 from numba import njit
 
+from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.solvers.harmonic_balance.aft import (
     AFT,
     FaultLayout,
@@ -36,7 +37,7 @@ def _lu_factor(J: np.ndarray, speed: float, res: float, it: int):
     """LU factors of the real Jacobian (LAPACK getrf, no Python-level checks)."""
     lu, piv, info = _getrf(J)
     if info != 0:
-        raise ConvergenceError(speed, res, it, "singular Jacobian")
+        raise HarmonicBalanceConvergenceError(speed, res, it, "singular Jacobian")
     return lu, piv
 
 
@@ -115,16 +116,6 @@ def _broyden_direction(d0, steps, ns):
             z[i] /= den
         return z
     return d0
-
-
-class ConvergenceError(RuntimeError):
-    """Newton did not converge; carries the speed and the last residual."""
-
-    def __init__(self, speed: float, residual: float, iterations: int, reason: str = ""):
-        self.speed, self.residual, self.iterations = float(speed), float(residual), iterations
-        super().__init__(f"harmonic balance did not converge at {speed:.6g} rad/s after "
-                         f"{iterations} iterations (relative residual {residual:.3e})"
-                         + (f": {reason}" if reason else ""))
 
 
 @dataclass
@@ -297,7 +288,8 @@ class HarmonicBalanceProblem:
               options: NewtonOptions | None = None, stability: bool = True,
               robust: bool = True) -> PeriodicSolution:
         """Periodic (or quasi-periodic) steady state at ``speed``; raises
-        :class:`ConvergenceError` with the speed and residual if Newton fails.
+        :class:`~rotor_twin.errors.HarmonicBalanceConvergenceError` with the speed and
+        residual if Newton fails.
         ``robust=False``: Newton from ``z0`` (or the linear response) only, no
         scaled restarts or force homotopy (cheap probes, e.g. past a gap)."""
         opt = options or NewtonOptions()
@@ -319,11 +311,11 @@ class HarmonicBalanceProblem:
         """Newton from the linear response; if that fails (contact kinks can trap
         it), from scaled linear guesses, then by homotopy on the fault forces."""
         zl = self.pack(lin.Q_lin_nl)
-        err: ConvergenceError | None = None
+        err: HarmonicBalanceConvergenceError | None = None
         for s in (1.0, 0.85, 0.6):
             try:
                 return self.newton(s * zl, speed, lin, opt)
-            except ConvergenceError as exc:
+            except HarmonicBalanceConvergenceError as exc:
                 err = exc
         z, total = zl, 0
         try:
@@ -331,9 +323,9 @@ class HarmonicBalanceProblem:
                 self.force_factor = float(eps)
                 z, it, res, F = self.newton(z, speed, lin, opt)
                 total += it
-        except ConvergenceError as exc:
-            raise ConvergenceError(speed, err.residual, err.iterations + total,
-                                   "also failed by force homotopy") from exc
+        except HarmonicBalanceConvergenceError as exc:
+            raise HarmonicBalanceConvergenceError(speed, err.residual, err.iterations + total,
+                                                  "also failed by force homotopy") from exc
         finally:
             self.force_factor = 1.0
         return z, total, res, F
@@ -402,7 +394,7 @@ class HarmonicBalanceProblem:
             steps[0] = dz
             ns = 1
             if not np.isfinite(float(dz @ dz)):
-                raise ConvergenceError(speed, res, it, "non-finite Newton step")
+                raise HarmonicBalanceConvergenceError(speed, res, it, "non-finite Newton step")
             lam = 1.0
             while True:
                 zn = z + lam * dz if lam != 1.0 else z + dz
@@ -412,7 +404,7 @@ class HarmonicBalanceProblem:
                     break
                 lam *= 0.5
             if not np.isfinite(nn):
-                raise ConvergenceError(speed, res, it, "fault forces not finite")
+                raise HarmonicBalanceConvergenceError(speed, res, it, "fault forces not finite")
             fresh = not (lam == 1.0 and opt.reuse_ratio > 0 and nn <= keep2 * n0)
             z, r, F, jac_here, n0 = zn, rn, Fn, jac_n, nn
             res = rmax / scale
@@ -421,7 +413,7 @@ class HarmonicBalanceProblem:
                 return z, it, res, F  # converged: the Jacobian at z is not needed
             if fresh:  # the kept factors are of the previous point: refresh next step
                 lu = None
-        raise ConvergenceError(speed, res, opt.max_iter)
+        raise HarmonicBalanceConvergenceError(speed, res, opt.max_iter)
 
     def make_solution(self, z, speed, lin, F, iterations, residual, solve_time
                       ) -> PeriodicSolution:
