@@ -109,7 +109,7 @@ def test_fault_flagged_quickly_without_cross_flags(kind, fault, speed, clearance
     t_flag, flag = _first_onset(updates, kind)
     assert t_flag - t_on < 2.0, f"{kind} flagged {t_flag - t_on:.2f} s after onset"
     # the onset is the start of the first window that showed it
-    assert t_on - 1.0 <= flag.onset_time_s <= t_flag
+    assert t_on - 1.0 <= flag.onset_s <= t_flag
     assert 0.5 <= flag.confidence <= 1.0
     assert flag.level in (WARN, ERROR)
     assert flag.evidence and all(isinstance(v, str) for v in flag.evidence.values())

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from rotor_twin.io.bag_reader import Bag, BagError, open_bag
+from rotor_twin.records import FaultFlag, Prediction, time_s
 
 PROBE_TYPE = "rotor_twin_msgs/msg/ProbeBlock"
 PREDICTION_TYPE = "rotor_twin_msgs/msg/SteadyStatePrediction"
@@ -56,29 +57,6 @@ class ProbeSeries:
 
 
 @dataclass
-class Prediction:
-    """One steady-state prediction as published by the steady-state node."""
-
-    time_s: float
-    speeds_rad_s: np.ndarray
-    harmonic_frequencies_rad_s: np.ndarray
-    amplitudes: dict[str, np.ndarray]  # probe -> complex amplitude per harmonic (m)
-    stable: bool
-    converged: bool
-    solve_time_s: float
-
-
-@dataclass
-class FaultEvent:
-    time_s: float
-    kind: str
-    confidence: float
-    active: bool
-    onset_s: float
-    evidence: dict[str, str]
-
-
-@dataclass
 class DiagnosticEvent:
     time_s: float
     name: str
@@ -97,19 +75,11 @@ class Recording:
     topics: dict[str, tuple[str, int]]  # topic -> (type, count)
     probes: ProbeSeries | None
     predictions: list[Prediction]
-    faults: list[FaultEvent]
+    faults: list[FaultFlag]
     diagnostics: list[DiagnosticEvent]
     truncated: bool
     truncation_message: str | None
     unknown_topics: list[str]
-
-
-def _stamp_s(header) -> float:
-    return float(header.stamp.sec) + 1e-9 * float(header.stamp.nanosec)
-
-
-def _time_s(t) -> float:
-    return float(t.sec) + 1e-9 * float(t.nanosec)
 
 
 def _level(value) -> int:
@@ -148,7 +118,7 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
 
     blocks: list = []
     predictions: list[Prediction] = []
-    faults: list[FaultEvent] = []
+    faults: list[FaultFlag] = []
     diags: list[DiagnosticEvent] = []
     total = sum(topics[k][1] for k in wanted)
     it: Iterable = bag.records(wanted)
@@ -162,22 +132,13 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
         if rec.type_name == PROBE_TYPE:
             blocks.append(msg)
         elif rec.type_name == PREDICTION_TYPE:
-            amps = {
-                p.probe_name: np.asarray(p.real, float) + 1j * np.asarray(p.imag, float)
-                for p in msg.probes
-            }
-            predictions.append(Prediction(
-                _stamp_s(msg.header), np.asarray(msg.speeds_rad_s, float),
-                np.asarray(msg.harmonic_frequencies_rad_s, float), amps, bool(msg.stable),
-                bool(msg.converged), float(msg.solve_time_s)))
+            predictions.append(Prediction.from_msg(msg))
         elif rec.type_name == FAULT_TYPE:
-            faults.append(FaultEvent(
-                _stamp_s(msg.header), str(msg.kind), float(msg.confidence), bool(msg.active),
-                _time_s(msg.onset), {kv.key: kv.value for kv in msg.evidence}))
+            faults.append(FaultFlag.from_msg(msg))
         elif rec.type_name == DIAGNOSTICS_TYPE:
             # The twin's nodes stamp /diagnostics with the simulated time of the data
             # they describe (as the fault reports); other publishers: the log time.
-            t = _stamp_s(msg.header) or tlog
+            t = time_s(msg.header.stamp) or tlog
             for st in msg.status:
                 diags.append(DiagnosticEvent(t, str(st.name), _level(st.level), str(st.message),
                                              {kv.key: kv.value for kv in st.values}))
@@ -209,7 +170,7 @@ def _concat_blocks(topic: str, blocks: list) -> ProbeSeries:
         n = int(b.samples_per_probe)
         if list(b.probe_names) != names or n == 0:
             continue
-        t0 = _stamp_s(b.header)
+        t0 = time_s(b.header.stamp)
         ts.append(t0 + np.arange(n) / fs)
         ds.append(np.asarray(b.data, float).reshape(len(names), n))
         sp.append(np.asarray(b.speed_rad_s, float))

@@ -148,7 +148,7 @@ def _measured_vs_predicted(rec: Recording, out: Path, figures: list[Path]) -> st
             continue
         w = float(pred.speeds_rad_s[0])
         steady = np.abs(p.speed_rad_s - w) <= 1e-3 * max(w, 1.0)
-        later = p.t >= pred.time_s
+        later = p.t >= pred.stamp_s
         idx = np.flatnonzero(steady & later)
         if idx.size < 16 * p.sample_rate_hz * TWO_PI / max(w, 1e-9):
             continue
@@ -167,7 +167,7 @@ def _measured_vs_predicted(rec: Recording, out: Path, figures: list[Path]) -> st
         if not orders:
             continue
         meas = order_amplitudes(win, orders)[-1]  # [n_ch, n_orders]
-        for name, amp in pred.amplitudes.items():
+        for name, amp in zip(pred.probe_names, pred.amplitudes, strict=True):
             if name not in p.names:
                 continue
             c = p.names.index(name)
@@ -213,9 +213,9 @@ def _timeline(rec: Recording, out: Path, figures: list[Path]) -> str:
         ax.scatter([d.time_s for d in ev], [i] * len(ev), c=[colors.get(d.level, "k") for d in ev],
                    s=12, marker="s")
     for f in rec.faults:
-        ax.axvline(f.onset_s if f.active else f.time_s, color="tab:red" if f.active else "tab:blue",
-                   ls="--", lw=0.8)
-        ax.text(f.onset_s if f.active else f.time_s, len(names) - 0.4,
+        t = f.onset_s if f.active else f.stamp_s
+        ax.axvline(t, color="tab:red" if f.active else "tab:blue", ls="--", lw=0.8)
+        ax.text(t, len(names) - 0.4,
                 f"{f.kind} {'raised' if f.active else 'cleared'}", rotation=90, fontsize=7,
                 va="top")
     ax.set_yticks(range(len(names)), names, fontsize=7)
@@ -223,7 +223,7 @@ def _timeline(rec: Recording, out: Path, figures: list[Path]) -> str:
     ax.set_title("Diagnostics (green OK, orange WARN, red ERROR) and fault reports")
     name = _save(fig, out, "timeline.png", figures)
     frows = "".join(
-        f"<tr><td>{f.time_s:.2f}</td><td>{html.escape(f.kind)}</td><td>{f.confidence:.2f}</td>"
+        f"<tr><td>{f.stamp_s:.2f}</td><td>{html.escape(f.kind)}</td><td>{f.confidence:.2f}</td>"
         f"<td>{'raised' if f.active else 'cleared'}</td><td>{f.onset_s:.2f}</td>"
         f"<td>{html.escape(', '.join(f'{k}={v}' for k, v in f.evidence.items()))}</td></tr>"
         for f in rec.faults)

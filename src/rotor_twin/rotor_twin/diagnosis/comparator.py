@@ -17,8 +17,11 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from rotor_twin.diagnosis.features import FeatureSet, SyncPrediction
+from rotor_twin.records import ERROR, OK, WARN, FaultFlag
 
-OK, WARN, ERROR = 0, 1, 2
+__all__ = ["ERROR", "KINDS", "OK", "WARN", "Comparator", "ComparatorConfig",
+           "DiagnosticSummary", "FaultFlag"]
+
 KINDS = ("rub", "crack", "oil_whirl", "oil_whip", "sync_change")
 
 
@@ -57,20 +60,6 @@ class ComparatorConfig:
     half_critical_tolerance: float = 0.08
     lock_speed_change: float = 0.05  # speed change over which a locked sub-sync is judged
     lock_frequency_tolerance: float = 0.02
-
-
-@dataclass
-class FaultFlag:
-    """One raised (or just cleared) fault, the library form of a FaultReport."""
-
-    kind: str
-    plane: str
-    level: int
-    confidence: float
-    message: str
-    evidence: dict[str, str]
-    onset_time_s: float
-    active: bool = True
 
 
 @dataclass

@@ -28,6 +28,7 @@ from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.model.assembly import RotorModel
 from rotor_twin.nodes import common
+from rotor_twin.nodes.messages import fault_flag_to_msg
 from rotor_twin_msgs.msg import FaultReport, ProbeBlock, SteadyStatePrediction
 
 PARAMETERS = {
@@ -176,17 +177,11 @@ class ComparatorNode(Node):
             del self.active[key]
         else:
             return False
-        report = FaultReport(kind=flag.kind, confidence=float(flag.confidence),
-                             evidence=common.key_values({"plane": flag.plane, **flag.evidence}),
-                             onset=common.stamp(max(flag.onset_time_s, 0.0)),
-                             active=bool(flag.active))
-        report.header.stamp = common.stamp(t_s)
-        report.header.frame_id = flag.plane
-        self.report_pub.publish(report)
+        self.report_pub.publish(fault_flag_to_msg(flag, t_s))
         self.get_logger().info(f"{flag.kind} at {flag.plane} "
                                f"{'RAISED' if flag.active else 'cleared'} "
                                f"(confidence {flag.confidence:.2f}, onset "
-                               f"{flag.onset_time_s:.3f} s)")
+                               f"{flag.onset_s:.3f} s)")
         return True
 
     # ------------------------------------------------------------------ diagnostics
@@ -201,7 +196,7 @@ class ComparatorNode(Node):
             if flags:
                 worst = max(flags, key=lambda f: (f.level, f.confidence))
                 level, message = LEVEL_NAMES.get(worst.level, "WARN"), worst.message
-                values.update(onset_s=worst.onset_time_s, plane=worst.plane, **worst.evidence)
+                values.update(onset_s=worst.onset_s, plane=worst.plane, **worst.evidence)
             else:
                 level, message = "OK", f"no {kind} signature"
             statuses.append(common.diagnostic_status(f"comparator: {kind}", level, message,

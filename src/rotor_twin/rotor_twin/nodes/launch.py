@@ -29,6 +29,7 @@ from pathlib import Path
 
 from rotor_twin.errors import RotorTwinError
 from rotor_twin.nodes.scenario import Scenario
+from rotor_twin.records import FaultFlag
 
 NODES = (  # (node name, console script, module)
     ("integrator", "rotor-twin-integrator", "rotor_twin.nodes.integrator"),
@@ -44,16 +45,6 @@ PREDICTION_TIMEOUT_S = 60.0  # wall time a scenario waits for the new speed's pr
 
 class LaunchError(RotorTwinError, RuntimeError):
     """The node set could not be started or died; the message says which node and why."""
-
-
-@dataclass
-class FaultFlag:
-    kind: str
-    active: bool
-    confidence: float
-    onset_s: float
-    stamp_s: float
-    plane: str = ""
 
 
 @dataclass
@@ -223,12 +214,8 @@ class _Monitor:
             self.predictions.append((float(speed), float(msg.solve_time_s)))
 
     def _on_report(self, msg) -> None:
-        from rotor_twin.nodes.common import stamp_s
-
         with self.lock:
-            self.flags.append(FaultFlag(msg.kind, bool(msg.active), float(msg.confidence),
-                                        stamp_s(msg.onset), stamp_s(msg.header.stamp),
-                                        msg.header.frame_id))
+            self.flags.append(FaultFlag.from_msg(msg))
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:

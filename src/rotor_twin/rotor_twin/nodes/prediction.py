@@ -15,32 +15,14 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from rotor_twin.model.assembly import RotorModel
+from rotor_twin.records import Prediction
 
 N_ORBIT = 64
-
-
-@dataclass
-class Prediction:
-    """A steady-state prediction of the probe responses at one reference speed."""
-
-    speed_ref_rad_s: float
-    speeds_rad_s: np.ndarray  # [n_rotors]
-    harmonic_frequencies_rad_s: np.ndarray  # [n_h]
-    harmonic_indices: np.ndarray  # [n_h, n_base] int
-    probe_names: list[str]
-    amplitudes: np.ndarray  # [n_probes, n_h] complex, m 0-peak
-    orbit_x: np.ndarray  # [N_ORBIT] at the first probe's node (m)
-    orbit_y: np.ndarray
-    stable: bool
-    converged: bool
-    solve_time_s: float
-    message: str
-    cached: bool = False
 
 
 def linear_steady_state(model: RotorModel, speed_ref: float, n_harmonics: int = 1

@@ -20,8 +20,10 @@ from std_srvs.srv import Trigger
 
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common
-from rotor_twin.nodes.prediction import Prediction, SteadyStatePredictor
-from rotor_twin_msgs.msg import HarmonicAmplitude, SteadyStatePrediction
+from rotor_twin.nodes.messages import prediction_to_msg
+from rotor_twin.nodes.prediction import SteadyStatePredictor
+from rotor_twin.records import Prediction
+from rotor_twin_msgs.msg import SteadyStatePrediction
 
 PARAMETERS = {
     "rotor_file": "two_span.yaml",
@@ -118,25 +120,7 @@ class SteadyState(Node):
                 self.cv.notify_all()
 
     def to_msg(self, pred: Prediction) -> SteadyStatePrediction:
-        msg = SteadyStatePrediction()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.predictor.model.name
-        msg.speeds_rad_s = common.doubles(pred.speeds_rad_s)
-        msg.harmonic_frequencies_rad_s = common.doubles(pred.harmonic_frequencies_rad_s)
-        idx = pred.harmonic_indices
-        msg.harmonic_indices = [int(v) for v in idx.ravel()]
-        msg.n_base_frequencies = int(idx.shape[1])
-        msg.probes = [
-            HarmonicAmplitude(probe_name=name, real=common.doubles(a.real),
-                              imag=common.doubles(a.imag))
-            for name, a in zip(pred.probe_names, pred.amplitudes, strict=True)
-        ]
-        msg.orbit_x = common.doubles(pred.orbit_x)
-        msg.orbit_y = common.doubles(pred.orbit_y)
-        msg.stable, msg.converged = bool(pred.stable), bool(pred.converged)
-        msg.solve_time_s = float(pred.solve_time_s)
-        msg.message = pred.message
-        return msg
+        return prediction_to_msg(pred, self.get_clock().now().to_msg(), self.predictor.model.name)
 
     def publish_diagnostics(self, speed: float, pred: Prediction | None, level: str,
                             message: str, latency_s: float) -> None:
