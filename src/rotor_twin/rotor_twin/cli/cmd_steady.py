@@ -83,7 +83,7 @@ def modes_from_args(args, model, fault_names: list[str]) -> int | None:
     k = getattr(args, "modes", None)
     if k is None:
         return None
-    from rotor_twin.solvers.harmonic_balance.api import resolve_faults
+    from rotor_twin.faults.resolve import resolve_faults
 
     model2, objs = resolve_faults(model, fault_names)
     n_iface = len({int(d) for f in objs for d in f.dofs})

@@ -16,40 +16,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rotor_twin.faults.resolve import resolve_faults
 from rotor_twin.model.assembly import RotorModel
 from rotor_twin.reduction.craig_bampton import ReducedModel, craig_bampton, full_order
 from rotor_twin.solvers import speed_profile
 from rotor_twin.solvers.newmark import newmark_full
 from rotor_twin.solvers.results import TimeResponse
 from rotor_twin.solvers.stepper import NewmarkIntegrator, check_time_step
-
-
-def resolve_faults(model: RotorModel, faults: Sequence | None) -> tuple[RotorModel, list]:
-    """Fault objects for names (built with ``rotor_twin.faults.build_faults`` and
-    switched on) or objects as given; the model without the bearings that a
-    fault replaces (e.g. an oil film)."""
-    if not faults:
-        return model, []
-    names = [f for f in faults if isinstance(f, str)]
-    objs = [f for f in faults if not isinstance(f, str)]
-    if names:
-        try:
-            from rotor_twin.faults import build_faults
-        except ImportError:
-            raise RuntimeError("fault models (rotor_twin.faults.build_faults) are not "
-                               "available in this installation") from None
-        built = list(build_faults(model, names))
-        for f in built:
-            f.active = True
-        objs = built + objs
-    replaced: list[str] = []
-    for f in objs:
-        r = getattr(f, "replaces_bearing", None)
-        if r:
-            replaced += [r] if isinstance(r, str) else list(r)
-    if replaced:
-        model = model.without_bearings(sorted(set(replaced)))
-    return model, objs
 
 
 def reduce_model(model: RotorModel, faults: list, n_modes: int | None) -> ReducedModel:
@@ -119,10 +92,11 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
 
     ``speed``: reference speed (rad/s) at t = 0; with ``ramp_to`` and
     ``ramp_rate`` (rad/s²) it then moves linearly to ``ramp_to`` and holds.
-    ``n_modes``: Craig–Bampton with that many fixed-interface modes (fault
-    DOFs as interface), None for the full model. ``method``: ``"kernel"``
-    (compiled, blocks) or ``"reference"`` (full-order NumPy Newton, ignores
-    ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
+    ``faults``: rotor-file names (switched on) or fault objects, None for none (see
+    :func:`rotor_twin.faults.resolve.resolve_faults`). ``n_modes``: Craig–Bampton with
+    that many fixed-interface modes (fault DOFs as interface), None for the full model.
+    ``method``: ``"kernel"`` (compiled, blocks) or ``"reference"`` (full-order NumPy
+    Newton, ignores ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
     :class:`NewmarkIntegrator`). Warns (:class:`TimeStepWarning`) when dt is too coarse;
     raises :class:`~rotor_twin.errors.TimeStepConvergenceError` when a step fails even with
     substeps.
@@ -131,7 +105,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         raise ValueError(f"duration must be positive, got {duration}")
     if ramp_to is not None and not ramp_rate:
         raise ValueError("a ramp needs a ramp rate (rad/s^2) > 0")
-    model, fobjs = resolve_faults(model, faults)
+    model, fobjs = resolve_faults(model, faults or [])
     nodes = [str(n) for n in (nodes or [])]
     dt = time_step(speed, steps_per_rev, ramp_to)
     n_steps = int(np.ceil(duration / dt - 1e-9))

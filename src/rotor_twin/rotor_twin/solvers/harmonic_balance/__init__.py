@@ -6,7 +6,7 @@ High-level entry points: :func:`steady_state`, :func:`sweep`,
 :class:`rotor_twin.errors.HarmonicBalanceConvergenceError`.
 """
 
-from rotor_twin.solvers.harmonic_balance.api import resolve_faults, steady_state, sweep
+from rotor_twin.solvers.harmonic_balance.api import steady_state, sweep
 from rotor_twin.solvers.harmonic_balance.harmonics import (
     HarmonicSet,
     box,
@@ -32,7 +32,6 @@ __all__ = [
     "collapse_to_one_frequency",
     "for_model",
     "periodic_state",
-    "resolve_faults",
     "single_frequency",
     "steady_state",
     "sweep",

@@ -8,6 +8,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from rotor_twin.errors import HarmonicBalanceConvergenceError
+from rotor_twin.faults.resolve import file_faults, resolve_faults
 from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure, ReducedStructure
 from rotor_twin.solvers.harmonic_balance.continuation import (
     ContinuationOptions,
@@ -20,29 +21,6 @@ from rotor_twin.solvers.harmonic_balance.solve import HarmonicBalanceProblem
 
 _PROBLEMS: OrderedDict[tuple, HarmonicBalanceProblem] = OrderedDict()
 _SOLUTIONS: OrderedDict[tuple, PeriodicSolution] = OrderedDict()
-
-
-def resolve_faults(model, faults: Sequence | None, overrides: dict | None = None):
-    """(model without replaced bearings, active fault objects). ``faults``: names
-    from the rotor file (switched on), fault objects, or None (the file's
-    faults marked active)."""
-    from rotor_twin.faults import build_faults
-
-    if faults is None:
-        objs = [f for f in build_faults(model, None) if f.active]
-    else:
-        names = [f for f in faults if isinstance(f, str)]
-        objs = [f for f in faults if not isinstance(f, str)]
-        if names:
-            ov = {n: {"active": True, **(overrides or {}).get(n, {})} for n in names}
-            objs = list(build_faults(model, names, overrides=ov)) + objs
-    objs = [f for f in objs if getattr(f, "active", True)]
-    replaced = sorted({r for f in objs for r in ([f.replaces_bearing]
-                                                  if isinstance(f.replaces_bearing, str)
-                                                  else list(f.replaces_bearing or []))})
-    if replaced:
-        model = model.without_bearings(replaced)
-    return model, objs
 
 
 def linear_structure(model, faults: list, n_modes: int | None = None) -> LinearStructure:
@@ -100,7 +78,7 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
     :class:`~rotor_twin.errors.HarmonicBalanceConvergenceError` (speed, residual)
     when Newton fails.
     """
-    model2, objs = resolve_faults(model, faults)
+    model2, objs = resolve_faults(model, file_faults(model) if faults is None else faults)
     if not objs:
         raise ValueError("steady_state needs at least one active fault; the linear "
                          "response is model-level (unbalance response)")
@@ -136,7 +114,8 @@ def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = N
           n_modes: int | None = None) -> Branch:
     """Amplitude–speed branch by pseudo-arclength continuation (through folds).
     ``torus``, ``n_modes``: as in :func:`steady_state`."""
-    model2, objs = resolve_faults(model, faults, overrides)
+    model2, objs = resolve_faults(model, file_faults(model) if faults is None else faults,
+                                  overrides)
     if not objs:
         raise ValueError("sweep needs at least one active fault")
     hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
@@ -196,7 +175,8 @@ def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
     ``stability``: Floquet multipliers of every converged point with
     ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`).
     ``torus``, ``n_modes``: as in :func:`steady_state`."""
-    model2, objs = resolve_faults(model, faults, overrides)
+    model2, objs = resolve_faults(model, file_faults(model) if faults is None else faults,
+                                  overrides)
     if not objs:
         raise ValueError("run_up needs at least one active fault")
     hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
