@@ -148,7 +148,7 @@ def test_stability_and_derivatives_on_the_reduced_model(two_span):
     assert _rel((ap.Q_lin_nl - am.Q_lin_nl) / (2 * h), a.dQ_lin_nl) < 1e-6
     p = problem_for(two_span, objs, hs, n_modes=12)
     sol = p.solve(450.0)
-    assert p._reduced.M.shape == (14, 14)  # the Floquet model is the HB model
+    assert p.reduced_model.Mr.shape == (14, 14)  # the Floquet model is the HB model
     assert sol.stability.kind == "stable"
     fd = (p.residual(sol.z, 450.0 + h, False)[0] - p.residual(sol.z, 450.0 - h, False)[0]) / (2 * h)
     assert _rel(p.residual_dspeed(sol.z, 450.0), fd) < 1e-5

@@ -88,3 +88,50 @@ def test_bad_input(two_span):
         craig_bampton(two_span, iface(two_span), 500)
     with pytest.raises(ValueError, match="interface DOFs"):
         craig_bampton(two_span, [10_000], 5)
+
+
+def _cross_coupled(tmp_path, base):
+    """The paper's case A with a cross-coupled (non-symmetric) bearing stiffness, as a
+    fluid-film bearing's linear coefficients give."""
+    text = (base.parent / "two_span.yaml").read_text()
+    old = "{name: left_drive_end, node: 2, kxx: 1.5e8, kyy: 1.5e8}"
+    assert old in text
+    text = text.replace(old, "{name: left_drive_end, node: 2, kxx: 1.5e8, kyy: 1.5e8, "
+                             "kxy: 4.0e7, kyx: -6.0e7}")
+    path = tmp_path / "cross_coupled.yaml"
+    path.write_text(text)
+    from rotor_twin.io.rotor_file import load_model
+
+    return load_model(path)
+
+
+def test_cross_coupled_stiffness_is_reduced_exactly(tmp_path, two_span):
+    """With every internal mode kept the basis spans the whole space, so the reduced
+    forced response is the full one, also when K is not symmetric (the constraint
+    modes must solve with K_ii, not with a Cholesky factor of one triangle)."""
+    from pathlib import Path
+
+    model = _cross_coupled(tmp_path, Path(two_span.source))
+    assert not np.array_equal(model.K, model.K.T)
+    b = iface(model) + [model.dof_index(2, "x"), model.dof_index(2, "y")]
+    rm = craig_bampton(model, b, model.n_dof - len(b))
+    W = 450.0
+    X = forced(model.M, model.K, model.C, model.G[0], model.unbalance_vectors()[0], W)
+    u = forced(rm.Mr, rm.Kr, rm.Cr, rm.Gr[0], rm.Ur[0], W)
+    np.testing.assert_allclose(rm.recover(u), X, rtol=1e-7, atol=1e-9 * abs(X).max())
+    # and the interface statics stay exact
+    F = np.zeros(model.n_dof)
+    F[b] = [1e4, -3e3, 2e4, 5e3]
+    q = np.linalg.solve(model.K, F)
+    np.testing.assert_allclose(rm.recover(np.linalg.solve(rm.Kr, rm.project_force(F))), q,
+                               rtol=1e-8, atol=1e-10 * abs(q).max())
+
+
+def test_positions_of_interface_dofs(two_span):
+    b = iface(two_span) + [two_span.dof_index(8, "x")]
+    rm = craig_bampton(two_span, b, 4)
+    np.testing.assert_array_equal(rm.interface_dofs[rm.positions(b[::-1]) - 4], b[::-1])
+    with pytest.raises(ValueError, match="not interface DOFs"):
+        rm.positions([0])
+    full = full_order(two_span, b)
+    np.testing.assert_array_equal(full.positions([0, 7]), [0, 7])  # every DOF is one

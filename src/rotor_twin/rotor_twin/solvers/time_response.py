@@ -18,21 +18,11 @@ import numpy as np
 
 from rotor_twin.faults.resolve import resolve_faults
 from rotor_twin.model.assembly import RotorModel
-from rotor_twin.reduction.craig_bampton import ReducedModel, craig_bampton, full_order
+from rotor_twin.reduction.craig_bampton import reduce_model
 from rotor_twin.solvers import speed_profile
 from rotor_twin.solvers.newmark import newmark_full
 from rotor_twin.solvers.results import TimeResponse
 from rotor_twin.solvers.stepper import NewmarkIntegrator, check_time_step
-
-
-def reduce_model(model: RotorModel, faults: list, n_modes: int | None) -> ReducedModel:
-    """Craig–Bampton with the fault DOFs as interface (``n_modes`` normal modes),
-    or the full model (``n_modes`` None)."""
-    iface = (np.unique(np.concatenate([np.asarray(f.dofs, dtype=int) for f in faults]))
-             if faults else np.zeros(0, dtype=int))
-    if n_modes is None:
-        return full_order(model, iface)
-    return craig_bampton(model, iface, int(n_modes))
 
 
 def output_rows(model: RotorModel, nodes: Sequence[str | int],

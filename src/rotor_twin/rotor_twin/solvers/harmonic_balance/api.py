@@ -9,6 +9,7 @@ import numpy as np
 
 from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.faults.resolve import file_faults, resolve_faults
+from rotor_twin.reduction.craig_bampton import reduce_model
 from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure, ReducedStructure
 from rotor_twin.solvers.harmonic_balance.continuation import (
     ContinuationOptions,
@@ -27,12 +28,10 @@ def linear_structure(model, faults: list, n_modes: int | None = None) -> LinearS
     """The linear part HB condenses: the full FE model (``n_modes`` None, exact
     condensation) or its Craig–Bampton model with ``n_modes`` fixed-interface
     modes and the faults' DOFs as interface — built by the same
-    :func:`rotor_twin.solvers.time_response.reduce_model` as Newmark CMS-k, so
+    :func:`rotor_twin.reduction.craig_bampton.reduce_model` as Newmark CMS-k, so
     both solve the same reduced model. Raises ValueError for a bad ``n_modes``."""
     if n_modes is None:
         return LinearStructure.from_rotor_model(model)
-    from rotor_twin.solvers.time_response import reduce_model
-
     if isinstance(n_modes, bool) or int(n_modes) != n_modes:
         raise ValueError(f"n_modes must be an integer or None, got {n_modes!r}")
     if not faults:

@@ -30,6 +30,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from rotor_twin.reduction.craig_bampton import ReducedModel
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
 from rotor_twin.solvers.harmonic_balance.small_solve import inverse_small, solve_dynamic
 
@@ -141,35 +142,39 @@ class LinearStructure:
 @dataclass
 class ReducedStructure(LinearStructure):
     """A Craig–Bampton model as a linear structure: coordinates ``u`` with
-    ``q = Ψ u`` (:class:`rotor_twin.reduction.craig_bampton.ReducedModel`).
+    ``q = Ψ u`` (``reduced``, a :class:`rotor_twin.reduction.craig_bampton.ReducedModel`).
 
     Fault DOFs (physical, global) map to their interface positions in ``u``
     (:meth:`positions`); recovery returns physical DOFs of the full model."""
 
-    basis: np.ndarray | None = None  # Ψ, (n_full, n)
-    interface_dofs: np.ndarray | None = None  # physical DOFs kept in u
-    interface_positions: np.ndarray | None = None  # their indices in u
-    n_modes: int = 0
+    reduced: ReducedModel | None = None
     physical_dof_names: list[str] | None = None
+    _positions_cache: dict = field(default_factory=dict, init=False, repr=False,
+                                   compare=False)
 
     @classmethod
-    def from_reduced_model(cls, reduced, physical_dof_names: list[str] | None = None
-                           ) -> ReducedStructure:
+    def from_reduced_model(cls, reduced: ReducedModel,
+                           physical_dof_names: list[str] | None = None) -> ReducedStructure:
         """``Mr, Kr, Cr, Gr`` with the unbalances ``Ur`` (force ratio_j² Ω² Ur_j at
         Ω_j, the convention of :meth:`LinearStructure.from_rotor_model`)."""
         ratios = np.asarray(reduced.speed_ratios, float)
         exc = [Excitation(j, reduced.Ur[j] * ratios[j] ** 2, 2.0)
                for j in range(len(ratios)) if np.any(reduced.Ur[j])]
         k = int(reduced.n_modes)
-        pos = np.asarray(reduced.interface_positions, dtype=int)
-        iface = np.asarray(reduced.interface_dofs, dtype=int)
         # Craig–Bampton order: the k modal coordinates first, then the interface
         names = [f"mode{i + 1}" if i < k else f"u{i}" for i in range(reduced.n)]
-        for d, i in zip(iface, pos, strict=True):
+        for d, i in zip(reduced.interface_dofs, reduced.interface_positions, strict=True):
             names[i] = f"dof{d}" if physical_dof_names is None else physical_dof_names[d]
         return cls(reduced.Mr, reduced.Kr, reduced.Cr, reduced.Gr, ratios, exc, names,
-                   basis=reduced.Psi, interface_dofs=iface, interface_positions=pos,
-                   n_modes=k, physical_dof_names=physical_dof_names)
+                   reduced=reduced, physical_dof_names=physical_dof_names)
+
+    @property
+    def n_modes(self) -> int:
+        return self.reduced.n_modes
+
+    @property
+    def interface_dofs(self) -> np.ndarray:
+        return self.reduced.interface_dofs
 
     @property
     def condensation(self) -> str:  # type: ignore[override]
@@ -183,27 +188,16 @@ class ReducedStructure(LinearStructure):
         """Indices in ``u`` of physical interface DOFs; a DOF that is not an
         interface DOF of this model has no coordinate of its own: error."""
         key = tuple(np.ravel(dofs).tolist())
-        hit = self.__dict__.setdefault("_positions", {}).get(key)
-        if hit is not None:
-            return hit
-        d = np.asarray(dofs, dtype=int)
-        where = self.__dict__.get("_where")
-        if where is None:
-            where = self.__dict__["_where"] = {
-                int(g): int(p) for g, p in zip(self.interface_dofs, self.interface_positions,
-                                               strict=True)}
-        missing = [int(v) for v in d.ravel() if int(v) not in where]
-        if missing:
-            raise ValueError(f"DOFs {missing} are not interface DOFs of the Craig–Bampton "
-                             f"model (interface: {self.interface_dofs.tolist()}); build it "
-                             "with the faults' DOFs as interface")
-        out = np.array([where[int(v)] for v in d.ravel()], dtype=int).reshape(d.shape)
-        out.setflags(write=False)
-        self.__dict__["_positions"][key] = out
-        return out
+        hit = self._positions_cache.get(key)
+        if hit is None:
+            hit = self.reduced.positions(dofs)
+            hit.setflags(write=False)
+            self._positions_cache[key] = hit
+        return hit
 
     def recovery_rows(self, dofs=None) -> np.ndarray:
-        return self.basis if dofs is None else self.basis[np.asarray(dofs, dtype=int)]
+        Psi = self.reduced.Psi
+        return Psi if dofs is None else Psi[np.asarray(dofs, dtype=int)]
 
 
 class BandedPencil:

@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
 from numba import njit
 
 from rotor_twin.errors import HarmonicBalanceConvergenceError
+from rotor_twin.reduction.craig_bampton import ReducedModel
 from rotor_twin.solvers.harmonic_balance.aft import (
     AFT,
     FaultLayout,
@@ -148,6 +150,14 @@ class HarmonicBalanceProblem:
         # Newton in one compiled call where it applies (:mod:`newton_compiled`);
         # False: the Python loop everywhere (the reference)
         self.compiled_newton = True
+
+    @cached_property
+    def reduced_model(self) -> ReducedModel:
+        """The Craig–Bampton model Floquet stability steps (built once; see
+        :func:`~rotor_twin.solvers.harmonic_balance.stability.floquet_model`)."""
+        from rotor_twin.solvers.harmonic_balance.stability import floquet_model
+
+        return floquet_model(self.structure, self.layout.nl_dofs)
 
     # --- packing ------------------------------------------------------------
     def pack(self, Q: np.ndarray) -> np.ndarray:

@@ -21,65 +21,31 @@ no period: their stability is reported as unknown.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
-import scipy.linalg as sla
 
+from rotor_twin.reduction.craig_bampton import ReducedModel, craig_bampton
 from rotor_twin.solvers.harmonic_balance.aft import evaluate_faults
+from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure, ReducedStructure
 from rotor_twin.solvers.harmonic_balance.results import PeriodicSolution, Stability
 
 UNIT_TOL = 1e-6
 
 
-@dataclass
-class ReducedModel:
-    """Craig–Bampton model with the fault DOFs as its last coordinates."""
-
-    M: np.ndarray
-    K: np.ndarray
-    C: np.ndarray
-    G: np.ndarray  # (n_rotors, n_r, n_r)
-    n_boundary: int
-    basis: np.ndarray  # (n, n_r) physical = basis @ reduced
+#: Fixed-interface modes of the Floquet model of a full (exactly condensed) structure.
+FLOQUET_MODES = 16
 
 
-def craig_bampton_reduction(structure, boundary: np.ndarray, n_modes: int = 16
-                            ) -> ReducedModel:
-    """Fixed-interface modes + constraint modes of ``structure`` at ``boundary``."""
-    n = structure.n_dof
-    b = np.asarray(boundary, dtype=int)
-    i = np.setdiff1d(np.arange(n), b)
-    K, M = structure.K, structure.M
-    Kii = K[np.ix_(i, i)]
-    Psi = -np.linalg.solve(Kii, K[np.ix_(i, b)])
-    m = min(n_modes, len(i))
-    T = np.zeros((n, m + len(b)))
-    if m:
-        Ks = 0.5 * (Kii + Kii.T)
-        _, Phi = sla.eigh(Ks, M[np.ix_(i, i)], subset_by_index=[0, m - 1])
-        T[np.ix_(i, np.arange(m))] = Phi
-    T[np.ix_(i, m + np.arange(len(b)))] = Psi
-    T[b, m + np.arange(len(b))] = 1.0
-
-    def p(A):
-        return T.T @ A @ T
-
-    return ReducedModel(p(M), p(K), p(structure.C), np.stack([p(g) for g in structure.G]),
-                        len(b), T)
-
-
-def _reduced_model(problem) -> ReducedModel:
-    """16 fixed-interface modes of the full model; on a Craig–Bampton structure
-    (HB on CMS-k) all k of its modes, i.e. exactly the model HB solved."""
-    red = getattr(problem, "_reduced", None)
-    if red is None:
-        st = problem.structure
-        boundary = st.positions(problem.layout.nl_dofs)
-        n_modes = st.n_dof - len(boundary) if st.recovery_rows() is not None else 16
-        red = craig_bampton_reduction(st, boundary, n_modes)
-        problem._reduced = red
-    return red
+def floquet_model(structure: LinearStructure, fault_dofs: np.ndarray) -> ReducedModel:
+    """The Craig–Bampton model the monodromy steps: on a Craig–Bampton structure (HB on
+    CMS-k) the structure's own model, i.e. exactly the model HB solved; on the full
+    structure FLOQUET_MODES fixed-interface modes with the fault DOFs as interface
+    (:func:`rotor_twin.reduction.craig_bampton.craig_bampton`, no unbalance needed)."""
+    if isinstance(structure, ReducedStructure):
+        return structure.reduced
+    b = np.unique(structure.positions(fault_dofs))
+    n_modes = min(FLOQUET_MODES, structure.n_dof - b.size)
+    unbalance = np.zeros((len(structure.speed_ratios), structure.n_dof), dtype=complex)
+    return craig_bampton(structure, b, n_modes, unbalance=unbalance)
 
 
 def _product(P: np.ndarray) -> np.ndarray:
@@ -96,7 +62,7 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
     T = sol.period()
     if T is None:
         return None
-    red = _reduced_model(problem)
+    red = problem.reduced_model
     hs = sol.hset
     if n_steps is None:
         n_steps = _default_steps(sol)
@@ -108,14 +74,16 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
     qd = (E @ (1j * nu[:, None] * sol.Q_nl)).real
     theta = np.outer(t, hs.base_ratios * sol.speed)
     _, J, D = evaluate_faults(problem.layout, hs, q, qd, theta, sol.speed, True)
-    nr, nb = red.M.shape[0], red.n_boundary
+    nr = red.n
+    pos = red.positions(problem.layout.nl_dofs)  # fault DOFs in u, in the layout's order
+    nb = pos.size
     spins = problem.structure.speed_ratios * sol.speed
-    Cg = red.C + np.tensordot(spins, red.G, axes=1)
-    Minv = np.linalg.inv(red.M)
+    Cg = red.Cr + np.tensordot(spins, red.Gr, axes=1)
+    Minv = np.linalg.inv(red.Mr)
     s = 2 * nr
     A0 = np.zeros((s, s))
     A0[:nr, nr:] = np.eye(nr)
-    A0[nr:, :nr] = -Minv @ red.K
+    A0[nr:, :nr] = -Minv @ red.Kr
     A0[nr:, nr:] = -Minv @ Cg
     eye = np.eye(s)
     N0inv = np.linalg.inv(eye - 0.5 * h * A0)
@@ -124,8 +92,8 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
         return np.linalg.matrix_power(Phi0, n_steps)
     # the faults change A only through U W_k Vᵀ (rank nb): Woodbury per step
     U = np.zeros((s, nb))
-    U[nr:] = Minv[:, nr - nb:]
-    sel = np.r_[nr - nb + np.arange(nb), s - nb + np.arange(nb)]
+    U[nr:] = Minv[:, pos]
+    sel = np.r_[pos, nr + pos]
     W = -np.concatenate([J, D], axis=2)  # (N, nb, 2nb)
     a = N0inv @ U  # (s, nb)
     c = a[sel]  # Vᵀ a, (2nb, nb)
