@@ -8,6 +8,7 @@ See docs/conventions.md for DOF order and the equation of motion.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -217,10 +218,8 @@ class RotorModel:
         K = self.K_shaft + Kb
         C = _rayleigh(self.alpha0, self.beta0, self.M, self.K_shaft, Kb,
                       self.damping_include_bearings) + Cb
-        fields = {k: v for k, v in self.__dict__.items()
-                  if k not in ("sparse", "dof_names")}  # cached properties: recomputed
-        return RotorModel(**{**fields, "K": K, "C": C, "K_bearing": Kb, "C_bearing": Cb,
-                             "bearings": keep})
+        # a new instance: its cached properties (sparse, dof_names) are computed afresh
+        return dataclasses.replace(self, K=K, C=C, K_bearing=Kb, C_bearing=Cb, bearings=keep)
 
     @property
     def total_mass_kg(self) -> float:

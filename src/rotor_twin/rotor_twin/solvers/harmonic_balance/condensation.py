@@ -24,10 +24,12 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
+from numba import njit
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from rotor_twin.reduction.craig_bampton import ReducedModel
@@ -55,6 +57,8 @@ class LinearStructure:
     speed_ratios: np.ndarray
     excitations: list[Excitation] = field(default_factory=list)
     dof_names: list[str] | None = None
+    _excitation_rows_cache: dict = field(default_factory=dict, init=False, repr=False,
+                                         compare=False)
 
     condensation = "exact"  # label in results: the full model, condensed exactly
 
@@ -78,22 +82,21 @@ class LinearStructure:
         """Rows R with ``q[dofs] = R u`` (None: the coordinates are the DOFs)."""
         return None
 
+    @cached_property
+    def _sparse(self) -> tuple:
+        return (sp.csr_matrix(self.M), sp.csr_matrix(self.C), [sp.csr_matrix(g) for g in self.G])
+
     def sparse_parts(self, speed: float):
         """CSR M, C + Σ Ω_j G_j and Σ ratio_j G_j (for ∂Z/∂Ω products)."""
-        if getattr(self, "_sparse", None) is None:
-            self._sparse = (sp.csr_matrix(self.M), sp.csr_matrix(self.C),
-                            [sp.csr_matrix(g) for g in self.G])
         M, C, G = self._sparse
         Cg = C + sum(r * speed * g for r, g in zip(self.speed_ratios, G, strict=True))
         Gs = sum(r * g for r, g in zip(self.speed_ratios, G, strict=True))
         return M, Cg, Gs
 
-    @property
+    @cached_property
     def pencil(self) -> BandedPencil:
         """Banded K, M, C, G (built once)."""
-        if getattr(self, "_pencil", None) is None:
-            self._pencil = BandedPencil(self)
-        return self._pencil
+        return BandedPencil(self)
 
     @classmethod
     def from_rotor_model(cls, model) -> LinearStructure:
@@ -132,7 +135,7 @@ class LinearStructure:
 
     def _excitation_rows(self, hset: HarmonicSet) -> list[int]:
         """Harmonic position of each excitation (cached per harmonic set)."""
-        cache = self.__dict__.setdefault("_exc_rows", {})
+        cache = self._excitation_rows_cache
         key = (hset._key, len(self.excitations))
         if key not in cache:
             cache[key] = [hset.position(hset.rotor_index[e.rotor]) for e in self.excitations]
@@ -302,13 +305,16 @@ class CondensedLinearPart:
     structure: LinearStructure | None = field(default=None, repr=False)
     condensation: str = "exact"
 
-    @property
+    @cached_property
     def Q_lin_nl(self) -> np.ndarray:
         """Linear response at the fault DOFs (n_h, n_N), computed once."""
-        q = self.__dict__.get("_q_lin_nl")
-        if q is None:
-            q = self.__dict__["_q_lin_nl"] = np.ascontiguousarray(self.Q_lin[:, self.nl_dofs])
-        return q
+        return np.ascontiguousarray(self.Q_lin[:, self.nl_dofs])
+
+    @cached_property
+    def linear_force_max(self) -> float:
+        """The largest linear force on the fault DOFs, ``max |Z_c Q_L|`` (N): the force
+        scale of the harmonic-balance residual."""
+        return float(_linear_force_max(self.Zc, self.Q_lin_nl))
 
     def recover(self, F_nl: np.ndarray, dofs: np.ndarray | None = None) -> np.ndarray:
         """Full-DOF harmonics ``Q = Q_L − H[:, N] F`` (paper Eq. (26)); (n_h, n_dofs).
@@ -318,6 +324,19 @@ class CondensedLinearPart:
         if R is not None:
             return Q @ R.T
         return Q if dofs is None else Q[:, dofs]
+
+
+@njit(cache=True)
+def _linear_force_max(Zc, Q):
+    """max_{h,i} |Σ_j Zc[h, i, j] Q[h, j]|: the largest linear force on the fault DOFs."""
+    mx = 0.0
+    for h in range(Zc.shape[0]):
+        for i in range(Zc.shape[1]):
+            acc = 0j
+            for j in range(Zc.shape[2]):
+                acc += Zc[h, i, j] * Q[h, j]
+            mx = max(mx, abs(acc))
+    return mx
 
 
 def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,

@@ -65,19 +65,6 @@ def _norms(r):
 
 
 @njit(cache=True)
-def _linear_force_max(Zc, Q):
-    """max_{h,i} |Σ_j Zc[h, i, j] Q[h, j]|: the largest linear force on the fault DOFs."""
-    mx = 0.0
-    for h in range(Zc.shape[0]):
-        for i in range(Zc.shape[1]):
-            acc = 0j
-            for j in range(Zc.shape[2]):
-                acc += Zc[h, i, j] * Q[h, j]
-            mx = max(mx, abs(acc))
-    return mx
-
-
-@njit(cache=True)
 def _dot(a, b):
     """a·b in index order."""
     s = 0.0
@@ -150,6 +137,9 @@ class HarmonicBalanceProblem:
         # Newton in one compiled call where it applies (:mod:`newton_compiled`);
         # False: the Python loop everywhere (the reference)
         self.compiled_newton = True
+        # the compiled residual for the faults' on/off key, and the compiled Newton on it
+        self._compiled, self._compiled_key = None, None
+        self._newton_for: tuple | None = None
 
     @cached_property
     def reduced_model(self) -> ReducedModel:
@@ -244,7 +234,7 @@ class HarmonicBalanceProblem:
         if not self.aft.real_fft:
             return None
         key = tuple(bool(getattr(f, "active", True)) for f in self.layout.faults)
-        if getattr(self, "_compiled_key", None) != key:
+        if self._compiled_key != key:
             from rotor_twin.solvers.harmonic_balance.aft_compiled import CompiledResidual
 
             self._compiled = (CompiledResidual(self) if CompiledResidual.applicable(self)
@@ -261,7 +251,7 @@ class HarmonicBalanceProblem:
         compiled = self._compiled_residual()
         if compiled is None:
             return None
-        hit = getattr(self, "_newton_for", None)
+        hit = self._newton_for
         if hit is None or hit[0] is not compiled:
             from rotor_twin.solvers.harmonic_balance.newton_compiled import CompiledNewton
 
@@ -286,9 +276,7 @@ class HarmonicBalanceProblem:
     def force_scale(self, lin: CondensedLinearPart, F: np.ndarray | None = None) -> float:
         """Force scale of the relative residual: the largest linear (unbalance)
         force on the fault DOFs, or the largest fault force."""
-        s = lin.__dict__.get("_force_scale")
-        if s is None:
-            s = lin.__dict__["_force_scale"] = float(_linear_force_max(lin.Zc, lin.Q_lin_nl))
+        s = lin.linear_force_max
         if F is not None:
             s = max(s, np.abs(F).max())
         return float(s) if s > 0 else 1.0
