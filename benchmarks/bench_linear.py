@@ -27,7 +27,7 @@ from rotor_twin.io.rotor_file import load_model  # noqa: E402
 
 CASE = Path(__file__).resolve().parents[1] / "config" / "two_span.yaml"
 
-# ROSS 2.3.0 on these machines (peer study, /work/shared/notes/ross-peer-study.md §4)
+# ROSS 2.3.0 on these machines (docs/peer-figures.md)
 ROSS = {
     "modes at 450 rad/s": "0.16-0.33 s (run_modal, dense)",
     "unbalance sweep, 1000 speeds (modal pencil)": "6.3-12 s (1001 speeds)",

@@ -30,7 +30,7 @@ from rotor_twin.solvers.time_response import simulate
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = {"A": {5: 14.08, 10: 16.11, 20: 19.76, "IHB": 0.29},
          "B": {5: 6.49, 10: 8.85, 20: 10.48, "IHB": 34.7}}
-ROSS_US_PER_STEP_24_MODES = 30.0  # /work/shared/notes/ross-peer-study.md (25-90 µs measured)
+ROSS_US_PER_STEP_24_MODES = 30.0  # docs/peer-figures.md (25-90 µs measured)
 
 
 def steady_error(r, ref, node):

@@ -1,5 +1,5 @@
 """The paper cases against the published ROSS 2.3.0 figures for the same model
-(/work/shared/notes/ross-peer-study.md §6.2–6.3)."""
+(docs/peer-figures.md)."""
 
 from __future__ import annotations
 
