@@ -53,7 +53,7 @@ setup(
             "rotor-twin-steady-state = rotor_twin.nodes.steady_state:main",
             "rotor-twin-comparator = rotor_twin.nodes.comparator:main",
             "rotor-twin-recorder = rotor_twin.nodes.recorder:main",
-            "rotor-twin-replay = rotor_twin.nodes.replay:main",
+            "rotor-twin-replay = rotor_twin.cli.main:replay_main",
         ],
     },
 )

@@ -16,7 +16,7 @@ import sys
 
 from rotor_twin.errors import RotorTwinError, UserError
 
-__all__ = ["UserError", "build_parser", "main"]
+__all__ = ["UserError", "build_parser", "main", "replay_main"]
 
 
 def _command_modules() -> list[str]:
@@ -53,6 +53,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"rotor-twin {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def replay_main(argv: list[str] | None = None) -> int:
+    """Console entry ``rotor-twin-replay BAG [--rate R] ...``: ``rotor-twin replay``."""
+    return main(["replay", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

@@ -10,7 +10,6 @@ imported here are skipped and named.
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from typing import Any
@@ -155,10 +154,3 @@ def replay(
         bag.close()
         rclpy.try_shutdown()
     return total
-
-
-def main(args: list[str] | None = None) -> None:
-    """Console entry: ``rotor-twin-replay BAG [--rate R] ...`` (same options as the CLI)."""
-    from rotor_twin.cli.main import main as cli_main
-
-    sys.exit(cli_main(["replay", *(sys.argv[1:] if args is None else args)]))

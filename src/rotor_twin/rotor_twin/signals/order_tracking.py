@@ -435,40 +435,15 @@ class Waterfall:
 
     def plot_bode(self, orders: tuple[float, ...] = (1.0, 2.0), channel: int = 0, ax=None):
         """Bode plot (amplitude and phase vs speed) of the tracked orders."""
-        import matplotlib.pyplot as plt
+        from rotor_twin.plots.signals import plot_order_bode
 
-        if ax is None:
-            fig, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 6))
-        else:
-            fig = ax[0].figure
-        for o in orders:
-            w, a, p = self.bode(o, channel)
-            ax[0].semilogy(w, a * 1e6, label=f"{o:g}×")
-            ax[1].plot(w, np.degrees(p), label=f"{o:g}×")
-        ax[0].set_ylabel("amplitude 0-pk (µm)")
-        ax[1].set_ylabel("phase re keyphasor (deg)")
-        ax[1].set_xlabel("speed (rad/s)")
-        ax[0].set_title(f"Bode by order tracking — {self.channel_names[channel]}")
-        ax[0].legend()
-        ax[1].legend()
-        return fig
+        return plot_order_bode(self, orders, channel, ax)
 
     def plot_waterfall(self, channel: int = 0, max_order: float = 4.0, ax=None):
         """Order spectrum against speed (colour = amplitude, µm)."""
-        import matplotlib.pyplot as plt
+        from rotor_twin.plots.signals import plot_order_waterfall
 
-        if ax is None:
-            fig, ax = plt.subplots(figsize=(7, 5))
-        else:
-            fig = ax.figure
-        sel = self.spectrum_orders <= max_order
-        mesh = ax.pcolormesh(self.spectrum_orders[sel], self.speed_rad_s,
-                             self.spectrum[:, channel, sel] * 1e6, shading="nearest")
-        fig.colorbar(mesh, ax=ax, label="amplitude 0-pk (µm)")
-        ax.set_xlabel("order (× running speed)")
-        ax.set_ylabel("speed (rad/s)")
-        ax.set_title(f"Order waterfall — {self.channel_names[channel]}")
-        return fig
+        return plot_order_waterfall(self, channel, max_order, ax)
 
 
 def waterfall(
