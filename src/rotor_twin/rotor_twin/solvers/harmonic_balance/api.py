@@ -24,6 +24,24 @@ _PROBLEMS: OrderedDict[tuple, HarmonicBalanceProblem] = OrderedDict()
 _SOLUTIONS: OrderedDict[tuple, PeriodicSolution] = OrderedDict()
 
 
+def _resolve(model, faults: Sequence | None, overrides: dict | None = None):
+    """The faults of the HB entry points: as given, or (None) the file's active ones."""
+    return resolve_faults(model, file_faults(model) if faults is None else faults, overrides)
+
+
+def _branch_problem(what: str, model, faults, overrides, hset, harmonics: int, torus: bool,
+                    n_modes: int | None, node):
+    """(model the faults leave, a fresh problem, output node index) of a speed sweep;
+    the output node defaults to the first fault's."""
+    model2, objs = _resolve(model, faults, overrides)
+    if not objs:
+        raise ValueError(f"{what} needs at least one active fault")
+    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
+    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
+    node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
+    return model2, prob, node_i
+
+
 def linear_structure(model, faults: list, n_modes: int | None = None) -> LinearStructure:
     """The linear part HB condenses: the full FE model (``n_modes`` None, exact
     condensation) or its Craig–Bampton model with ``n_modes`` fixed-interface
@@ -77,7 +95,7 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
     :class:`~rotor_twin.errors.HarmonicBalanceConvergenceError` (speed, residual)
     when Newton fails.
     """
-    model2, objs = resolve_faults(model, file_faults(model) if faults is None else faults)
+    model2, objs = _resolve(model, faults)
     if not objs:
         raise ValueError("steady_state needs at least one active fault; the linear "
                          "response is model-level (unbalance response)")
@@ -113,16 +131,8 @@ def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = N
           n_modes: int | None = None) -> Branch:
     """Amplitude–speed branch by pseudo-arclength continuation (through folds).
     ``torus``, ``n_modes``: as in :func:`steady_state`."""
-    model2, objs = resolve_faults(model, file_faults(model) if faults is None else faults,
-                                  overrides)
-    if not objs:
-        raise ValueError("sweep needs at least one active fault")
-    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
-    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
-    if node is None:
-        node_i = int(objs[0].dofs[0]) // 4
-    else:
-        node_i = model2.node_index(node)
+    model2, prob, node_i = _branch_problem("sweep", model, faults, overrides, hset, harmonics,
+                                           torus, n_modes, node)
     lab = model2.node_labels[node_i]
     opt = options or ContinuationOptions()
     if opt.amplitude_scale <= 0:
@@ -174,13 +184,8 @@ def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
     ``stability``: Floquet multipliers of every converged point with
     ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`).
     ``torus``, ``n_modes``: as in :func:`steady_state`."""
-    model2, objs = resolve_faults(model, file_faults(model) if faults is None else faults,
-                                  overrides)
-    if not objs:
-        raise ValueError("run_up needs at least one active fault")
-    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
-    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
-    node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
+    model2, prob, node_i = _branch_problem("run_up", model, faults, overrides, hset,
+                                           harmonics, torus, n_modes, node)
     lab = model2.node_labels[node_i]
     br = fixed_speed_sweep(prob, speeds, lambda s: s.max_radius(node_i), stability=False,
                            progress=progress, label=label or f"node {lab}")
@@ -189,7 +194,7 @@ def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
 
         from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
 
-        t0, n_steps = time.perf_counter(), n_stability_steps or stability_steps(hs)
+        t0, n_steps = time.perf_counter(), n_stability_steps or stability_steps(prob.hset)
         pts = [p for p in br.points if p.converged]
         if progress:
             import sys
