@@ -6,7 +6,14 @@ import argparse
 import math
 
 from rotor_twin.analysis.campbell import campbell
-from rotor_twin.cli.common import add_case_argument, load_case, parse_range, write_json
+from rotor_twin.cli.common import (
+    add_case_argument,
+    check_speed,
+    headless_plots,
+    load_case,
+    parse_range,
+    write_json,
+)
 from rotor_twin.errors import UserError
 
 
@@ -43,9 +50,7 @@ def parse_orders(text: str | None, model) -> tuple[float, ...]:
 def run(args: argparse.Namespace) -> int:
     model = load_case(args.case)
     speeds = parse_range(args.speeds, rpm=args.rpm)
-    if speeds[-1] > model.max_speed_rad_s:
-        raise UserError(f"speed {speeds[-1]:g} rad/s exceeds the rotor file's maximum "
-                        f"speed.max_rad_s = {model.max_speed_rad_s:g} rad/s ({model.source})")
+    check_speed(speeds[-1], model)
     if args.count < 1:
         raise UserError(f"--count must be >= 1, got {args.count}")
     try:
@@ -54,9 +59,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UserError(str(exc)) from None
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
+        headless_plots()
         res.plot(path=args.plot, title=f"Campbell diagram: {model.name}")
     if args.json:
         write_json(res.to_dict(), args.json)

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rotor_twin.cli.common import load_case, write_json
+from rotor_twin.cli.common import headless_plots, load_case, write_json
 from rotor_twin.errors import UserError
 
 
@@ -29,13 +29,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import matplotlib
-
-    matplotlib.use("Agg")
     from rotor_twin.analysis.campbell import campbell
     from rotor_twin.analysis.modes import complex_modes
     from rotor_twin.analysis.unbalance import unbalance_response
     from rotor_twin.paths import default_case
+
+    headless_plots()
 
     if args.case is None:
         try:

@@ -9,6 +9,7 @@ from rotor_twin.analysis.modes import ModalResults, complex_modes
 from rotor_twin.cli.common import (
     add_case_argument,
     add_speed_arguments,
+    headless_plots,
     load_case,
     speed_from_args,
     write_json,
@@ -52,9 +53,7 @@ def run(args: argparse.Namespace) -> int:
     w = speed_from_args(args, model, default=0.0)
     res = complex_modes(model, w, damped=not args.undamped)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
+        headless_plots()
         res.plot_mode_shapes(count=min(args.count, 6), path=args.plot)
     if args.json:
         write_json(res.to_dict(args.count), None)

@@ -7,6 +7,8 @@ import argparse
 from rotor_twin.analysis.unbalance import UnbalanceResults, unbalance_response
 from rotor_twin.cli.common import (
     add_case_argument,
+    check_speed,
+    headless_plots,
     load_case,
     parse_nodes,
     parse_range,
@@ -51,17 +53,13 @@ def summary(res: UnbalanceResults, nodes: list[str]) -> str:
 def run(args: argparse.Namespace) -> int:
     model = load_case(args.case)
     speeds = parse_range(args.speeds, rpm=args.rpm)
-    if speeds[-1] > model.max_speed_rad_s:
-        raise UserError(f"speed {speeds[-1]:g} rad/s exceeds the rotor file's maximum "
-                        f"speed.max_rad_s = {model.max_speed_rad_s:g} rad/s ({model.source})")
+    check_speed(speeds[-1], model)
     if model.unbalance.size == 0:
         raise UserError(f"{model.source}: unbalances: the rotor file declares no unbalance")
     nodes = parse_nodes(args.nodes, model)
     res = unbalance_response(model, speeds, method=args.method)
     if args.plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
+        headless_plots()
         res.plot_bode(nodes, path=args.plot, title=f"Unbalance response: {model.name}")
     if args.json:
         write_json(res.to_dict(nodes), None)

@@ -55,6 +55,13 @@ def check_speed(w: float, model: RotorModel | None = None) -> None:
                         f"speed.max_rad_s = {model.max_speed_rad_s:g} rad/s ({model.source})")
 
 
+def headless_plots() -> None:
+    """Draw figures to files only (no display needed): the Agg backend."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+
+
 def parse_range(text: str, *, rpm: bool = False) -> np.ndarray:
     """``A:B:N`` -> N speeds from A to B (rad/s; converted if ``rpm``)."""
     parts = text.split(":")
