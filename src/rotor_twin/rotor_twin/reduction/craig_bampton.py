@@ -11,6 +11,9 @@ Reduced coordinates are ``u = [η (k modal), q_b (interface, physical)]``, so
 the fault forces act directly on ``u`` and the static response to interface
 loads is exact. M, K, C and each rotor's G are projected separately
 (``Gr[j] = Ψᵀ G_j Ψ``), so each rotor's gyroscopics scale with its own speed.
+
+This is the one home of reduced models: Newmark CMS-k, harmonic balance on CMS-k and
+Floquet stability all take their model from :func:`reduce_model` / :func:`craig_bampton`.
 """
 
 from __future__ import annotations
