@@ -15,6 +15,7 @@ import pkgutil
 import sys
 
 from rotor_twin.errors import RotorTwinError, UserError
+from rotor_twin.nodes.loopback import apply_loopback_profile
 
 __all__ = ["UserError", "build_parser", "main", "replay_main"]
 
@@ -45,6 +46,12 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    if argv is None:  # run as a program (console script, -m): this process's DDS on loopback
+        try:
+            apply_loopback_profile()
+        except ValueError as exc:
+            print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
+            return 2
     try:
         return int(args.func(args) or 0)
     except RotorTwinError as exc:  # UserError, RotorFileError, SolverError, ...
@@ -55,9 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         return 130
 
 
-def replay_main(argv: list[str] | None = None) -> int:
-    """Console entry ``rotor-twin-replay BAG [--rate R] ...``: ``rotor-twin replay``."""
-    return main(["replay", *(sys.argv[1:] if argv is None else argv)])
+def replay_main() -> int:
+    """Console entry ``rotor-twin-replay BAG [--rate R] ...``: ``rotor-twin replay``, run as
+    a program (so on the loopback DDS profile)."""
+    sys.argv.insert(1, "replay")
+    return main()
 
 
 if __name__ == "__main__":
