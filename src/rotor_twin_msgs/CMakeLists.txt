@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/HarmonicAmplitude.msg"
   "msg/SteadyStatePrediction.msg"
   "msg/FaultReport.msg"
+  "msg/Progress.msg"
   "srv/SetSpeed.srv"
   "srv/SetFault.srv"
   DEPENDENCIES ${_interface_deps}

@@ -55,6 +55,25 @@ def test_ramp_down_and_default_ramp():
     assert s[0] == 100.0 and s[5] == pytest.approx(99.0) and nxt == 99.0
 
 
+@pytest.mark.parametrize("start, target, rate", [(300.0, 450.0, 50.0), (450.0, 215.0, 37.3),
+                                                  (100.0, 100.3, 1e3)])
+def test_ramp_speeds_do_not_depend_on_how_the_samples_are_split(start, target, rate):
+    dt = 1e-4
+    whole, split = SpeedRamp(start, rate), SpeedRamp(start, rate)
+    whole.command(target, rate)
+    split.command(target, rate)
+    n = int(abs(target - start) / rate / dt) + 500  # through the end of the ramp
+    w = whole.step_end_speeds(n, dt)
+    parts = np.concatenate([split.step_end_speeds(k, dt)
+                            for k in np.diff(np.r_[0:n:137, n])])
+    np.testing.assert_array_equal(parts, w)
+    assert w[-1] == target and split.speed == whole.speed == target
+    k = np.arange(1, n + 1)
+    moving = k * dt * rate < abs(target - start)
+    np.testing.assert_allclose(w[moving], start + np.sign(target - start) * rate * k[moving] * dt,
+                               rtol=1e-14)
+
+
 def test_keyphasor_marks_at_whole_revolutions():
     w = 37.0
     t = np.arange(1, 2001) * 1e-3

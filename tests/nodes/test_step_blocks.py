@@ -1,5 +1,7 @@
-"""Several blocks per stepper call (the integrator's fast mode) give the same ProbeBlocks
-as stepping block by block: sequence numbers, stamps, samples, keyphasor marks, failures."""
+"""Several blocks per stepper call (the integrator's fast mode) give bitwise the same
+ProbeBlocks as stepping block by block: sequence numbers, stamps, samples, keyphasor
+marks, failures; and a rewind (checkpoint, restore, step again) continues bitwise as
+before, so how the integrator batches its calls never changes the data."""
 
 from __future__ import annotations
 
@@ -57,11 +59,11 @@ def test_multi_block_calls_equal_block_by_block(model, fault, speed):
     for a, b in zip(one, many, strict=True):
         assert b.t0_s == a.t0_s  # stamps identical, not only close
         assert b.probes.shape == a.probes.shape == (len(a.probe_names), N)
-        np.testing.assert_allclose(b.probes, a.probes, rtol=0, atol=1e-9 * scale)
-        np.testing.assert_allclose(b.speed_rad_s, a.speed_rad_s, rtol=1e-13)
-        np.testing.assert_allclose(b.shaft_angle_rad, a.shaft_angle_rad, rtol=1e-12)
-        assert len(b.keyphasor_times) == len(a.keyphasor_times)
-        np.testing.assert_allclose(b.keyphasor_times, a.keyphasor_times, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(b.probes, a.probes)  # bitwise, not only close
+        np.testing.assert_array_equal(b.speed_rad_s, a.speed_rad_s)
+        np.testing.assert_array_equal(b.shaft_angle_rad, a.shaft_angle_rad)
+        np.testing.assert_array_equal(b.keyphasor_times, a.keyphasor_times)
+        assert b.target_speed_rad_s == a.target_speed_rad_s
         assert np.all((b.keyphasor_times > a.t0_s - 1e-4) & (b.keyphasor_times <= a.t0_s
                                                               + (N - 1) * 1e-4 + 1e-12))
         n_marks += len(a.keyphasor_times)
@@ -84,7 +86,36 @@ def test_failure_in_a_multi_block_call_is_the_same_block_by_block(model):
     for a, b in zip(one, many, strict=True):
         if a is not None:
             assert b.sequence == a.sequence and b.t0_s == a.t0_s
-            np.testing.assert_allclose(b.probes, a.probes, rtol=0, atol=1e-12)
-            np.testing.assert_allclose(b.keyphasor_times, a.keyphasor_times, atol=1e-12)
+            np.testing.assert_array_equal(b.probes, a.probes)
+            np.testing.assert_array_equal(b.keyphasor_times, a.keyphasor_times)
     # after the failure the rotor restarts from rest: small at first, then the same again
     assert np.abs(one[bad + 1].probes[:, 0]).max() < np.abs(one[bad - 1].probes).max()
+
+
+@pytest.mark.parametrize("fault", [None, "rub"])
+def test_rewind_and_step_again_is_bitwise_the_same(model, fault):
+    """The integrator steps ahead of its clock and, when a command comes, goes back to the
+    call's start and steps the blocks already published again: they must come out
+    exactly as published, and the run must go on as if nothing had happened."""
+    speed = 450.0
+    ref = TwinSimulation(model, n_modes=12, sample_rate_hz=10_000.0, initial_speed_rad_s=speed)
+    sim = TwinSimulation(model, n_modes=12, sample_rate_hz=10_000.0, initial_speed_rad_s=speed)
+    for s in (ref, sim):
+        assert s.command_speed(speed + 30.0, 3000.0).accepted  # a ramp across the calls
+        if fault:
+            assert s.command_fault(fault, "", "inject", {}).accepted
+    straight = ref.step_blocks(N, 2 * COUNT)
+    cp = sim.checkpoint()
+    ahead = sim.step_blocks(N, COUNT)  # stepped ahead; 3 of them "published"
+    sim.restore(cp)
+    again = sim.step_blocks(N, 3)
+    rest = sim.step_blocks(N, 2 * COUNT - 3)
+    for a, b in zip(ahead[:3], again, strict=True):
+        np.testing.assert_array_equal(a.probes, b.probes)
+    for a, b in zip(straight, again + rest, strict=True):
+        assert (a.sequence, a.t0_s) == (b.sequence, b.t0_s)
+        np.testing.assert_array_equal(a.probes, b.probes)
+        np.testing.assert_array_equal(a.speed_rad_s, b.speed_rad_s)
+        np.testing.assert_array_equal(a.shaft_angle_rad, b.shaft_angle_rad)
+        np.testing.assert_array_equal(a.keyphasor_times, b.keyphasor_times)
+    assert sim.samples_done == ref.samples_done and sim.ramp.state() == ref.ramp.state()

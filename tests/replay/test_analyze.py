@@ -36,7 +36,8 @@ def _rosbags_write(path, msgs, topic="/rotor/probes"):
                 sample_rate_hz=m.sample_rate_hz, probe_names=list(m.probe_names),
                 samples_per_probe=m.samples_per_probe, data=np.array(m.data),
                 speed_rad_s=np.array(m.speed_rad_s), shaft_angle_rad=np.array(m.shaft_angle_rad),
-                keyphasor_times=np.array(m.keyphasor_times), sequence=m.sequence)
+                keyphasor_times=np.array(m.keyphasor_times), sequence=m.sequence,
+                target_speed_rad_s=m.target_speed_rad_s)
             ns = m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
             w.write(conn, ns, store.serialize_cdr(ours, "rotor_twin_msgs/msg/ProbeBlock"))
 

@@ -25,3 +25,8 @@ float64[] keyphasor_times
 
 # Block counter, increases by one per block (gaps mean lost blocks).
 uint64 sequence
+
+# Commanded speed of the reference rotor (the speed ramp's target) at the block's last
+# sample [rad/s]: the healthy steady-state prediction for this speed is what the block is
+# compared with (a comparator waits for it rather than use another one).
+float64 target_speed_rad_s

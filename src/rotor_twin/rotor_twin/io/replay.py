@@ -1,9 +1,13 @@
 """What to republish from a bag, and when (no ROS here).
 
 :class:`ReplayPlan` selects the messages of a bag (topics, a start offset and
-a duration, in seconds of the bag's log time) and yields each with its wall
-offset from the start of the replay, scaled by a rate. The ROS replay node
-(:mod:`rotor_twin.nodes.replay`) only sleeps and publishes.
+a duration, in seconds of the bag's log time from its first message, whichever
+topics are chosen) and yields each with its wall offset from the start of the
+replay, scaled by a rate. A twin's recorder logs every message at the simulated time
+of its publication and the twin starts at 0, so for its bags ``start``, ``duration``
+and ``rate`` act on simulated time: ``start_s=9.5, duration_s=2.5`` is the simulated
+interval 9.5-12 s, and ``rate=2`` plays one simulated second in half a wall second.
+The ROS replay node (:mod:`rotor_twin.nodes.replay`) only sleeps and publishes.
 """
 
 from __future__ import annotations
@@ -55,6 +59,9 @@ class ReplayPlan:
             break
         if first is None:
             raise BagError(f"{bag.path}: the bag holds no message on the chosen topics")
+        for rec in bag.records():  # the bag's start: its first message on any topic
+            first = min(first, rec.log_time_ns)
+            break
         self.bag_start_ns = first
 
     @classmethod

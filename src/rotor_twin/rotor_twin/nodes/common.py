@@ -32,6 +32,10 @@ CLOCK_TOPIC = "/clock"
 #: Simulated time (s) the integrator may step up to (std_msgs/Float64, latched); a
 #: scenario runner uses it to hold the twin until it is ready and at each step's time.
 HOLD_UNTIL_TOPIC = "/rotor/hold_until"
+#: How far each consumer of the probe blocks has got (rotor_twin_msgs/Progress): in fast
+#: mode the integrator publishes a block only when the consumers it paces with took the
+#: previous one, so every node works within one block of the simulated clock.
+PROGRESS_TOPIC = "/rotor/progress"
 SET_SPEED_SERVICE = "/rotor/set_speed"
 SET_FAULT_SERVICE = "/rotor/set_fault"
 TWIN_TOPICS = (PROBES_TOPIC, PREDICTION_TOPIC, SPEED_COMMAND_TOPIC, FAULT_REPORTS_TOPIC,
@@ -53,7 +57,16 @@ LATCHED_SUB_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.TRANSIENT_LOCAL)
 #: Events (fault reports, diagnostics).
 EVENTS_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE)
-CLOCK_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+#: /clock: reliable, keep all, so a reliable keep-all reader (the recorder, which dates
+#: every message by the clock of its publication) gets every tick; the nodes' own time
+#: sources subscribe best effort, depth 1, and never hold the writer back.
+CLOCK_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                       history=HistoryPolicy.KEEP_ALL)
+#: A clock reader that must see every tick, in order.
+CLOCK_ALL_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                           history=HistoryPolicy.KEEP_ALL)
+#: Progress reports (small, frequent; a newer one supersedes the older).
+PROGRESS_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
 
 
 # ---------------------------------------------------------------- conversions

@@ -1,21 +1,32 @@
 """Comparator node: measured probe blocks vs the healthy prediction → fault flags.
 
-Subscribes ``/rotor/probes`` (ProbeBlock; reliable, compatible with the integrator) and
-``/rotor/prediction`` (SteadyStatePrediction, transient_local). Blocks go through the
-library's :class:`~rotor_twin.diagnosis.tracker.OrderTracker` (one measurement plane per
-probe pair at a node); each window's features go to a per-plane
-:class:`~rotor_twin.diagnosis.comparator.Comparator` with the predicted 1×. Publishes
-``/diagnostics`` (one status per detector: "comparator: rub", "comparator: crack",
-"comparator: oil_whirl", plus "comparator: input" with the blocks taken) when a flag
-changes and once per second of wall time (a steady timer: it also reports while simulated
-time is held), and a ``/rotor/fault_reports`` FaultReport whenever a flag is raised or
-cleared, stamped with the simulated time of the window end that raised or cleared it (the
-data's time, not the moment a lagging comparator got to it).
+Subscribes ``/rotor/probes`` (ProbeBlock; reliable, keep all, compatible with the
+integrator) and ``/rotor/prediction`` (SteadyStatePrediction, transient_local). Blocks go
+through the library's :class:`~rotor_twin.diagnosis.tracker.OrderTracker` (one
+measurement plane per probe pair at a node); each window's features go to a per-plane
+:class:`~rotor_twin.diagnosis.comparator.Comparator` with the predicted 1×.
+
+What comes out is a function of the data alone, however the messages arrive: blocks are
+taken in order, and each one is compared with the prediction for the speed it names
+(``target_speed_rad_s``, the commanded speed): a block whose prediction has not arrived
+waits for it (up to ``prediction_wait_s`` of wall time; a steady-state node that failed
+says so with an empty prediction, and the block is then compared without one). After
+each block it reports on ``/rotor/progress`` (rotor_twin_msgs/Progress), which paces the
+integrator in fast mode.
+
+Publishes ``/diagnostics`` (one status per detector: "comparator: rub", "comparator:
+crack", "comparator: oil_whirl", plus "comparator: input" with the blocks taken) when a
+flag changes and once per second of wall time (a steady timer: it also reports while
+simulated time is held), and a ``/rotor/fault_reports`` FaultReport whenever a flag is
+raised or cleared, stamped with the simulated time of the window end that raised or
+cleared it.
 """
 
 from __future__ import annotations
 
 import math
+import time
+from collections import deque
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -28,13 +39,14 @@ from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.model.assembly import RotorModel
 from rotor_twin.nodes import common
-from rotor_twin_msgs.msg import FaultReport, ProbeBlock, SteadyStatePrediction
+from rotor_twin_msgs.msg import FaultReport, ProbeBlock, Progress, SteadyStatePrediction
 
 PARAMETERS = {
     "rotor_file": "two_span.yaml",
     "n_revs": 32,  # revolutions per analysis window (even)
     "step_revs": 16,  # window advance (overlap when < n_revs)
     "status_period_s": 1.0,
+    "prediction_wait_s": 120.0,  # wall time a block waits for its speed's prediction
 }
 DETECTORS = ("rub", "crack", "oil_whirl")
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
@@ -66,6 +78,11 @@ def measurement_planes(model: RotorModel) -> list[PlaneSpec]:
         raise ValueError(f"{model.source}: the comparator needs two probes at one node "
                          "(at different angles) to form a measurement plane")
     return planes
+
+
+def speed_key(speed_rad_s: float) -> float:
+    """Speeds name predictions to 1e-6 rad/s (the steady-state node's cache key)."""
+    return round(float(speed_rad_s), 6)
 
 
 def sync_prediction(msg: SteadyStatePrediction, plane: PlaneSpec) -> SyncPrediction | None:
@@ -101,9 +118,13 @@ class ComparatorNode(Node):
         self.n_revs, self.step_revs = int(p["n_revs"]), int(p["step_revs"])
         self.tracker = self.new_tracker()
         self.comparators = {pl.name: Comparator() for pl in self.planes}
-        # predictions by speed: a comparator lagging behind (fast mode) compares each window
-        # with the prediction for the speed of that window, not the newest one
+        # predictions by commanded speed (rounded to 1e-6 rad/s): each block is compared
+        # with the one for the speed it names, never with another
         self.predictions: dict[float, SteadyStatePrediction] = {}
+        self.given_up: set[float] = set()  # speeds whose prediction never came in time
+        self.queue: deque[ProbeBlock] = deque()  # blocks received, not yet taken
+        self.waiting_since: float | None = None  # wall time the head block began to wait
+        self.prediction_wait_s = float(p["prediction_wait_s"])
         self.active: dict[tuple[str, str], FaultFlag] = {}  # (kind, plane) -> raised flag
         self.last_sequence: int | None = None
         self.blocks = 0
@@ -112,15 +133,21 @@ class ComparatorNode(Node):
         self.windows = 0
         self.hardware_id = f"rotor_twin:{model.name}"
 
+        self.progress_pub = self.create_publisher(Progress, common.PROGRESS_TOPIC,
+                                                  common.PROGRESS_QOS)
         self.report_pub = self.create_publisher(FaultReport, common.FAULT_REPORTS_TOPIC,
                                                 common.EVENTS_QOS)
         self.diag_pub = self.create_publisher(common.DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                               common.EVENTS_QOS)
-        self.create_subscription(ProbeBlock, common.PROBES_TOPIC, self.on_block, PROBES_QOS)
         self.create_subscription(SteadyStatePrediction, common.PREDICTION_TOPIC,
-                                 self.on_prediction, common.LATCHED_QOS)
-        self.create_timer(float(p["status_period_s"]), self.publish_diagnostics,
-                          clock=Clock(clock_type=ClockType.STEADY_TIME))
+                                 self.on_prediction, common.LATCHED_SUB_QOS)
+        self.create_subscription(ProbeBlock, common.PROBES_TOPIC, self.on_block, PROBES_QOS)
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.status_due = False
+        self.last_block_wall = -math.inf
+        self.take_s = 0.0  # wall time per block taken (moving average)
+        self.create_timer(float(p["status_period_s"]), self.status_tick, clock=steady)
+        self.create_timer(0.5, self.take_blocks, clock=steady)  # prediction wait limit
         self.get_logger().info("planes: " + ", ".join(pl.name for pl in self.planes))
 
     def new_tracker(self) -> OrderTracker:
@@ -129,15 +156,56 @@ class ComparatorNode(Node):
     # ------------------------------------------------------------------ inputs
     def on_prediction(self, msg: SteadyStatePrediction) -> None:
         if len(msg.speeds_rad_s):
-            self.predictions[round(float(msg.speeds_rad_s[0]), 6)] = msg
-
-    def prediction_for(self, speed: float) -> SteadyStatePrediction | None:
-        """The prediction nearest in speed (the Comparator ignores it beyond tolerance)."""
-        if not self.predictions:
-            return None
-        return self.predictions[min(self.predictions, key=lambda s: abs(s - speed))]
+            key = speed_key(msg.speeds_rad_s[0])
+            self.predictions[key] = msg
+            self.given_up.discard(key)
+            self.take_blocks()
 
     def on_block(self, msg: ProbeBlock) -> None:
+        self.queue.append(msg)
+        self.take_blocks()
+
+    def prediction_for(self, msg: ProbeBlock) -> tuple[bool, SteadyStatePrediction | None]:
+        """(ready, prediction) for a block: the prediction for the speed it names;
+        a block naming none (not positive) needs none."""
+        target = float(msg.target_speed_rad_s)
+        if not (math.isfinite(target) and target > 0):
+            return True, None
+        key = speed_key(target)
+        if key in self.predictions:
+            return True, self.predictions[key]
+        return key in self.given_up, None
+
+    def take_blocks(self) -> None:
+        """Take the queued blocks in order, each once its prediction is there."""
+        while self.queue:
+            msg = self.queue[0]
+            ready, pred = self.prediction_for(msg)
+            if not ready:
+                wall = time.monotonic()
+                self.waiting_since = self.waiting_since or wall
+                if wall - self.waiting_since < self.prediction_wait_s:
+                    return
+                key = speed_key(msg.target_speed_rad_s)
+                self.given_up.add(key)
+                self.get_logger().warning(
+                    f"no prediction for {key:g} rad/s after {self.prediction_wait_s:g} s: "
+                    "comparing without it (a run where it arrives may flag differently)")
+            self.waiting_since = None
+            self.queue.popleft()
+            t = time.perf_counter()
+            self.take(msg, pred)
+            self.take_s = 0.95 * self.take_s + 0.05 * (time.perf_counter() - t)
+            self.last_block_wall = time.monotonic()
+            if self.status_due:  # before the progress report lets the clock move on
+                self.publish_diagnostics()
+            progress = Progress(node=self.get_fully_qualified_name(),
+                                sequence=int(msg.sequence))
+            progress.header.stamp = msg.header.stamp
+            self.progress_pub.publish(progress)
+
+    def take(self, msg: ProbeBlock, msg_pred: SteadyStatePrediction | None) -> None:
+        """Track one block; compare the windows it completes with ``msg_pred``."""
         n = int(msg.samples_per_probe)
         if self.last_sequence is not None and msg.sequence != self.last_sequence + 1:
             self.gaps += 1  # lost or restarted blocks: windows must not span the gap
@@ -158,7 +226,6 @@ class ComparatorNode(Node):
         for f in features:
             self.windows += 1
             plane = next(pl for pl in self.planes if pl.name == f.plane)
-            msg_pred = self.prediction_for(f.speed_rad_s)
             pred = sync_prediction(msg_pred, plane) if msg_pred is not None else None
             for flag in self.comparators[f.plane].update(f, pred):
                 changed |= self.track_flag(flag, f.t_end_s)
@@ -190,7 +257,17 @@ class ComparatorNode(Node):
         return True
 
     # ------------------------------------------------------------------ diagnostics
+    def status_tick(self) -> None:
+        """Status once per ``status_period_s``: while blocks flow, right after the next
+        one is taken (so it is published at the simulated time it describes); else now
+        (held, or waiting)."""
+        if time.monotonic() - self.last_block_wall < 0.2:
+            self.status_due = True
+        else:
+            self.publish_diagnostics()
+
     def publish_diagnostics(self) -> None:
+        self.status_due = False
         statuses = []
         for kind in DETECTORS:
             flags = [f for (k, _), f in self.active.items() if k == kind]
@@ -206,11 +283,19 @@ class ComparatorNode(Node):
                 level, message = "OK", f"no {kind} signature"
             statuses.append(common.diagnostic_status(f"comparator: {kind}", level, message,
                                                      values, self.hardware_id))
+        waiting = ""
+        if self.queue and self.waiting_since is not None:
+            waiting = f"{speed_key(self.queue[0].target_speed_rad_s):g}"
         statuses.append(common.diagnostic_status(
-            "comparator: input", "WARN" if self.gaps else "OK",
-            f"{self.blocks} probe blocks taken, {self.gaps} gaps",
+            "comparator: input", "WARN" if self.gaps or self.given_up else "OK",
+            f"{self.blocks} probe blocks taken, {self.gaps} gaps"
+            + (f", waiting for the prediction for {waiting} rad/s" if waiting else ""),
             {"blocks": self.blocks, "last_sequence": -1 if self.last_sequence is None
-             else self.last_sequence, "gaps": self.gaps, "windows": self.windows},
+             else self.last_sequence, "gaps": self.gaps, "windows": self.windows,
+             "queued": len(self.queue), "waiting_for_prediction_rad_s": waiting,
+             "block_take_ms": 1e3 * self.take_s,
+             "predictions": ",".join(f"{k:g}" for k in sorted(self.predictions)),
+             "predictions_missing": ",".join(f"{k:g}" for k in sorted(self.given_up))},
             self.hardware_id))
         self.diag_pub.publish(common.diagnostic_array(self, statuses, stamp_s=self.data_time_s))
 

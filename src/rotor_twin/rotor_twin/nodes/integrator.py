@@ -1,25 +1,34 @@
 """Integrator node: steps the rotor in blocks and publishes the simulated probe signals.
 
-Publishes ``/rotor/probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated time),
-``/clock`` (simulated time, so other nodes run with ``use_sim_time``), ``/rotor/speed_command``
+Publishes ``/rotor/probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated time,
+with the commanded speed it runs toward), ``/clock`` (simulated time, so other nodes run
+with ``use_sim_time``; every 0.1 s of wall time while held), ``/rotor/speed_command``
 (std_msgs/Float64, transient_local, on every change) and ``/diagnostics`` at 1 Hz
 ("integrator: pacing", "integrator: solver"). Services ``~/set_speed`` and
-``/rotor/set_speed`` (SetSpeed), ``~/set_fault`` and ``/rotor/set_fault`` (SetFault). With
-``wait_for_start`` the integrator holds simulated time at 0 until a ``/rotor/hold_until``
-(std_msgs/Float64, latched) arrives, and never steps past the last value received: a
-scenario runner (the launcher) releases it once every node listens and holds it at each
-step's time, so steps act at exactly their simulated time.
-Mode ``realtime`` keeps pace with the wall clock; ``fast`` steps as fast as it can
-(optionally capped by ``max_real_time_factor``), ``blocks_per_call`` blocks per stepper call
-(never past the hold; commands apply between calls), published one by one exactly as if
-stepped one at a time. All decisions are in
-:class:`rotor_twin.nodes.simulation.TwinSimulation`.
+``/rotor/set_speed`` (SetSpeed), ``~/set_fault`` and ``/rotor/set_fault`` (SetFault).
+With ``wait_for_start`` the integrator holds simulated time at 0 until a
+``/rotor/hold_until`` (std_msgs/Float64, latched) arrives, and never steps past the last
+value received: a scenario runner (the launcher) releases it once every node listens and
+holds it at each step's time, so steps act at exactly their simulated time.
+
+Mode ``realtime`` keeps pace with the wall clock. Mode ``fast`` is deterministic and as
+fast as its consumers allow: it steps ``blocks_per_call`` blocks per stepper call (never
+past the hold; bitwise the same data as one block per call) and publishes them one by
+one, each at most the second beyond the last block every consumer named in
+``pace_with`` that reports on ``/rotor/progress`` (the comparator, the recorder) has
+taken; the clock stays at the block the slowest of them works on. So every node
+publishes within one block of the simulated time of its data, whatever the CPU load
+(a consumer silent for ``pace_timeout_s`` of wall time is no longer waited for until it
+catches up). ``max_real_time_factor`` caps the pace. A command (service call) acts from
+the first block not yet published: blocks stepped ahead are stepped again after it. All
+decisions about the rotor are in :class:`rotor_twin.nodes.simulation.TwinSimulation`.
 """
 
 from __future__ import annotations
 
 import math
 import time
+from collections import deque
 
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
@@ -29,7 +38,7 @@ from std_msgs.msg import Float64
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common
 from rotor_twin.nodes.simulation import ProbeBlockData, TwinSimulation
-from rotor_twin_msgs.msg import ProbeBlock
+from rotor_twin_msgs.msg import ProbeBlock, Progress
 from rotor_twin_msgs.srv import SetFault, SetSpeed
 
 PARAMETERS = {
@@ -45,9 +54,19 @@ PARAMETERS = {
     "blocks_per_call": 10,  # fast mode: blocks per stepper call (split when published)
     "wait_for_subscribers": 0,  # hold simulated time at 0 until /rotor/probes has this many
     "wait_for_start": False,  # hold at 0 until /rotor/hold_until says how far to step
+    "pace_with": ["comparator", "recorder"],  # fast mode: consumers waited for (if running)
+    "pace_timeout_s": 30.0,  # wall time without progress after which a consumer is skipped
 }
-FAST_SLICE_S = 0.02  # fast mode: wall time stepped per timer callback, then services run
+FAST_SLICE_S = 0.02  # fast mode: wall time spent publishing per callback, then services run
+FAST_PERIOD_S = 1e-3  # fast mode timer (publishing is also driven by progress reports)
+HELD_CLOCK_PERIOD_S = 0.1  # while held: /clock repeated at this wall period
 PUBLISH_WAIT_S = 5.0  # longest wait for a lagging reliable subscriber before giving up
+GRAPH_PERIOD_S = 0.2  # how often the set of paced consumers is looked up in the graph
+GATE_TIMEOUT_S = 5.0  # start-up: longest wait for a probe subscriber's progress publisher
+#: fast mode: blocks published beyond the last one every paced consumer has taken (2: the
+#: next block waits in a consumer's queue while it works, and the clock stays within a
+#: block of every consumer's data; 1 would be strict lock-step)
+BLOCKS_IN_FLIGHT = 2
 
 
 class Integrator(Node):
@@ -83,6 +102,26 @@ class Integrator(Node):
         self.held = False
         self.hardware_id = f"rotor_twin:{model.name}"
 
+        # blocks stepped but not yet published (fast mode), and how to step them again
+        self.pending: deque[tuple[ProbeBlockData | None, int]] = deque()  # (block, clock)
+        self.batch_checkpoint: tuple | None = None
+        self.batch_published = 0
+        self.published_samples = 0  # samples published
+        self.clock_samples = 0  # the simulated clock (samples): see update_clock
+        self.last_sequence = -1  # sequence of the last block published
+        # blocks published, not yet taken by the slowest paced consumer: (sequence or
+        # None for a failed block, samples at its end)
+        self.inflight: deque[tuple[int | None, int]] = deque()
+        # pacing by consumers' progress (fast mode)
+        self.pace_with = {n.strip("/") for n in p["pace_with"] if n}
+        self.pace_timeout_s = float(p["pace_timeout_s"])
+        self.paced: dict[str, int] = {}  # consumer -> first sequence it must have taken
+        self.progress: dict[str, tuple[int, float]] = {}  # consumer -> (sequence, wall)
+        self.stalled: set[str] = set()
+        self.wait_since: float | None = None  # wall time the head block started waiting
+        self.graph_checked = -math.inf
+        self.gate_since: float | None = None
+
         self.probe_pub = self.create_publisher(ProbeBlock, common.PROBES_TOPIC,
                                                common.PROBES_PUB_QOS)
         self.clock_pub = self.create_publisher(Clock, common.CLOCK_TOPIC, common.CLOCK_QOS)
@@ -99,6 +138,8 @@ class Integrator(Node):
         ]
         self.create_subscription(Float64, common.HOLD_UNTIL_TOPIC, self.on_hold_until,
                                  common.LATCHED_SUB_QOS)
+        self.create_subscription(Progress, common.PROGRESS_TOPIC, self.on_progress,
+                                 common.PROGRESS_QOS)
 
         # pacing bookkeeping (wall clock)
         self.wall_start = time.monotonic()
@@ -110,9 +151,11 @@ class Integrator(Node):
         self.blocks_published = 0
         self.publish_retries = 0  # publishes that found a reliable subscriber lagging
         self.failure_reported = 0
+        self.clock_wall = -math.inf  # wall time of the last /clock
 
+        self.publish_clock()  # simulated time starts at 0, before anything else is said
         self.publish_speed_command()
-        period = self.block_s if self.mode == "realtime" else 1e-4
+        period = self.block_s if self.mode == "realtime" else FAST_PERIOD_S
         self.step_timer = self.create_timer(period, self.on_step)
         self.diag_timer = self.create_timer(1.0, self.publish_diagnostics)
         self.get_logger().info(
@@ -120,9 +163,24 @@ class Integrator(Node):
             f"{self.sim.sample_rate_hz:g} Hz, blocks of {self.block_size}, mode {self.mode}, "
             f"speed {self.sim.speed_rad_s:g} rad/s; stepper: {self.sim.stepper.note}")
 
+    # ------------------------------------------------------------------ time
+    @property
+    def time_s(self) -> float:
+        """The simulated clock (s): the last sample of the block the slowest paced
+        consumer works on (of the last block published, when none lags)."""
+        return self.clock_samples * self.sim.dt
+
+    def publish_clock(self) -> None:
+        self.publish_reliable(self.clock_pub, Clock(clock=common.stamp(self.time_s)))
+        self.clock_wall = time.monotonic()
+
     # ------------------------------------------------------------------ stepping
     def on_hold_until(self, msg: Float64) -> None:
-        self.hold_until = float(msg.data)
+        hold = float(msg.data)
+        last_start = (self.sim.samples_done - self.block_size) * self.sim.dt
+        if self.pending and last_start >= hold - 0.5 * self.sim.dt:
+            self.discard_pending()  # stepped ahead past a lowered hold
+        self.hold_until = hold
 
     def may_step(self) -> bool:
         """Whether the next block is allowed: simulated time is below the hold."""
@@ -130,47 +188,75 @@ class Integrator(Node):
 
     def on_step(self) -> None:
         wall = time.monotonic()
-        if not self.may_step():
+        if not self.pending and not self.may_step():
             if not self.held:  # just reached the hold: report where it stands
                 self.held = True
                 self.publish_diagnostics()
+            if wall - self.clock_wall >= HELD_CLOCK_PERIOD_S:
+                self.publish_clock()  # late joiners and the recorder learn the time
             # realtime: the wall clock does not run ahead of a held simulation
-            self.wall_start = wall - (self.sim.time_s - self.sim_start)
+            self.wall_start = wall - (self.time_s - self.sim_start)
             return
         self.held = False
         if self.wait_for:  # start only when the consumers (recorder, comparator) listen
             if wall - self.wall_start < 0.05:
                 return
             self.wall_start = wall
-            if self.probe_pub.get_subscription_count() < self.wait_for:
+            if not self.consumers_listening():
                 return
             self.get_logger().info(f"{self.wait_for} subscriber(s) on /rotor/probes: starting")
             self.wait_for = 0
-            self.window = (wall, self.sim.time_s)
+            self.window = (wall, self.time_s)
         if self.mode == "realtime":
-            due = (wall - self.wall_start) - (self.sim.time_s - self.sim_start)
+            due = (wall - self.wall_start) - (self.time_s - self.sim_start)
             n_due = int(due / self.block_s) + 1 if due >= 0 else 0
             if n_due > 5:  # too far behind: count it and re-anchor instead of bursting
                 self.overruns += 1
-                self.wall_start = wall - (self.sim.time_s - self.sim_start)
+                self.wall_start = wall - (self.time_s - self.sim_start)
                 n_due = 1
             elif n_due > 1:
                 self.overruns += 1
             for _ in range(n_due):
                 if not self.may_step():
                     break
-                self.step_and_publish()
+                self.step_ahead(1)
+                self.publish_next()
             return
-        deadline = wall + FAST_SLICE_S
-        while time.monotonic() < deadline and self.may_step():
-            limit = self.blocks_per_call
-            if self.max_rtf > 0:
-                ahead = self.max_rtf * (time.monotonic() - self.wall_start) - \
-                    (self.sim.time_s - self.sim_start)
-                if ahead < 0:
+        self.advance_fast()
+
+    def consumers_listening(self) -> bool:
+        """``wait_for_subscribers`` readers matched on /rotor/probes, and every consumer
+        to pace with among the graph's probe subscribers also seen reporting progress
+        (so pacing holds from the first block)."""
+        if self.probe_pub.get_subscription_count() < self.wait_for:
+            self.gate_since = None
+            return False
+        if self.mode != "fast":
+            return True
+        wall = time.monotonic()
+        self.gate_since = self.gate_since or wall
+        subscribers = {self.full_name(i) for i in
+                       self.get_subscriptions_info_by_topic(common.PROBES_TOPIC)}
+        self.update_paced(force=True)
+        missing = [n for n in subscribers if self.wants_pacing(n) and n not in self.paced]
+        if missing and wall - self.gate_since > GATE_TIMEOUT_S:
+            self.get_logger().warning(f"{', '.join(missing)} subscribed to the probes but "
+                                      f"report no progress: starting without pacing by them")
+            return True
+        return not missing
+
+    def advance_fast(self) -> None:
+        """Publish stepped blocks while the consumers and the real-time cap allow; step
+        the next call's blocks when none are left (never past the hold)."""
+        deadline = time.monotonic() + FAST_SLICE_S
+        while time.monotonic() < deadline:
+            if not self.pending:
+                if not self.may_step():
                     return
-                limit = min(limit, int(ahead / self.block_s) + 1)
-            self.step_and_publish(self.blocks_allowed(limit))
+                self.step_ahead(self.blocks_allowed(self.blocks_per_call))
+            if not self.may_publish():
+                return
+            self.publish_next()
 
     def blocks_allowed(self, limit: int) -> int:
         """How many blocks (at most ``limit``) the next stepper call may take: each block
@@ -182,34 +268,154 @@ class Integrator(Node):
             count += 1
         return count
 
-    def step_and_publish(self, count: int = 1) -> None:
-        """Step ``count`` blocks in one stepper call; publish each block and the clock
-        after it, as if stepped one by one (commands wait for the next call)."""
+    def step_ahead(self, count: int) -> None:
+        """Step ``count`` blocks in one stepper call; queue them for publishing."""
         t = time.perf_counter()
+        self.batch_checkpoint = self.sim.checkpoint() if self.mode == "fast" else None
+        self.batch_published = 0
         start = self.sim.samples_done
         blocks = self.sim.step_blocks(self.block_size, count)
         per_block = (time.perf_counter() - t) / len(blocks)
+        self.step_wall_s = 0.9 * self.step_wall_s + 0.1 * per_block
         for i, block in enumerate(blocks):
-            self.step_wall_s = 0.9 * self.step_wall_s + 0.1 * per_block
-            if block is not None:
-                self.publish_block(self.to_msg(block))
-                self.blocks_published += 1
-            done = start + (i + 1) * self.block_size  # the clock after each block, as before
-            self.clock_pub.publish(Clock(clock=common.stamp(done * self.sim.dt)))
-        if self.sim.failures != self.failure_reported:
+            self.pending.append((block, start + (i + 1) * self.block_size))
+
+    def publish_next(self) -> None:
+        """Publish the next stepped block: first the clock (at the block's last sample
+        when no consumer lags: a block is out once its last sample is taken, as from a
+        real acquisition), then the block."""
+        block, samples = self.pending.popleft()
+        self.batch_published += 1
+        self.published_samples = samples
+        self.inflight.append((None if block is None else block.sequence, samples))
+        self.update_clock()
+        if block is not None:
+            self.publish_block(self.to_msg(block))
+            self.blocks_published += 1
+            self.last_sequence = block.sequence
+        self.wait_since = None
+        if block is None and self.sim.failures != self.failure_reported:
             self.failure_reported = self.sim.failures
             self.get_logger().error(self.sim.last_failure)
             self.publish_diagnostics()
 
+    def discard_pending(self) -> None:
+        """Forget blocks stepped ahead of the clock (a command acts from the first block
+        not yet published): back to the call's start, step the published ones again
+        (bitwise the same blocks) and drop the rest."""
+        if not self.pending:
+            return
+        self.sim.restore(self.batch_checkpoint)
+        if self.batch_published:
+            self.sim.step_blocks(self.block_size, self.batch_published)
+        self.pending.clear()
+
+    # ------------------------------------------------------------------ pacing
+    @staticmethod
+    def full_name(info) -> str:
+        ns = info.node_namespace.rstrip("/")
+        return f"{ns}/{info.node_name}"
+
+    def wants_pacing(self, full_name: str) -> bool:
+        return full_name.strip("/") in self.pace_with or \
+            full_name.rsplit("/", 1)[-1] in self.pace_with
+
+    def update_paced(self, force: bool = False) -> None:
+        """The consumers to wait for: those named in ``pace_with`` that publish progress
+        now (a consumer that appears must take the blocks from the next one on; one that
+        leaves the graph is no longer waited for)."""
+        wall = time.monotonic()
+        if not force and wall - self.graph_checked < GRAPH_PERIOD_S:
+            return
+        self.graph_checked = wall
+        live = {self.full_name(i) for i in
+                self.get_publishers_info_by_topic(common.PROGRESS_TOPIC)}
+        live = {n for n in live if self.wants_pacing(n)}
+        for n in live - set(self.paced):
+            self.paced[n] = self.last_sequence + 1
+            self.get_logger().info(f"pacing with {n} from block {self.paced[n]}")
+        for n in set(self.paced) - live:
+            del self.paced[n]
+            self.stalled.discard(n)
+            self.get_logger().info(f"{n} left: no longer paced with")
+            self.update_clock()
+
+    def on_progress(self, msg: Progress) -> None:
+        self.progress[msg.node] = (int(msg.sequence), time.monotonic())
+        if msg.node in self.stalled and msg.sequence >= self.last_sequence - 1:
+            self.stalled.discard(msg.node)
+            self.get_logger().info(f"{msg.node} caught up: paced with again")
+        self.update_clock()
+        if self.mode == "fast" and self.pending and not self.wait_for:
+            self.advance_fast()  # progress drives publishing; the timer is the fallback
+
+    def taken(self, name: str) -> int:
+        """The last block a paced consumer has taken (or need not take: it came later)."""
+        return max(self.progress.get(name, (-1, 0.0))[0], self.paced[name] - 1)
+
+    def slowest_taken(self) -> int | None:
+        """The last block every paced consumer has taken; None: no consumer is paced."""
+        due = [self.taken(n) for n in self.paced if n not in self.stalled]
+        return min(due) if due else None
+
+    def update_clock(self) -> None:
+        """Set the simulated clock to the last sample of the block the slowest paced
+        consumer works on, or of the last block published when none lags. With at most
+        two blocks in flight (:meth:`may_publish`), a consumer works on block j while
+        the clock is at the end of block j-1 or j: whatever it publishes about block j
+        goes out within one block of the data's time."""
+        s = self.slowest_taken()
+        while self.inflight and (s is None or self.inflight[0][0] is None
+                                 or self.inflight[0][0] <= s):
+            self.inflight.popleft()
+        clock = self.inflight[0][1] if self.inflight else self.published_samples
+        if clock != self.clock_samples:
+            self.clock_samples = clock
+            self.publish_clock()
+
+    def may_publish(self) -> bool:
+        """The next block may go out: it is at most the second ahead of the slowest
+        paced consumer (``BLOCKS_IN_FLIGHT``); and the real-time cap, if any, allows it."""
+        if self.max_rtf > 0:
+            ahead = self.max_rtf * (time.monotonic() - self.wall_start) - \
+                (self.time_s - self.sim_start)
+            if ahead < 0:
+                return False
+        head = self.pending[0][0]
+        if head is None:
+            return True
+        self.update_paced()
+        wall = time.monotonic()
+        needed = head.sequence - BLOCKS_IN_FLIGHT  # what every consumer must have taken
+        waiting = False
+        for n in list(self.paced):
+            if n in self.stalled or self.taken(n) >= needed:
+                continue
+            seq, seen = self.progress.get(n, (-1, -math.inf))
+            self.wait_since = self.wait_since or wall
+            if wall - max(seen, self.wait_since) > self.pace_timeout_s:
+                self.stalled.add(n)
+                self.get_logger().warning(
+                    f"{n} took no block for {self.pace_timeout_s:g} s (at block {seq}, "
+                    f"published {self.last_sequence}): not waited for until it catches up")
+                self.update_clock()
+                continue
+            waiting = True
+        return not waiting
+
     def publish_block(self, msg: ProbeBlock) -> None:
-        """Publish a block; when a reliable subscriber (the recorder) lags so far that the
-        writer's history is full (fast mode), each try blocks until room is made or DDS
-        gives up (0.1 s): try again, so the twin runs at the subscriber's pace instead of
-        dropping blocks or stopping; give up after ``PUBLISH_WAIT_S``."""
+        self.publish_reliable(self.probe_pub, msg)
+
+    def publish_reliable(self, pub, msg) -> None:
+        """Publish on a keep-all writer (probes, clock); when a reliable subscriber (the
+        recorder) lags so far that the writer's history is full, each try blocks until
+        room is made or DDS gives up (0.1 s): try again, so the twin runs at the
+        subscriber's pace instead of dropping messages or stopping; give up after
+        ``PUBLISH_WAIT_S``."""
         give_up = time.monotonic() + PUBLISH_WAIT_S
         while True:
             try:
-                self.probe_pub.publish(msg)
+                pub.publish(msg)
                 return
             except RCLError:
                 if time.monotonic() > give_up:
@@ -228,10 +434,12 @@ class Integrator(Node):
         msg.shaft_angle_rad = common.doubles(b.shaft_angle_rad)
         msg.keyphasor_times = common.doubles(b.keyphasor_times)
         msg.sequence = b.sequence
+        msg.target_speed_rad_s = float(b.target_speed_rad_s)
         return msg
 
     # ------------------------------------------------------------------ services
     def on_set_speed(self, request: SetSpeed.Request, response: SetSpeed.Response):
+        self.discard_pending()  # the command acts from the first block not yet published
         response.current_rad_s = self.sim.speed_rad_s
         old_target = self.sim.target_rad_s
         result = self.sim.command_speed(request.target_rad_s, request.ramp_rad_s2)
@@ -248,11 +456,12 @@ class Integrator(Node):
 
     def on_set_fault(self, request: SetFault.Request, response: SetFault.Response):
         params = {kv.key: kv.value for kv in request.parameters}
+        self.discard_pending()  # the command acts from the first block not yet published
         result = self.sim.command_fault(request.name, request.kind, request.action, params)
         response.accepted, response.reason = result.accepted, result.reason
         if result.accepted:
             self.get_logger().info(f"fault {request.action} {request.name!r} at "
-                                   f"t = {self.sim.time_s:.3f} s")
+                                   f"t = {self.time_s:.3f} s")
         else:
             self.get_logger().warning(f"fault command refused: {result.reason}")
         return response
@@ -262,7 +471,7 @@ class Integrator(Node):
 
     # ------------------------------------------------------------------ diagnostics
     def publish_diagnostics(self) -> None:
-        wall, sim_t = time.monotonic(), self.sim.time_s
+        wall, sim_t = time.monotonic(), self.time_s
         w0, s0 = self.window
         if wall - w0 > 0.5:
             self.rtf = (sim_t - s0) / (wall - w0)
@@ -278,7 +487,9 @@ class Integrator(Node):
              "publish_retries": self.publish_retries,
              "held": self.held, "hold_until_s": self.hold_until,
              "block_step_ms": 1e3 * self.step_wall_s, "speed_rad_s": self.sim.speed_rad_s,
-             "target_rad_s": self.sim.target_rad_s},
+             "target_rad_s": self.sim.target_rad_s,
+             "paced_with": ",".join(sorted(self.paced)),
+             "pacing_stalled": ",".join(sorted(self.stalled))},
             self.hardware_id)
         failed = self.sim.failures > 0 and \
             sim_t - getattr(self.sim, "last_failure_time_s", -math.inf) < 5.0

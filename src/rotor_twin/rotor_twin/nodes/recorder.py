@@ -2,17 +2,26 @@
 
 A thin rclpy shell over :class:`rotor_twin.io.bag_writer.BagWriter`. It subscribes
 with ``raw=True`` (CDR bytes are written as received, never decoded), keeps
-``log_time`` = receive time (with ``use_sim_time``: the node clock, i.e. the simulated
-receive time; discovery still runs on a steady timer) and
-``publish_time`` = source time, adapts its QoS to what the publishers offer (as rosbag2
-does) and stores those offers in the bag. Status goes to ``/diagnostics`` at 1 Hz.
+``publish_time`` = source time (wall clock, as rosbag2) and ``log_time`` = receive time;
+with ``use_sim_time`` ``log_time`` is the *simulated time at which the message was
+published*: the recorder follows every ``/clock`` tick (reliable, keep all) with its
+source timestamp and dates each message by the clock of its publication instant
+(:class:`~rotor_twin.nodes.publication_clock.PublicationClock`), so neither its own lag
+nor the order in which topics arrive shifts a message in time (a message waits until a
+later tick has come; when no tick has come for ``clock_wait_s`` of wall time, the
+clock has stopped and it is dated by the last one). Discovery runs on a steady
+timer. It adapts its QoS to what the publishers offer (as rosbag2 does) and stores those
+offers in the bag. Recording ``/rotor/probes``, it reports each block taken on
+``/rotor/progress``, which paces the integrator in fast mode. Status goes to
+``/diagnostics`` at 1 Hz.
 SIGINT/SIGTERM stop it cleanly: messages already received by the middleware are
 drained into the bag before it is closed.
 
 Parameters: ``bag_dir`` (default ``bags/twin_<UTC timestamp>``), ``topics`` (string
 array; empty = every topic seen that has a publisher other than this node),
 ``split_size_mb`` and ``split_duration_s`` (0 = no split), ``compression``,
-``queue_depth``, ``discovery_period_s``, plus the standard ``use_sim_time``.
+``queue_depth``, ``discovery_period_s``, ``clock_wait_s``, plus the standard
+``use_sim_time``.
 """
 
 from __future__ import annotations
@@ -20,6 +29,7 @@ from __future__ import annotations
 import signal
 import socket
 import time
+from collections import deque
 from datetime import UTC, datetime
 from types import FrameType
 from typing import Any
@@ -38,11 +48,16 @@ from rclpy.qos import (
     QoSProfile,
     ReliabilityPolicy,
 )
+from rclpy.serialization import deserialize_message
 from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
+from rosgraph_msgs.msg import Clock as ClockMsg
 
 from rotor_twin.io.bag_writer import BagWriter
 from rotor_twin.io.msgdef import MessageDefinitionError, message_class
+from rotor_twin.nodes import common
+from rotor_twin.nodes.publication_clock import PublicationClock
+from rotor_twin_msgs.msg import ProbeBlock, Progress
 
 __all__ = ["Recorder", "main", "qos_to_dict"]
 
@@ -82,6 +97,7 @@ class Recorder(Node):
         self.declare_parameter("compression", "zstd")
         self.declare_parameter("queue_depth", 1000)
         self.declare_parameter("discovery_period_s", 0.5)
+        self.declare_parameter("clock_wait_s", 1.0)
 
         split_mb = float(self.get_parameter("split_size_mb").value)
         split_s = float(self.get_parameter("split_duration_s").value)
@@ -108,13 +124,28 @@ class Recorder(Node):
         self._hardware_id = socket.gethostname()
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._own_topics = {"/diagnostics", "/rosout", "/parameter_events"}
+        self._progress_pub = None  # created when /rotor/probes is recorded
+        # simulated time of publication: every /clock tick with its source timestamp;
+        # messages whose publication instant no tick has passed yet wait in _pending
+        self._clock_wait_s = float(self.get_parameter("clock_wait_s").value)
+        self._pubclock: PublicationClock | None = None
+        self._last_clock_wall = time.monotonic()  # when the last /clock tick came
+        self._pending: deque[tuple[str, bytes, int, float]] = deque()  # (topic, cdr, src, wall)
+        if self._use_sim_time:
+            self._pubclock = PublicationClock()
+            self.create_subscription(ClockMsg, common.CLOCK_TOPIC, self._on_clock,
+                                     common.CLOCK_ALL_QOS, raw=True)
         period = float(self.get_parameter("discovery_period_s").value)
         # discovery and status run on a steady (wall) clock, never on the node clock: with
         # use_sim_time a ROS-time timer would not fire before the first /clock, so the
         # recorder would not subscribe to the topics whose publisher starts that clock
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(period, self._discover, clock=self._steady)
-        self.create_timer(1.0, self._publish_status, clock=self._steady)
+        self._status_due = False
+        self._last_block_wall = -1e9
+        self.create_timer(1.0, self._status_tick, clock=self._steady)
+        if self._pubclock is not None:
+            self.create_timer(0.1, self._write_overdue, clock=self._steady)
         self._discover()
         self.get_logger().info(
             f"recording {'all topics' if not self._wanted else self._wanted} "
@@ -180,6 +211,9 @@ class Recorder(Node):
             return
         qos = self._adapted_qos(offers)
         self._reliability[topic] = qos.reliability
+        if topic == common.PROBES_TOPIC and self._progress_pub is None:
+            self._progress_pub = self.create_publisher(Progress, common.PROGRESS_TOPIC,
+                                                       common.PROGRESS_QOS)
 
         def on_message(data: bytes, info: dict[str, int], _topic: str = topic) -> None:
             self._on_message(_topic, data, info)
@@ -217,16 +251,75 @@ class Recorder(Node):
     def _on_message(self, topic: str, data: bytes, info: dict[str, int]) -> None:
         if self.writer.closed:
             return
-        if self._use_sim_time:
-            log_time = self.get_clock().now().nanoseconds
+        self._received += 1
+        received = int(info.get("received_timestamp") or time.time_ns())
+        source = int(info.get("source_timestamp") or received)
+        if self._pubclock is None:  # wall time: rosbag2's receive time
+            self._write(topic, data, received, source)
+        elif self._pubclock.decided(source):
+            self._write(topic, data, self._pubclock.at(source), source)
         else:
-            log_time = int(info.get("received_timestamp") or time.time_ns())
-        publish_time = int(info.get("source_timestamp") or log_time)
+            self._pending.append((topic, data, source, time.monotonic()))
+        if topic == common.PROBES_TOPIC and self._progress_pub is not None:
+            self._report_progress(data)
+
+    def _write(self, topic: str, data: bytes, log_time: int, publish_time: int) -> None:
         self.writer.write(topic, data, log_time, publish_time)
         self._counts[topic] = self._counts.get(topic, 0) + 1
-        self._received += 1
 
-    def _publish_status(self) -> None:
+    def _on_clock(self, data: bytes, info: dict[str, int]) -> None:
+        clock = deserialize_message(data, ClockMsg).clock
+        source = int(info.get("source_timestamp") or info.get("received_timestamp") or 0)
+        self._pubclock.add(source, clock.sec * 1_000_000_000 + clock.nanosec)
+        self._last_clock_wall = time.monotonic()
+        if self._pending and not self.writer.closed:
+            self._write_pending(lambda src, _wall: self._pubclock.decided(src))
+
+    def _write_pending(self, due) -> None:
+        """Write the waiting messages for which ``due(source, arrival_wall)`` holds."""
+        keep = deque()
+        for item in self._pending:
+            topic, data, source, wall = item
+            if due(source, wall):
+                log_time = self._pubclock.at(source)
+                if log_time is None:  # no clock at all: the node's (simulated) time
+                    log_time = self.get_clock().now().nanoseconds
+                self._write(topic, data, log_time, source)
+            else:
+                keep.append(item)
+        self._pending = keep
+
+    def _write_overdue(self) -> None:
+        """No tick for ``clock_wait_s``: the clock has stopped (held without repeats, or
+        gone), so no tick will decide the waiting messages: date them by the last one.
+        (A recorder behind on its queue still takes ticks: its messages keep waiting.)"""
+        if self._pending and not self.writer.closed and \
+                time.monotonic() - self._last_clock_wall >= self._clock_wait_s:
+            self._write_pending(lambda _src, _wall: True)
+
+    def _report_progress(self, data: bytes) -> None:
+        """Say which block was taken (the integrator's fast mode waits for it)."""
+        block = deserialize_message(data, ProbeBlock)
+        self._last_block_wall = time.monotonic()
+        if self._status_due:
+            last = block.header.stamp.sec * 1_000_000_000 + block.header.stamp.nanosec + \
+                round((block.samples_per_probe - 1) * 1e9 / block.sample_rate_hz)
+            self._publish_status(last)
+        progress = Progress(node=self.get_fully_qualified_name(), sequence=int(block.sequence))
+        progress.header.stamp = block.header.stamp
+        self._progress_pub.publish(progress)
+
+    def _status_tick(self) -> None:
+        """Status once a second: while probe blocks flow, with the next block (stamped
+        with its last sample, before its progress report lets the clock move on: the
+        status is then published at the simulated time it is stamped with); else now."""
+        if time.monotonic() - self._last_block_wall < 0.2:
+            self._status_due = True
+        else:
+            self._publish_status()
+
+    def _publish_status(self, stamp_ns: int | None = None) -> None:
+        self._status_due = False
         if self.writer.closed:
             return
         self.writer.poll()  # bound crash loss when traffic is slow
@@ -244,7 +337,12 @@ class Recorder(Node):
             KeyValue(key="topics", value=",".join(sorted(self._subs))),
         ] + [KeyValue(key=f"count {t}", value=str(n)) for t, n in sorted(self._counts.items())]
         msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        if stamp_ns is None and self._pubclock is not None:
+            stamp_ns = self._pubclock.latest_ns  # the simulated time the recorder got to
+        if stamp_ns is not None:
+            msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
+        else:
+            msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]
         self._diag_pub.publish(msg)
 
@@ -293,6 +391,8 @@ class Recorder(Node):
         for sub in list(self._subs.values()):
             self.destroy_subscription(sub)
         self._subs.clear()
+        if self._pending and not self.writer.closed:
+            self._write_pending(lambda _src, _wall: True)  # dated by the last tick
         if not self.writer.closed:
             self.writer.close()
             self.get_logger().info(

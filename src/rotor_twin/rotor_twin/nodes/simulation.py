@@ -42,6 +42,7 @@ class ProbeBlockData:
     shaft_angle_rad: np.ndarray  # [n] reference rotor angle (unwrapped)
     keyphasor_times: np.ndarray  # once-per-rev marks inside the block (s)
     contact: np.ndarray | None = None  # [n] any fault contact, when the stepper reports it
+    target_speed_rad_s: float = math.nan  # commanded (ramp target) speed at the block's end
 
 
 def check_speed_command(target_rad_s: float, ramp_rad_s2: float, max_rad_s: float) -> str:
@@ -59,38 +60,55 @@ def check_speed_command(target_rad_s: float, ramp_rad_s2: float, max_rad_s: floa
 
 
 class SpeedRamp:
-    """Reference spin speed moving toward a setpoint at a constant rate (rad/s, rad/s²)."""
+    """Reference spin speed moving toward a setpoint at a constant rate (rad/s, rad/s²).
+
+    The speed at a sample is a function of the samples elapsed since the command only,
+    not of how they are split into calls, so stepping in blocks of any size (the
+    integrator's fast mode) gives bitwise the same speeds."""
 
     def __init__(self, speed_rad_s: float, ramp_rad_s2: float) -> None:
         self.speed = float(speed_rad_s)
         self.target = float(speed_rad_s)
         self.ramp = float(ramp_rad_s2)
+        self._from = self.speed  # speed when the command was given
+        self._elapsed = 0  # samples stepped since
 
     def command(self, target_rad_s: float, ramp_rad_s2: float) -> None:
         self.target = float(target_rad_s)
         self.ramp = float(ramp_rad_s2)
+        self._from, self._elapsed = self.speed, 0
+
+    def state(self) -> tuple:
+        """Everything the ramp's future depends on (for :meth:`restore`)."""
+        return self.speed, self.target, self.ramp, self._from, self._elapsed
+
+    def restore(self, state: tuple) -> None:
+        self.speed, self.target, self.ramp, self._from, self._elapsed = state
 
     def advance(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
         """Speeds at the next ``n`` samples (the first is the current speed), their
         accelerations, and the speed at the sample after them (the new current speed)."""
         s = self._profile(n, dt)
         accel = np.diff(s) / dt
-        self.speed = float(s[-1])
         return s[:-1], accel, float(s[-1])
 
     def step_end_speeds(self, n: int, dt: float) -> np.ndarray:
         """Speeds at the ends of the next ``n`` steps (the last is the new current speed);
         the same as ``advance``'s samples shifted by one, without the accelerations."""
-        s = self._profile(n, dt)
-        self.speed = float(s[-1])
-        return s[1:]
+        return self._profile(n, dt)[1:]
 
     def _profile(self, n: int, dt: float) -> np.ndarray:
-        gap = self.target - self.speed
+        """Speeds at the current sample and the ``n`` after it; moves the ramp on by n."""
+        gap = self.target - self._from
         if gap == 0.0:
-            return np.full(n + 1, self.speed)
-        k = np.arange(n + 1) * dt
-        return self.speed + math.copysign(1.0, gap) * np.minimum(self.ramp * k, abs(gap))
+            s = np.full(n + 1, self.target)
+        else:
+            ramped = self.ramp * ((self._elapsed + np.arange(n + 1)) * dt)
+            s = np.where(ramped >= abs(gap), self.target,
+                         self._from + math.copysign(1.0, gap) * ramped)
+        self._elapsed += n
+        self.speed = float(s[-1])
+        return s
 
 
 def parse_value(text: str) -> object:
@@ -111,12 +129,14 @@ def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np
     return keyphasor_marks(t, angle, angle_before)[0]
 
 
-def keyphasor_marks(t: np.ndarray, angle: np.ndarray,
-                    angle_before: float) -> tuple[np.ndarray, np.ndarray]:
+def keyphasor_marks(t: np.ndarray, angle: np.ndarray, angle_before: float,
+                    dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Keyphasor times and, for each, the sample index ``i`` whose interval
-    (sample i-1, sample i] holds the crossing (so marks can be split into blocks)."""
+    (sample i-1, sample i] holds the crossing (so marks can be split into blocks);
+    ``dt``: the sample interval (default: from ``t``)."""
     a = np.concatenate(([angle_before], angle))
-    dt = t[1] - t[0] if len(t) > 1 else 0.0
+    if dt is None:
+        dt = t[1] - t[0] if len(t) > 1 else 0.0
     rev = np.floor(a / TWO_PI)
     idx = np.flatnonzero(rev[1:] > rev[:-1])
     if idx.size == 0:
@@ -192,18 +212,27 @@ class CraigBamptonStepper:
             self._reduce(dofs, replaced)
         self.integ = self._integrator(self.projector @ q, self.projector @ qd)
 
+    #: The kernel's in-place state besides q, qd, qdd: the step matrices prepared at
+    #: ``_prep_omega`` (re-prepared when the speed moves beyond a tolerance) and the
+    #: last fault force. Saved with the state, so a rewind steps on bitwise as before.
+    _KERNEL_STATE = ("_prep_omega", "_Sinv", "_SinvM", "_SinvC", "_H", "_W", "_Y", "_SinvA",
+                     "_SinvB", "_T2", "_HT", "_YT", "_Fprev")
+
     def save_state(self) -> tuple:
-        """The integrator's state (to rewind a multi-block call after a failure)."""
+        """The integrator's state (to rewind: a multi-block call after a failure, blocks
+        stepped ahead of a command)."""
         g = self.integ
-        return (g, g.t, g.omega, g.theta, g.q.copy(), g.qd.copy(), g.qdd.copy(),
-                g._Fprev.copy(), self.speed, self.theta)
+        arrays = {k: getattr(g, k).copy() for k in self._KERNEL_STATE if hasattr(g, k)}
+        return (g, g.t, g.omega, g.theta, g.q.copy(), g.qd.copy(), g.qdd.copy(), arrays,
+                self.speed, self.theta)
 
     def restore_state(self, saved: tuple) -> None:
-        g, t, omega, theta, q, qd, qdd, fprev, self.speed, self.theta = saved
+        g, t, omega, theta, q, qd, qdd, arrays, self.speed, self.theta = saved
         self.integ = g
         g.t, g.omega, g.theta = t, omega, theta
-        g.q[:], g.qd[:], g.qdd[:], g._Fprev[:] = q, qd, qdd, fprev
-        g._prep_omega[0] = np.nan  # prepare the step matrices again at the restored speed
+        g.q[:], g.qd[:], g.qdd[:] = q, qd, qdd
+        for k, v in arrays.items():
+            getattr(g, k)[...] = v
 
     def advance(self, w: np.ndarray, theta0: float, speed0: float):
         """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""
@@ -349,15 +378,17 @@ class TwinSimulation:
 
     def step_blocks(self, n: int, count: int = 1) -> list[ProbeBlockData | None]:
         """Advance ``count`` blocks of ``n`` samples in one stepper call (the per-call
-        Python work is paid once); the same blocks as ``count`` calls of
-        :meth:`step_block` (to round-off). Commands apply between calls only.
+        Python work is paid once); bitwise the same blocks as ``count`` calls of
+        :meth:`step_block` (speeds, angles and times are functions of the sample index,
+        the angle is accumulated step by step), so how the integrator batches its calls
+        never changes the data. Commands apply between calls only.
 
         A solver failure inside a multi-block call rewinds to the call's start and
         steps block by block, so the blocks before the failing one are kept, the failing
         one is None and the rest start from rest, exactly as one block at a time."""
         n, count = int(n), max(int(count), 1)
         n_all = n * count
-        speed0, theta0 = self.ramp.speed, self.theta
+        speed0, theta0, ramp0 = self.ramp.speed, self.theta, self.ramp.state()
         saved = self.stepper.save_state() if count > 1 else None
         w = self.ramp.step_end_speeds(n_all, self.dt)
         try:
@@ -368,7 +399,7 @@ class TwinSimulation:
         except Exception as exc:  # noqa: BLE001 (any solver failure: report, reset, go on)
             if saved is not None:  # again one block at a time, from the call's start
                 self.stepper.restore_state(saved)
-                self.ramp.speed = speed0
+                self.ramp.restore(ramp0)
                 return [self.step_blocks(n, 1)[0] for _ in range(count)]
             t0 = self.time_s + self.dt
             self.failures += 1
@@ -381,15 +412,15 @@ class TwinSimulation:
             self._advance(n, float(theta[-1]))
             return [None]
         done = self.samples_done
-        t = done * self.dt + np.arange(1, n_all + 1) * self.dt  # samples at the step ends
-        kp, kp_idx = keyphasor_marks(t, theta, theta0)
+        t = (done + np.arange(1, n_all + 1)) * self.dt  # samples at the step ends
+        kp, kp_idx = keyphasor_marks(t, theta, theta0, self.dt)
         cuts = np.searchsorted(kp_idx, np.arange(count + 1) * n)
         blocks: list[ProbeBlockData | None] = []
         for j in range(count):
             sl = slice(j * n, (j + 1) * n)
             blocks.append(ProbeBlockData(
                 sequence=self.sequence + j,
-                t0_s=float((done + j * n) * self.dt + self.dt),
+                t0_s=float(t[j * n]),
                 sample_rate_hz=self.sample_rate_hz,
                 probe_names=self.probe_names,
                 probes=probes[:, sl],
@@ -397,10 +428,24 @@ class TwinSimulation:
                 shaft_angle_rad=theta[sl],
                 keyphasor_times=kp[cuts[j]:cuts[j + 1]],
                 contact=None if contact is None else contact[sl],
+                target_speed_rad_s=self.ramp.target,
             ))
         self.sequence += count
         self._advance(n_all, float(theta[-1]))
         return blocks
+
+    def checkpoint(self) -> tuple:
+        """Everything stepping depends on, to go back to with :meth:`restore` (the
+        integrator rewinds blocks stepped ahead but not yet published when a command
+        comes in; the fault set must not change in between)."""
+        return (self.stepper.save_state(), self.ramp.state(), self.theta, self.samples_done,
+                self.sequence, self.failures, self.last_failure, self.last_failure_time_s)
+
+    def restore(self, checkpoint: tuple) -> None:
+        (saved, ramp, self.theta, self.samples_done, self.sequence, self.failures,
+         self.last_failure, self.last_failure_time_s) = checkpoint
+        self.stepper.restore_state(saved)
+        self.ramp.restore(ramp)
 
     def _advance(self, n: int, theta_next: float) -> None:
         self.samples_done += n

@@ -3,9 +3,13 @@
 On every ``/rotor/speed_command`` (std_msgs/Float64, transient_local) and on demand
 (``~/predict``, std_srvs/Trigger) it solves the steady state for the commanded speed in a
 worker thread (executor callbacks never wait for a solve) and publishes
-``/rotor/prediction`` (rotor_twin_msgs/SteadyStatePrediction, reliable + transient_local).
-Results are cached per speed. ``/diagnostics`` carries "steady_state: prediction" with the
-latency from the command's arrival to the published prediction.
+``/rotor/prediction`` (rotor_twin_msgs/SteadyStatePrediction, reliable + transient_local),
+one per command, in command order, stamped with the simulated time of publication. A
+solve that fails is published too, as a prediction with no harmonics (``converged``
+false, the error as ``message``), so a consumer waiting for that speed's prediction
+knows it will not come. Results are cached per speed. ``/diagnostics`` carries
+"steady_state: prediction" with the latency from the command's arrival to the published
+prediction.
 """
 
 from __future__ import annotations
@@ -109,8 +113,8 @@ class SteadyState(Node):
                 pred, level = None, "ERROR"
                 message = f"steady state at {speed:g} rad/s failed: {type(exc).__name__}: {exc}"
                 self.get_logger().error(message)
-            if pred is not None:
-                self.pred_pub.publish(self.to_msg(pred))
+            self.pred_pub.publish(self.to_msg(pred) if pred is not None
+                                  else self.failed_msg(speed, message))
             latency = time.monotonic() - t_request
             self.publish_diagnostics(speed, pred, level, message, latency)
             with self.cv:
@@ -136,6 +140,16 @@ class SteadyState(Node):
         msg.stable, msg.converged = bool(pred.stable), bool(pred.converged)
         msg.solve_time_s = float(pred.solve_time_s)
         msg.message = pred.message
+        return msg
+
+    def failed_msg(self, speed: float, message: str) -> SteadyStatePrediction:
+        """A prediction that says the solve for ``speed`` failed: no harmonics."""
+        msg = SteadyStatePrediction()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.frame_id = self.predictor.model.name
+        msg.speeds_rad_s = common.doubles(self.predictor.model.speeds(speed))
+        msg.stable, msg.converged = False, False
+        msg.message = message
         return msg
 
     def publish_diagnostics(self, speed: float, pred: Prediction | None, level: str,

@@ -49,10 +49,14 @@ def from_function(speed: Callable[[np.ndarray], np.ndarray], t0: float, omega0: 
 
 def from_samples(w: np.ndarray, omega0: float, theta0: float,
                  dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Speeds given at the end of each step (array); θ by trapezoids."""
+    """Speeds given at the end of each step (array); θ by trapezoids, accumulated step
+    by step from ``theta0`` (so a profile split into several calls gives bitwise the same
+    angles as one call)."""
     w = np.asarray(w, dtype=float).ravel()
     w_prev = np.empty_like(w)  # (np.r_ costs more than the rest together)
     w_prev[:1] = omega0
     w_prev[1:] = w[:-1]
-    th = theta0 + np.cumsum(0.5 * dt * (w + w_prev))
-    return w, th, (w - w_prev) / dt
+    inc = 0.5 * dt * (w + w_prev)
+    if inc.size:
+        inc[0] += theta0
+    return w, np.cumsum(inc), (w - w_prev) / dt
