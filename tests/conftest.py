@@ -78,6 +78,40 @@ def dual_rotor():
     return load_model(_CONFIG / "dual_rotor.yaml")
 
 
+def launch_default_scenario(output_dir: Path, config: Path | None = None):
+    """Run the default scenario (config/scenario_default.yaml, fast mode) with the
+    launcher on a domain of its own; the LaunchResult."""
+    from rotor_twin.nodes.launch import launch
+    from rotor_twin.nodes.scenario import load_scenario
+
+    claim = claim_test_domain()
+    before = os.environ.get("ROS_DOMAIN_ID")
+    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
+    try:
+        return launch(config or _CONFIG / "twin.yaml", output_dir=output_dir,
+                      scenario=load_scenario(_CONFIG / "scenario_default.yaml"),
+                      progress=lambda s: None)
+    finally:
+        if before is None:
+            os.environ.pop("ROS_DOMAIN_ID", None)
+        else:
+            os.environ["ROS_DOMAIN_ID"] = before
+        claim.release()
+
+
+@pytest.fixture(scope="session")
+def launch_default():
+    """:func:`launch_default_scenario`, for a test that runs the scenario once more."""
+    return launch_default_scenario
+
+
+@pytest.fixture(scope="session")
+def default_scenario_run(tmp_path_factory):
+    """The default scenario run once for the session (shared by the determinism, bag-time
+    and replay tests): the launcher's LaunchResult, its bag under ``result.bag_dir``."""
+    return launch_default_scenario(tmp_path_factory.mktemp("default_run") / "run")
+
+
 @pytest.fixture(autouse=True)
 def ros_domain_id(monkeypatch) -> Iterator[int]:
     """Give each test its own ROS_DOMAIN_ID; insist that discovery stays on localhost."""

@@ -1,9 +1,10 @@
 """A recorded twin run replayed into a fresh comparator reproduces the live run's fault
-flags: the same kinds in the same order, onsets within one analysis window."""
+reports exactly: kinds, planes, times, confidences, evidence. (The comparator's output is
+a function of the data alone: blocks in order, each with the prediction for the speed it
+names, however fast the replay and however the topics interleave.)"""
 
 from __future__ import annotations
 
-import math
 import os
 import subprocess
 import sys
@@ -17,36 +18,17 @@ pytestmark = pytest.mark.ros
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = ROOT / "config" / "twin.yaml"
-SCENARIO = """\
-name: replay_check
-mode: fast
-initial_speed_rad_s: 420.0
-steps:
-  - {at_s: 0.3, set_speed: {target_rad_s: 450.0, ramp_rad_s2: 100.0}}
-  - {at_s: 3.0, fault: {name: rub, action: inject}}
-  - {at_s: 5.0, fault: {name: rub, action: clear}}
-  - {at_s: 6.0, set_speed: {target_rad_s: 215.0, ramp_rad_s2: 200.0}}
-  - {at_s: 9.0, fault: {name: crack, action: inject}}
-  - {at_s: 11.0, stop: true}
-"""
 
 
-
-
-def test_replay_into_a_fresh_comparator_reproduces_the_live_flags(tmp_path, ros_node,
-                                                                 node_processes):
+def test_replay_into_a_fresh_comparator_reproduces_the_live_reports(
+        default_scenario_run, ros_node, node_processes, tmp_path):
     from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-    from rotor_twin.nodes.launch import launch
-    from rotor_twin.nodes.scenario import load_scenario
+    from rotor_twin.analysis.run_digest import fault_report_key, run_digest
 
     from rotor_twin_msgs.msg import FaultReport
 
-    sc = tmp_path / "scenario.yaml"
-    sc.write_text(SCENARIO)
-    live = launch(CONFIG, output_dir=tmp_path / "live", scenario=load_scenario(sc),
-                  progress=lambda s: None)
-    live_flags = [(f.kind, f.active, f.onset_s, f.stamp_s) for f in live.fault_flags]
-    assert {"rub", "crack"} <= {k for k, a, *_ in live_flags if a}, live_flags
+    live = run_digest(default_scenario_run.bag_dir).fault_reports
+    assert {"rub", "crack"} <= {r[1] for r in live if r[3]}, live
 
     replayed: list = []
     ros_node.create_subscription(
@@ -59,28 +41,23 @@ def test_replay_into_a_fresh_comparator_reproduces_the_live_flags(tmp_path, ros_
     try:
         node_processes.wait(lambda: ros_node.count_subscribers("/rotor/probes") >= 1, 60,
                             "the fresh comparator to subscribe")
+        # four times faster than recorded: the comparator lags, takes every block anyway
         rep = subprocess.run(
-            [sys.executable, "-m", "rotor_twin.cli.main", "replay", str(live.bag_dir),
+            [sys.executable, "-m", "rotor_twin.cli.main", "replay",
+             str(default_scenario_run.bag_dir),
              "--topics", "/rotor/probes", "/rotor/prediction", "/rotor/speed_command",
-             "--rate", "1.0", "--wait-for-subscribers", "30"],
+             "--rate", "4.0", "--wait-for-subscribers", "30"],
             env=env, capture_output=True, text=True, timeout=300)
         assert rep.returncode == 0, rep.stdout + rep.stderr
         # the comparator may still be working through its queue (slow on a loaded machine)
         deadline = time.monotonic() + 240
-        while len(replayed) < len(live_flags) and time.monotonic() < deadline:
+        while len(replayed) < len(live) and time.monotonic() < deadline:
             threading.Event().wait(0.1)
+        threading.Event().wait(0.5)  # (nothing more may come)
     finally:
         node_processes.stop(comparator)
-
-    got = [(r.kind, bool(r.active), r.onset.sec + 1e-9 * r.onset.nanosec,
-            r.header.stamp.sec + 1e-9 * r.header.stamp.nanosec) for r in replayed]
-    assert [(k, a) for k, a, *_ in got] == [(k, a) for k, a, *_ in live_flags], (got,
-                                                                                 live_flags)
-    # onsets within one analysis window (the comparator's 32 revolutions at the speed of
-    # the flag; 215 rad/s is the slowest speed of the scenario)
-    window = 32 * 2 * math.pi / 215.0
-    for g, lv in zip(got, live_flags, strict=True):
-        print(f"{g[0]:12s} {'raised' if g[1] else 'cleared':8s} onset live {lv[2]:.3f} s, "
-              f"replayed {g[2]:.3f} s")
-    for (_, _, onset_r, _), (_, _, onset_l, _) in zip(got, live_flags, strict=True):
-        assert abs(onset_r - onset_l) <= window, (got, live_flags)
+    got = [fault_report_key(r) for r in replayed]
+    for r in got:
+        print(f"t = {r[0]:7.3f} s  {r[1]:11s} at {r[2]:8s} {'RAISED ' if r[3] else 'cleared'} "
+              f"confidence {r[4]:.6f}")
+    assert got == live
