@@ -115,14 +115,14 @@ def test_launch_healthy_run_records_everything_and_flags_nothing(tmp_path,
     # every block the integrator published (its own count, from /diagnostics) is in the bag
     assert res.integrator_blocks == len(seqs) == res.topic_counts["/rotor/probes"]
 
-    # the recorder runs on simulated time: log_time is the simulated receive time (the
-    # recorder's /clock when the block arrived), inside the run - not wall time (~1.8e9 s)
+    # the recorder runs on simulated time: log_time is the simulated time at which each
+    # block was published - within one block of its stamp, not wall time (~1.8e9 s) and
+    # not the recorder's late receive time
     from rotor_twin.io.bag_reader import open_bag
 
     with open_bag(res.bag_dir) as bag:
-        log_s: list[float] = []
-        for m in bag.messages(["/rotor/probes"]):
-            log_s.append(m.log_time_ns * 1e-9)
-    assert 0.0 <= min(log_s) and max(log_s) <= res.sim_time_s + 1e-3
-    # (how far a block's log time is from its stamp depends on when the recorder's
-    # asynchronously received /clock arrives, i.e. on the machine's load: not asserted)
+        offsets = []
+        for r in bag.records(["/rotor/probes"]):
+            stamp = bag.decode(r).header.stamp
+            offsets.append(r.log_time_ns * 1e-9 - (stamp.sec + 1e-9 * stamp.nanosec))
+    assert max(abs(d) for d in offsets) <= 0.01 + 1e-6  # one block (100 samples at 10 kHz)

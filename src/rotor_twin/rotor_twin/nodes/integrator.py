@@ -58,7 +58,7 @@ PARAMETERS = {
     "pace_timeout_s": 30.0,  # wall time without progress after which a consumer is skipped
 }
 FAST_SLICE_S = 0.02  # fast mode: wall time spent publishing per callback, then services run
-FAST_PERIOD_S = 1e-3  # fast mode timer (publishing is also driven by progress reports)
+FAST_PERIOD_S = 5e-3  # fast mode timer (when paced, progress reports drive publishing)
 HELD_CLOCK_PERIOD_S = 0.1  # while held: /clock repeated at this wall period
 PUBLISH_WAIT_S = 5.0  # longest wait for a lagging reliable subscriber before giving up
 GRAPH_PERIOD_S = 0.2  # how often the set of paced consumers is looked up in the graph
