@@ -14,16 +14,19 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="republish a recorded bag on its topics (with /clock for use_sim_time)",
         description="Republish the messages of a recorded bag on their topics, with the "
         "original timing scaled by --rate, publishing /clock with the bag's log time so "
-        "nodes started with use_sim_time:=true run against it as against the live twin.",
+        "nodes started with use_sim_time:=true run against it as against the live twin. "
+        "A twin bag's log time is the simulated time of publication: --start, --duration "
+        "and --rate act on simulated seconds.",
     )
     p.add_argument("bag", metavar="BAG", help="bag directory or .mcap file")
     p.add_argument("--rate", type=float, default=1.0, help="time scale (2 = twice as fast)")
     p.add_argument("--topics", nargs="+", metavar="TOPIC", help="only these topics")
     p.add_argument("--loop", action="store_true", help="start again at the end")
     p.add_argument("--start", type=float, default=0.0, metavar="T",
-                   help="skip the first T seconds of the bag")
+                   help="skip the first T seconds of the bag (of log time: simulated "
+                   "seconds for a twin bag, which starts at 0)")
     p.add_argument("--duration", type=float, default=None, metavar="T",
-                   help="replay T seconds of the bag")
+                   help="replay T seconds of the bag (simulated seconds for a twin bag)")
     p.add_argument("--wait-for-subscribers", type=float, default=2.0, metavar="S",
                    help="wait up to S seconds for a subscriber before the first message "
                    "(default 2)")
