@@ -194,8 +194,10 @@ class Integrator(Node):
                 self.publish_diagnostics()
             if wall - self.clock_wall >= HELD_CLOCK_PERIOD_S:
                 self.publish_clock()  # late joiners and the recorder learn the time
-            # realtime: the wall clock does not run ahead of a held simulation
-            self.wall_start = wall - (self.time_s - self.sim_start)
+            # realtime (and the fast mode's cap): the wall clock does not run ahead of a
+            # held simulation
+            rate = self.max_rtf if self.mode == "fast" and self.max_rtf > 0 else 1.0
+            self.wall_start = wall - (self.time_s - self.sim_start) / rate
             return
         self.held = False
         if self.wait_for:  # start only when the consumers (recorder, comparator) listen
