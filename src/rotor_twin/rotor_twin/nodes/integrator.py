@@ -451,6 +451,7 @@ class Integrator(Node):
                                    f"(ramp {request.ramp_rad_s2 or self.sim.default_ramp_rad_s2:g}"
                                    " rad/s^2)")
             if self.sim.target_rad_s != old_target:
+                self.publish_clock()  # the time it acts at, fresh for the steady-state node
                 self.publish_speed_command()
         else:
             self.get_logger().warning(f"speed command refused: {result.reason}")

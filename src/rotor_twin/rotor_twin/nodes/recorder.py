@@ -143,6 +143,7 @@ class Recorder(Node):
         self.create_timer(period, self._discover, clock=self._steady)
         self._status_due = False
         self._last_block_wall = -1e9
+        self._last_block_end_ns: int | None = None  # last sample of the last block taken
         self.create_timer(1.0, self._status_tick, clock=self._steady)
         if self._pubclock is not None:
             self.create_timer(0.1, self._write_overdue, clock=self._steady)
@@ -301,10 +302,11 @@ class Recorder(Node):
         """Say which block was taken (the integrator's fast mode waits for it)."""
         block = deserialize_message(data, ProbeBlock)
         self._last_block_wall = time.monotonic()
+        self._last_block_end_ns = \
+            block.header.stamp.sec * 1_000_000_000 + block.header.stamp.nanosec + \
+            round((block.samples_per_probe - 1) * 1e9 / block.sample_rate_hz)
         if self._status_due:
-            last = block.header.stamp.sec * 1_000_000_000 + block.header.stamp.nanosec + \
-                round((block.samples_per_probe - 1) * 1e9 / block.sample_rate_hz)
-            self._publish_status(last)
+            self._publish_status(self._last_block_end_ns)
         progress = Progress(node=self.get_fully_qualified_name(), sequence=int(block.sequence))
         progress.header.stamp = block.header.stamp
         self._progress_pub.publish(progress)
@@ -338,7 +340,11 @@ class Recorder(Node):
         ] + [KeyValue(key=f"count {t}", value=str(n)) for t, n in sorted(self._counts.items())]
         msg = DiagnosticArray()
         if stamp_ns is None and self._pubclock is not None:
-            stamp_ns = self._pubclock.latest_ns  # the simulated time the recorder got to
+            # the simulated time the recorder got to: the last tick it took, or the last
+            # probe block (ticks and blocks arrive on separate topics)
+            known = [t for t in (self._pubclock.latest_ns, self._last_block_end_ns)
+                     if t is not None]
+            stamp_ns = max(known) if known else None
         if stamp_ns is not None:
             msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
         else:
