@@ -15,7 +15,9 @@ offers in the bag. Recording ``/rotor/probes``, it reports each block taken on
 ``/rotor/progress``, which paces the integrator in fast mode. Status goes to
 ``/diagnostics`` at 1 Hz.
 SIGINT/SIGTERM stop it cleanly: messages already received by the middleware are
-drained into the bag before it is closed.
+drained into the bag before it is closed. A full disk (or another write error) stops it
+with one error line saying what the bag holds (closed and indexed by the writer) and exit
+status 1.
 
 Parameters: ``bag_dir`` (default ``bags/twin_<UTC timestamp>``), ``topics`` (string
 array; empty = every topic seen that has a publisher other than this node),
@@ -28,6 +30,7 @@ from __future__ import annotations
 
 import signal
 import socket
+import sys
 import time
 from collections import deque
 from datetime import UTC, datetime
@@ -53,9 +56,10 @@ from rclpy.signals import SignalHandlerOptions
 from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock as ClockMsg
 
-from rotor_twin.io.bag_writer import BagWriter
+from rotor_twin.io.bag_writer import BagWriteError, BagWriter
 from rotor_twin.io.msgdef import MessageDefinitionError, message_class
 from rotor_twin.nodes import common
+from rotor_twin.nodes.loopback import apply_loopback_profile
 from rotor_twin.nodes.publication_clock import PublicationClock
 from rotor_twin_msgs.msg import ProbeBlock, Progress
 
@@ -121,6 +125,7 @@ class Recorder(Node):
         self._received = 0
         self._counts: dict[str, int] = {}  # messages written per topic
         self._stopping = False
+        self.write_error: BagWriteError | None = None  # what stopped the recording, if any
         self._hardware_id = socket.gethostname()
         self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
         self._own_topics = {"/diagnostics", "/rosout", "/parameter_events"}
@@ -201,7 +206,8 @@ class Recorder(Node):
 
     def _subscribe(self, topic: str, type_name: str, offers: list[Any]) -> None:
         try:
-            msg_type = message_class(type_name)
+            # a name from the graph: import only registered ROS interface packages
+            msg_type = message_class(type_name, allow_registered=True)
         except (ImportError, AttributeError, ValueError, MessageDefinitionError) as exc:
             self._skip(topic, f"type {type_name} is not importable here ({exc})")
             return
@@ -209,6 +215,9 @@ class Recorder(Node):
             self.writer.add_topic(topic, type_name, [qos_to_dict(o.qos_profile) for o in offers])
         except MessageDefinitionError as exc:
             self._skip(topic, str(exc))
+            return
+        except BagWriteError as exc:
+            self._write_failed(exc)
             return
         qos = self._adapted_qos(offers)
         self._reliability[topic] = qos.reliability
@@ -265,7 +274,13 @@ class Recorder(Node):
             self._report_progress(data)
 
     def _write(self, topic: str, data: bytes, log_time: int, publish_time: int) -> None:
-        self.writer.write(topic, data, log_time, publish_time)
+        if self.write_error is not None:
+            return  # recording stopped (disk full): said once
+        try:
+            self.writer.write(topic, data, log_time, publish_time)
+        except BagWriteError as exc:
+            self._write_failed(exc)
+            return
         self._counts[topic] = self._counts.get(topic, 0) + 1
 
     def _on_clock(self, data: bytes, info: dict[str, int]) -> None:
@@ -324,7 +339,11 @@ class Recorder(Node):
         self._status_due = False
         if self.writer.closed:
             return
-        self.writer.poll()  # bound crash loss when traffic is slow
+        try:
+            self.writer.poll()  # bound crash loss when traffic is slow
+        except BagWriteError as exc:
+            self._write_failed(exc)
+            return
         status = DiagnosticStatus()
         status.name = STATUS_NAME
         status.hardware_id = self._hardware_id
@@ -351,6 +370,13 @@ class Recorder(Node):
             msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [status]
         self._diag_pub.publish(msg)
+
+    def _write_failed(self, exc: BagWriteError) -> None:
+        """The bag cannot be written (disk full): say so once and stop recording."""
+        if self.write_error is None:
+            self.write_error = exc
+            self.get_logger().error(str(exc))
+        self.request_stop()
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -400,7 +426,11 @@ class Recorder(Node):
         if self._pending and not self.writer.closed:
             self._write_pending(lambda _src, _wall: True)  # dated by the last tick
         if not self.writer.closed:
-            self.writer.close()
+            try:
+                self.writer.close()
+            except BagWriteError as exc:
+                self._write_failed(exc)
+                return
             self.get_logger().info(
                 f"bag closed: {self.writer.path} ({self.writer.message_count} messages)"
             )
@@ -408,19 +438,31 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point: ``python -m rotor_twin.nodes.recorder --ros-args -p bag_dir:=...``."""
+    try:
+        apply_loopback_profile()  # DDS sockets on 127.0.0.1 / shared memory only
+    except ValueError as exc:
+        sys.exit(f"{sys.argv[0]}: error: {exc}")
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: Recorder | None = None
+    status = 0
     try:
         node = Recorder()
         node.install_signal_handlers()
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except (BagWriteError, FileExistsError) as exc:  # cannot start the bag
+        print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
+        status = 1
     finally:
         if node is not None:
             node.close()
             node.destroy_node()
+            if node.write_error is not None:
+                status = 1
         rclpy.try_shutdown()
+    if status:
+        sys.exit(status)
 
 
 if __name__ == "__main__":
