@@ -23,14 +23,14 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from rotor_twin.errors import TimeStepConvergenceError
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.solvers.errors import ConvergenceError
 from rotor_twin.solvers.time_response import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = {"A": {5: 14.08, 10: 16.11, 20: 19.76, "IHB": 0.29},
          "B": {5: 6.49, 10: 8.85, 20: 10.48, "IHB": 34.7}}
-ROSS_US_PER_STEP_24_MODES = 30.0  # /work/shared/notes/ross-peer-study.md (25-90 µs measured)
+ROSS_US_PER_STEP_24_MODES = 30.0  # docs/peer-figures.md (25-90 µs measured)
 
 
 def steady_error(r, ref, node):
@@ -58,7 +58,7 @@ def case(label, path, fault, node, speed, revs, quick, gamma=0.5):
     for key, extra in todo:
         try:
             runs[key] = simulate(m, speed, T, **kw, **extra)
-        except ConvergenceError as exc:
+        except TimeStepConvergenceError as exc:
             print(f"  {key}: FAILED - {exc}")
     ref = runs["full"]
     print(f"{'method':<28}{'DOF':>5}{'steps':>8}{'wall s':>10}{'µs/step':>10}{'RTF':>9}"

@@ -73,7 +73,7 @@ def test_rub_report_carries_evidence_levels_and_clears_once():
     assert raised[0].level in (1, 2) and 0.5 <= raised[0].confidence <= 1.0
     # onset: the start of the first window that showed it (one 32-revolution window, 0.45 s,
     # may start before the injection at 1 s)
-    assert 1.0 - 0.45 <= raised[0].onset_time_s <= 1.5
+    assert 1.0 - 0.45 <= raised[0].onset_s <= 1.5
     cleared = [f for f in flags if f.kind == "rub" and not f.active]
     assert len(cleared) == 1 and cleared[0].level == 0 and cleared[0].message.endswith(
         "cleared")

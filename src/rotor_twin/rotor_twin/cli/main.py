@@ -2,8 +2,9 @@
 
 Each command module defines ``register(subparsers) -> None`` that adds its
 parser and sets ``func=handler`` (``handler(args) -> int``). User mistakes
-(:class:`rotor_twin.errors.UserError`, e.g. a :class:`RotorFileError`) are printed as one clear line
-and exit with status 2; no traceback.
+(:class:`rotor_twin.errors.UserError`, e.g. a :class:`RotorFileError`) and the other errors of
+the family (:class:`rotor_twin.errors.RotorTwinError`: a solver that did not converge, a node
+set that did not come up) are printed as one clear line and exit with status 2; no traceback.
 """
 
 from __future__ import annotations
@@ -13,10 +14,10 @@ import importlib
 import pkgutil
 import sys
 
-from rotor_twin.errors import UserError
+from rotor_twin.errors import RotorTwinError, UserError
 from rotor_twin.nodes.loopback import apply_loopback_profile
 
-__all__ = ["UserError", "build_parser", "main"]
+__all__ = ["UserError", "build_parser", "main", "replay_main"]
 
 
 def _command_modules() -> list[str]:
@@ -53,12 +54,19 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     try:
         return int(args.func(args) or 0)
-    except UserError as exc:  # RotorFileError is one
+    except RotorTwinError as exc:  # UserError, RotorFileError, SolverError, ...
         print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"rotor-twin {args.command}: interrupted", file=sys.stderr)
         return 130
+
+
+def replay_main() -> int:
+    """Console entry ``rotor-twin-replay BAG [--rate R] ...``: ``rotor-twin replay``, run as
+    a program (so on the loopback DDS profile)."""
+    sys.argv.insert(1, "replay")
+    return main()
 
 
 if __name__ == "__main__":

@@ -50,12 +50,12 @@ from rotor_twin.diagnosis.signatures import (
     SpeedSignatures,
     crack_depth_from_scale,
 )
-
-__all__ = ["Comparator", "ComparatorConfig", "FaultFlag", "DiagnosticSummary", "Assessment",
-           "SpeedSignatures"]
 from rotor_twin.model.assembly import RotorModel
+from rotor_twin.records import ERROR, OK, WARN, FaultFlag
 
-OK, WARN, ERROR = 0, 1, 2
+__all__ = ["ERROR", "KINDS", "OK", "WARN", "Assessment", "Comparator", "ComparatorConfig",
+           "DiagnosticSummary", "FaultFlag", "SpeedSignatures"]
+
 KINDS = ("rub", "crack", "oil_whirl", "oil_whip", "sync_change")
 GROUPS = ("1x", "0.5x", "2x", "3x", "4-10x", "subsync")
 MONITOR_LEVEL = 1e-3  # loose per-group level of the self-calibration count
@@ -83,20 +83,6 @@ class ComparatorConfig:
     transient_decay_fraction: float = 0.5  # a line decaying at ≥ this × a free mode's rate
     lock_speed_change: float = 0.05  # speed change over which a locked line is judged
     lock_frequency_tolerance: float = 0.02
-
-
-@dataclass
-class FaultFlag:
-    """One raised (or just cleared) fault, the library form of a FaultReport."""
-
-    kind: str
-    plane: str  # location: "node 24", "element 21-22", "bearing right_outboard"
-    level: int
-    confidence: float
-    message: str
-    evidence: dict[str, str]
-    onset_time_s: float
-    active: bool = True
 
 
 @dataclass

@@ -44,6 +44,7 @@ from typing import Any
 
 import yaml
 
+from rotor_twin.errors import UserError
 from rotor_twin.io.mcap_scan import (
     FileScan,
     NotMcapError,
@@ -67,7 +68,7 @@ _NO_SPACE = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
 _WRITER_RESERVE = ".rotor_twin_reserve"  # bag_writer's disk-space reserve
 
 
-class ReindexError(Exception):
+class ReindexError(UserError):
     """A bag could not be repaired; the message says which file and why (nothing changed)."""
 
 
