@@ -52,7 +52,8 @@ BEGIN, END = "<!-- study:begin -->", "<!-- study:end -->"
 NOISE_M = 0.5e-6  # probe noise, rms per sample at 10 kHz
 SAMPLE_RATE = 10_000.0
 N_MODES = 20  # the integrator's default
-BLOCK = 100
+BLOCK = 100  # samples per block: the integrator's (fault cases: injections on 10 ms)
+HEALTHY_BLOCK = 1000  # the healthy hour (same samples: the stepping is batch-independent)
 # (node 8 at 800 rad/s: the seal rub turns into dry-friction backward whip that diverges in
 # the model; 700 rad/s is the highest speed of the four there)
 RUB_PLANES = {24: (1.0e9, [300.0, 430.0, 550.0, 800.0]), 8: (5.0e8, [300.0, 500.0, 600.0, 700.0])}
@@ -249,7 +250,7 @@ def planes_of(model):
 
 def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
              film: bool = False, progress: bool = False, label: str = "",
-             keep: list | None = None) -> CaseResult:
+             keep: list | None = None, block: int = BLOCK) -> CaseResult:
     """Run one scenario through stepper + noise + tracker + comparator; the flag events
     (``keep``: a list that receives the comparator and every flag it returned)."""
     from rotor_twin.diagnosis.comparator import Comparator
@@ -268,7 +269,7 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
     out: list[FlagEvent] = []
     cpu = 0.0
     windows = 0
-    n_blocks = int(round(duration * SAMPLE_RATE / BLOCK))
+    n_blocks = int(round(duration * SAMPLE_RATE / block))
     bar = None
     if progress:
         from tqdm import tqdm
@@ -284,7 +285,7 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
             if not r.accepted:
                 raise RuntimeError(f"{label}: command refused: {r.reason}")
             k += 1
-        b = sim.step_block(BLOCK)
+        b = sim.step_block(block)
         if bar is not None:
             bar.update(1)
         if b is None:
@@ -359,7 +360,7 @@ def run_healthy(args: tuple[float, float, int]) -> CaseResult:
     model = machine(Case("healthy", "", "", "", "", 0, [], 0, 0, 0,
                          clearances={24: (80e-6, 1e9), 8: (60e-6, 5e8)}))
     res = simulate(model, speed0, events, seconds, seed, progress=True,
-                   label=f"healthy {t0:.0f}-{t0 + seconds:.0f} s")
+                   label=f"healthy {t0:.0f}-{t0 + seconds:.0f} s", block=HEALTHY_BLOCK)
     res.klass = "healthy"
     return res
 
@@ -503,7 +504,7 @@ def main() -> int:
     t0 = time.time()
     from concurrent.futures import ProcessPoolExecutor
 
-    n_h = max(1, a.jobs)
+    n_h = max(1, int(math.ceil(a.healthy_s / 600.0)))  # 10-minute pieces (checkpointed)
     chunk = a.healthy_s / n_h
     healthy_jobs = [(i * chunk, chunk, 1000 + i) for i in range(n_h)]
     done: dict[str, CaseResult] = {}
@@ -522,9 +523,9 @@ def main() -> int:
         return f"healthy {j[0]:.0f}-{j[0] + j[1]:.0f} s"
 
     with ProcessPoolExecutor(max_workers=a.jobs) as pool:
+        futs = [None if c.name in done else pool.submit(run_case, c) for c in cases]
         fut_h = [None if h_name(j) in done else pool.submit(run_healthy, j)
                  for j in healthy_jobs]
-        futs = [None if c.name in done else pool.submit(run_case, c) for c in cases]
         results = []
         for i, (c, f) in enumerate(zip(cases, futs, strict=True)):
             results.append(done[c.name] if f is None else keep(f.result()))
