@@ -62,10 +62,10 @@ def make_data(path: Path) -> float:
 
 def run_current(path: Path) -> dict:
     """The model-based comparator (this tree) over the record."""
+    from rotor_twin.diagnosis.candidates import measurement_planes
     from rotor_twin.diagnosis.comparator import Comparator
     from rotor_twin.diagnosis.tracker import OrderTracker
     from rotor_twin.io.rotor_file import load_model
-    from rotor_twin.nodes.comparator import measurement_planes
 
     d = np.load(path)
     model = load_model(ROOT / "config" / "two_span.yaml")

@@ -243,7 +243,7 @@ class CaseResult:
 
 
 def planes_of(model):
-    from rotor_twin.nodes.comparator import measurement_planes
+    from rotor_twin.diagnosis.candidates import measurement_planes
 
     return measurement_planes(model)
 

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from rotor_twin.diagnosis.tracker import PlaneSpec
 from rotor_twin.errors import RotorFileError
 from rotor_twin.model.assembly import RotorModel
 
@@ -152,3 +153,26 @@ def with_threshold(model: RotorModel, film: FilmCandidate) -> FilmCandidate:
     except (ValueError, RotorFileError):
         return film
     return replace(film, threshold_rad_s=th, whirl_ratio=ratio)
+
+
+def measurement_planes(model: RotorModel) -> list[PlaneSpec]:
+    """The comparator's measurement planes: one per node with two probes at different
+    angles (the first such pair), carrying the node's known clearance (a rub candidate of
+    the rotor file) for the contact fraction. The node and the offline study both use it."""
+    clearance = {c.node: c.clearance_m
+                 for c in candidates_from_model(model, film_thresholds=False).rubs}
+    planes, seen = [], set()
+    for i, a in enumerate(model.probes):
+        if a.node in seen:
+            continue
+        for j in range(i + 1, len(model.probes)):
+            b = model.probes[j]
+            if b.node == a.node and abs(math.sin(b.angle_rad - a.angle_rad)) > 0.5:
+                planes.append(PlaneSpec(f"node {model.node_labels[a.node]}", i, j, a.angle_rad,
+                                        b.angle_rad, clearance.get(a.node), a.node))
+                seen.add(a.node)
+                break
+    if not planes:
+        raise RotorFileError(model.source, "probes", "the comparator needs two probes at one "
+                             "node (at different angles) to form a measurement plane")
+    return planes

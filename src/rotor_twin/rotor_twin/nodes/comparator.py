@@ -34,11 +34,11 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from rotor_twin.diagnosis.candidates import measurement_planes
 from rotor_twin.diagnosis.comparator import ERROR, OK, WARN, Comparator, FaultFlag
 from rotor_twin.diagnosis.features import SyncPrediction
 from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.model.assembly import RotorModel
 from rotor_twin.nodes import common
 from rotor_twin.nodes.messages import fault_flag_to_msg
 from rotor_twin_msgs.msg import FaultReport, ProbeBlock, Progress, SteadyStatePrediction
@@ -56,30 +56,6 @@ LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
 #: and the settling, so the comparator takes every block, late rather than never).
 PROBES_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_ALL)
-
-
-def measurement_planes(model: RotorModel) -> list[PlaneSpec]:
-    """One plane per node with two probes at different angles; a known clearance there
-    (a rub candidate of the rotor file) enables the contact fraction."""
-    from rotor_twin.diagnosis.candidates import candidates_from_model
-
-    clearance = {c.node: c.clearance_m
-                 for c in candidates_from_model(model, film_thresholds=False).rubs}
-    planes, seen = [], set()
-    for i, a in enumerate(model.probes):
-        if a.node in seen:
-            continue
-        for j in range(i + 1, len(model.probes)):
-            b = model.probes[j]
-            if b.node == a.node and abs(math.sin(b.angle_rad - a.angle_rad)) > 0.5:
-                planes.append(PlaneSpec(f"node {model.node_labels[a.node]}", i, j, a.angle_rad,
-                                        b.angle_rad, clearance.get(a.node), a.node))
-                seen.add(a.node)
-                break
-    if not planes:
-        raise ValueError(f"{model.source}: the comparator needs two probes at one node "
-                         "(at different angles) to form a measurement plane")
-    return planes
 
 
 def speed_key(speed_rad_s: float) -> float:
