@@ -8,7 +8,7 @@ Data: the two-span rotor at 10 kHz, Craig–Bampton 20 modes (the integrator's s
 0.5 µm probe noise: 10 s steady at 450 rad/s, a run-up 450 → 700 rad/s at 25 rad/s², 5 s
 steady, with the rub injected at 3 s and cleared at 6 s.
 
-    .venv/bin/python benchmarks/bench_comparator.py [--before 0ccb5e8]
+    .venv/bin/python benchmarks/bench_comparator.py [--before fded98d]
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ def make_data(path: Path) -> float:
     rng = np.random.default_rng(0)
     events = [(3.0, "fault", ("rub", "", "inject", {})), (6.0, "fault", ("rub", "", "clear", {})),
               (10.0, "speed", (700.0, 25.0))]
-    probes, angle, t0 = [], [], []
+    probes, angle, t0, step_s = [], [], [], []
     k = 0
     c = time.process_time()
     while sim.time_s < 25.0:
@@ -50,13 +50,15 @@ def make_data(path: Path) -> float:
             kind, args = events[k][1], events[k][2]
             (sim.command_fault if kind == "fault" else sim.command_speed)(*args)
             k += 1
+        w = time.perf_counter()
         b = sim.step_block(BLOCK)
+        step_s.append(time.perf_counter() - w)
         probes.append(b.probes + rng.normal(0, 0.5e-6, b.probes.shape))
         angle.append(b.shaft_angle_rad)
         t0.append(b.t0_s)
     cpu = time.process_time() - c  # (includes the noise generation, a small part)
     np.savez(path, probes=np.array(probes), angle=np.array(angle), t0=np.array(t0),
-             fs=10_000.0)
+             fs=10_000.0, step_s=np.array(step_s))
     return cpu
 
 
@@ -94,7 +96,19 @@ def _loop(d, tracker, update, setup: float) -> dict:
     data_s = d["probes"].shape[0] * d["probes"].shape[2] / fs
     return {"cpu_s": cpu, "data_s": data_s, "setup_cpu_s": setup, "windows": windows,
             "block_latency_max_s": float(np.max(lat)),
-            "block_latency_p99_s": float(np.quantile(lat, 0.99)), "flags": sorted(flags)}
+            "block_latency_p99_s": float(np.quantile(lat, 0.99)), "flags": sorted(flags),
+            "block_latency_s": [float(v) for v in lat]}
+
+
+def lag(arrival_s: np.ndarray, latency_s: np.ndarray) -> np.ndarray:
+    """How long after its arrival each block is done (a single-server queue: the comparator
+    takes blocks in order, one at a time, on its own core)."""
+    done = np.empty_like(arrival_s)
+    free = -np.inf
+    for i, (a, d) in enumerate(zip(arrival_s, latency_s, strict=True)):
+        free = max(free, a) + d
+        done[i] = free
+    return done - arrival_s
 
 
 _BEFORE = r'''
@@ -130,7 +144,7 @@ data_s = d["probes"].shape[0] * d["probes"].shape[2] / fs
 print(json.dumps({"cpu_s": cpu, "data_s": data_s, "setup_cpu_s": 0.0, "windows": windows,
                   "block_latency_max_s": float(np.max(lat)),
                   "block_latency_p99_s": float(np.quantile(lat, 0.99)),
-                  "flags": sorted(flags)}))
+                  "flags": sorted(flags), "block_latency_s": lat}))
 '''
 
 
@@ -161,8 +175,8 @@ def run_before(path: Path, commit: str) -> dict:
 
 def main() -> int:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--before", default="0ccb5e8",
-                    help="commit with the ratio comparator (default: the one before the "
+    ap.add_argument("--before", default="fded98d",
+                    help="commit with the ratio comparator (default: main before the "
                          "model-based rewrite)")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
@@ -170,6 +184,9 @@ def main() -> int:
         stepper = make_data(path)
         after = run_current(path)
         before = run_before(path, a.before)
+        d = np.load(path)
+        t_end = d["t0"] + d["probes"].shape[2] / float(d["fs"])
+        step_s = d["step_s"]
     data = after["data_s"]
     print(f"record: {data:.0f} s of probe data (4 probes, 10 kHz); integrator stepper "
           f"{stepper / data * 1e3:.1f} ms CPU per s of data")
@@ -185,6 +202,17 @@ def main() -> int:
     print(f"comparator/integrator CPU: before {before['cpu_s'] / stepper:.2f}, "
           f"after {after['cpu_s'] / stepper:.2f} (> 1: a free-running integrator outpaces "
           "the comparator, which then lags by that factor)")
+    # lag behind the integrator: real time (a block arrives when its last sample is
+    # simulated), and a free-running fast mode (the integrator on its own core, a block
+    # arrives as soon as it is stepped; in the node set the pacing holds it two blocks ahead)
+    print("lag behind the integrator (s of wall time a block waits + is processed):")
+    for name, arrival in (("real time", t_end - t_end[0]),
+                          ("fast, free-running", np.cumsum(step_s))):
+        lb = lag(arrival, np.asarray(before["block_latency_s"]))
+        la = lag(arrival, np.asarray(after["block_latency_s"]))
+        print(f"  {name:20s} max  {lb.max() * 1e3:9.1f} ms {la.max() * 1e3:9.1f} ms "
+              f"{la.max() / lb.max():8.2f}")
+        print(f"  {name:20s} end  {lb[-1] * 1e3:9.1f} ms {la[-1] * 1e3:9.1f} ms")
     print(f"flags: before {before['flags']}; after {after['flags']}")
     return 0
 

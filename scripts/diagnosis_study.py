@@ -62,6 +62,7 @@ CRACK_DEPTHS = [0.2, 0.3, 0.4, 0.5]
 CRACK_SPEEDS = [150.0, 214.5, 300.0, 450.0, 600.0]
 CRACK_ELEMENTS = [(21, 22), (23, 24), (10, 11), (19, 20), (25, 26)]
 T_INJECT, T_HOLD, T_AFTER = 1.5, 2.5, 2.5
+TRACE = bool(os.environ.get("STUDY_TRACE"))  # one line per scored window on stderr
 
 
 @dataclass
@@ -295,6 +296,8 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
         c0 = time.perf_counter()
         for f in tracker.push(t, noisy, shaft_angle_rad=b.shaft_angle_rad):
             flags = comp.update(f)
+            if TRACE and comp.last is not None and f.plane == planes[-1].name:
+                _trace(comp.last)
             if keep is not None:
                 keep.extend(flags)
             for fl in flags:
@@ -311,6 +314,16 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
         keep.insert(0, comp)
     return CaseResult(label, "", "", "", "", math.nan, math.nan, [asdict(e) for e in out],
                       cpu, sim.time_s, windows, comp.calibration())
+
+
+def _trace(a) -> None:
+    """One line per scored window (STUDY_TRACE=1): scores and the residual groups."""
+    sc = {k: round(v, 2) for k, v in a.scores.items() if v > 0.01}
+    rub = a.evidence.get("rub", {})
+    print(f"{a.t_start_s:7.2f}-{a.t_end_s:7.2f} {a.speed_rad_s:7.1f} rad/s {sc} "
+          f"[{rub.get('residual_sigma', '')}] unexplained "
+          f"{a.evidence.get('unexplained', {}).get('posterior', '-')} orbit "
+          f"{rub.get('orbit_radius_max_min', '')} {rub.get('contact', '')}", file=sys.stderr)
 
 
 def _cleared_after(events: list[FlagEvent], e: FlagEvent) -> bool:
@@ -497,15 +510,20 @@ def main() -> int:
     ap.add_argument("--results", type=Path, default=None,
                     help="JSON-lines checkpoint: finished runs are appended and, when the "
                          "file exists, not run again")
+    ap.add_argument("--only", choices=("cases", "healthy"), default=None,
+                    help="run only the fault cases or only the healthy hour (with --results, "
+                         "a later full run takes the finished ones from the checkpoint)")
     a = ap.parse_args()
     if a.quick:
         a.healthy_s = min(a.healthy_s, 300.0)
-    cases = generate_cases(a.quick)
+    cases = [] if a.only == "healthy" else generate_cases(a.quick)
+    if a.only == "cases":
+        a.healthy_s = 0.0
     t0 = time.time()
     from concurrent.futures import ProcessPoolExecutor
 
-    n_h = max(1, int(math.ceil(a.healthy_s / 600.0)))  # 10-minute pieces (checkpointed)
-    chunk = a.healthy_s / n_h
+    n_h = int(math.ceil(a.healthy_s / 600.0))  # 10-minute pieces (checkpointed)
+    chunk = a.healthy_s / max(n_h, 1)
     healthy_jobs = [(i * chunk, chunk, 1000 + i) for i in range(n_h)]
     done: dict[str, CaseResult] = {}
     if a.results and a.results.exists():
@@ -537,6 +555,11 @@ def main() -> int:
         healthy = [done[h_name(j)] if f is None else keep(f.result())
                    for j, f in zip(healthy_jobs, fut_h, strict=True)]
     wall = time.time() - t0
+    if a.only:  # a part: its runs are in the checkpoint; the table needs the whole set
+        h_flags = [e for r in healthy for e in r.events if e["active"]]
+        print(f"{len(results)} cases, {sum(r.data_s for r in healthy):.0f} s healthy "
+              f"({len(h_flags)} false flags) in {wall / 60:.1f} min")
+        return 0
     scores = [score(r) for r in results]
     h_flags = [e for r in healthy for e in r.events if e["active"]]
     h_seconds = sum(r.data_s for r in healthy)

@@ -6,12 +6,14 @@ full spectrum) the residual is ``R = Z_measured − Z_healthy`` with the healthy
 synthesised over the window's own speed profile (so 1× leakage during a ramp is
 predicted). Its variance is
 
-    v = v_noise + (ε · |Z_healthy|)²
+    v = v_noise + ε² (|Z_healthy(+k)|² + |Z_healthy(−k)|²)
 
 with ``v_noise`` the residual spectrum's mean power in the bins around the order (the
 window's own noise floor: broadband noise, and the smeared free transients a speed change
 leaves; a line sits on one bin, these do not) and ε the healthy model's relative
-uncertainty (1× and its leakage). Under a healthy machine ``|R|²/v`` is then ~Exp(1)
+uncertainty (1× and its leakage) of the plane's whole amplitude at that order, in either
+whirl direction (so a noise-free record of an isotropic rotor, whose backward circle is
+~0, does not read the model's small backward error as a fault). Under a healthy machine ``|R|²/v`` is then ~Exp(1)
 per complex value (F(2, 2m) with the floor from m bins), whatever the speed, the
 amplitude or the window length — the thresholds follow from that, not from the machine.
 
@@ -124,10 +126,15 @@ def window_residual(features: list[FeatureSet], reference: HealthyReference,
         power = np.abs(R) ** 2
         floor, count = _floors(power, excl)
         for k, o in enumerate(orders):
+            i_f, i_b = centre + int(round(o * n_revs)), centre - int(round(o * n_revs))
+            # the model's error at a plane is ε of its whole healthy amplitude there, in
+            # either whirl direction (an isotropic rotor's backward circle is ~0, its error
+            # is not)
+            v_model = model_uncertainty ** 2 * (abs(Zh[i_f]) ** 2 + abs(Zh[i_b]) ** 2)
             for side, sgn in enumerate((1, -1)):
-                idx = centre + int(round(sgn * o * n_revs))
+                idx = i_f if sgn > 0 else i_b
                 v_noise, m = float(floor[idx]), int(count[idx])
-                v = v_noise + (model_uncertainty * abs(Zh[idx])) ** 2
+                v = v_noise + v_model
                 val, h, me = R[idx], Zh[idx], Zm[idx]
                 if sgn < 0:  # backward circle X_b = conj(Z(−k))
                     val, h, me = np.conj(val), np.conj(h), np.conj(me)
