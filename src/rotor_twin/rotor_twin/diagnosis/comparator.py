@@ -58,6 +58,13 @@ __all__ = ["ERROR", "KINDS", "OK", "WARN", "Assessment", "Comparator", "Comparat
 
 KINDS = ("rub", "crack", "oil_whirl", "oil_whip", "sync_change")
 GROUPS = ("1x", "0.5x", "2x", "3x", "4-10x", "subsync")
+#: groups whose uncertainty is the window's own noise floor: their evidence adds up over
+#: independent (non-overlapping) windows, so a weak persistent line (a shallow crack's 2×)
+#: is tested over 1, 2 and 4 of them (each test at a third of the group level). Not 1×
+#: (its uncertainty is the model's, the same in every window) nor the sub-synchronous
+#: line (a maximum over bins).
+ACCUMULATED = ("0.5x", "2x", "3x", "4-10x")
+SPANS = (1, 2, 4)
 MONITOR_LEVEL = 1e-3  # loose per-group level of the self-calibration count
 _N_PHI = 72
 
@@ -166,6 +173,7 @@ class Comparator:
         self._pending: dict[float, dict[str, FeatureSet]] = {}
         self._last_line: tuple | None = None  # (t_mid, order, amplitude, speed, significant)
         self._line_history: list[tuple[float, float]] = []  # (speed, line frequency)
+        self._chi_history: list[tuple[float, float, dict[str, float]]] = []  # t0, t1, χ²
         self.last_scores: dict[str, float] = {}
         self.last_evidence: dict[str, dict[str, str]] = {}
         self.last: Assessment | None = None
@@ -283,8 +291,11 @@ class Comparator:
             chi_g[g], dof_g[g] = c, 2 * y.shape[1] * len(idx)
         chi_g["subsync"], dof_g["subsync"] = res.sub_chi2, 2
         significant = {g: bool(special.gammaincc(0.5 * dof_g[g], 0.5 * chi_g[g])
-                               < self.group_level)
+                               < self.group_level / (len(SPANS) if g in ACCUMULATED else 1))
                        for g in GROUPS}
+        for g, (c, d) in self._accumulated(res, chi_g, dof_g).items():
+            if special.gammaincc(0.5 * d, 0.5 * c) < self.group_level / len(SPANS):
+                significant[g] = True
         for g in GROUPS:
             sig_g[g] = _sigma_of(chi_g[g], dof_g[g])
         self.windows_scored += 1
@@ -492,6 +503,38 @@ class Comparator:
         evidence["unexplained"] = {"posterior": f"{post.get('unexplained', 0.0):.2f}"}
         return Assessment(res.t_start_s, res.t_end_s, res.speed_rad_s, scores, locations,
                           evidence, significant, sig_g, res)
+
+    def _accumulated(self, res: Residual, chi_g: dict[str, float], dof_g: dict[str, int]
+                     ) -> dict[str, tuple[float, int]]:
+        """χ² and dof of the noise-floor groups summed over this window and the latest
+        earlier windows that do not overlap it or each other (the longest span of
+        :data:`SPANS` there is history for, and the shorter ones); records this window."""
+        chain, t_next = [], res.t_start_s
+        for t0, t1, chis in reversed(self._chi_history):
+            if len(chain) == SPANS[-1] - 1:
+                break
+            if t1 <= t_next + 1e-9:
+                chain.append(chis)
+                t_next = t0
+        self._chi_history.append((res.t_start_s, res.t_end_s,
+                                  {g: chi_g[g] for g in ACCUMULATED}))
+        del self._chi_history[:-2 * SPANS[-1]]
+        out: dict[str, tuple[float, int]] = {}
+        for span in SPANS[1:]:
+            if len(chain) < span - 1:
+                break
+            for g in ACCUMULATED:
+                c = chi_g[g] + sum(ch[g] for ch in chain[:span - 1])
+                key = f"{g}@{span}"
+                out[key] = (c, span * dof_g[g])
+        # the strongest span per group (the caller tests each at its own level)
+        best: dict[str, tuple[float, int]] = {}
+        for key, (c, d) in out.items():
+            g = key.split("@")[0]
+            p = special.gammaincc(0.5 * d, 0.5 * c)
+            if g not in best or p < special.gammaincc(0.5 * best[g][1], 0.5 * best[g][0]):
+                best[g] = (c, d)
+        return best
 
     def _film(self, film: FilmCandidate) -> FilmCandidate:
         """The film candidate with its linearised whirl threshold and ratio (found once)."""

@@ -13,9 +13,10 @@ window's own noise floor: broadband noise, and the smeared free transients a spe
 leaves; a line sits on one bin, these do not) and ε the healthy model's relative
 uncertainty (1× and its leakage) of the plane's whole amplitude at that order, in either
 whirl direction (so a noise-free record of an isotropic rotor, whose backward circle is
-~0, does not read the model's small backward error as a fault). Under a healthy machine ``|R|²/v`` is then ~Exp(1)
-per complex value (F(2, 2m) with the floor from m bins), whatever the speed, the
-amplitude or the window length — the thresholds follow from that, not from the machine.
+~0, does not read the model's small backward error as a fault). Under a healthy machine
+``|R|²/v`` is then ~Exp(1) per complex value (F(2, 2m) with the floor from m bins),
+whatever the speed, the amplitude or the window length — the thresholds follow from
+that, not from the machine.
 
 Also here: the strongest sub-synchronous line of the residual (oil whirl/whip, rub
 sub-harmonics, free transients), with its order refined by interpolation.
