@@ -251,9 +251,11 @@ def planes_of(model):
 
 def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
              film: bool = False, progress: bool = False, label: str = "",
-             keep: list | None = None, block: int = BLOCK) -> CaseResult:
+             keep: list | None = None, block: int = BLOCK,
+             noise_m: float = NOISE_M) -> CaseResult:
     """Run one scenario through stepper + noise + tracker + comparator; the flag events
-    (``keep``: a list that receives the comparator and every flag it returned)."""
+    (``keep``: a list that receives the comparator and every flag it returned; ``noise_m``
+    probe noise rms, 0 for the node set's noise-free probes)."""
     from rotor_twin.diagnosis.comparator import Comparator
     from rotor_twin.diagnosis.tracker import OrderTracker
     from rotor_twin.nodes.simulation import TwinSimulation
@@ -291,7 +293,7 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
             bar.update(1)
         if b is None:
             raise RuntimeError(f"{label}: solver failure: {sim.last_failure}")
-        noisy = b.probes + rng.normal(0.0, NOISE_M, b.probes.shape)
+        noisy = b.probes + rng.normal(0.0, noise_m, b.probes.shape) if noise_m else b.probes
         t = b.t0_s + np.arange(noisy.shape[1]) / b.sample_rate_hz
         c0 = time.perf_counter()
         for f in tracker.push(t, noisy, shaft_angle_rad=b.shaft_angle_rad):

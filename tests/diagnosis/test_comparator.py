@@ -82,6 +82,22 @@ def test_rub_report_carries_evidence_levels_and_clears_once():
     assert cal["windows"] > 15 and cal["monitor_exceedance_fraction"] < 0.5
 
 
+def test_noise_free_probes_healthy_then_rub():
+    # the node set's integrator publishes noise-free probes: the window's noise floor is
+    # then ~0 and the model's own error sets the uncertainty (also of the isotropic rotor's
+    # ~0 backward circle); the default scenario's ramp to 450 rad/s, then the file's rub
+    model = study._load()
+    kept: list = []
+    study.simulate(model, 420.0, [(0.3, "speed", (450.0, 100.0)), (2.0, "inject", "rub"),
+                                  (3.5, "clear", "rub")], 5.0, 1, keep=kept, noise_m=0.0)
+    flags = kept[1:]
+    raised = [f for f in flags if f.active]
+    assert raised and all(f.kind == "rub" and f.plane == "node 24" for f in raised), [
+        (f.kind, f.plane, f.onset_s) for f in flags]
+    assert 2.0 - 0.45 <= raised[0].onset_s < 3.0
+    assert [f.kind for f in flags if not f.active] == ["rub"]
+
+
 def test_rub_at_a_seal_of_the_other_plane():
     # a light seal rub at node 8 (the file's rub is at node 24): clearance 15 % inside the
     # healthy orbit there; the comparator knows both seals' clearances
