@@ -69,10 +69,12 @@ def test_comparator_waits_for_the_prediction_of_the_speed_a_block_names(
         pred_pub.publish(preds[100])
         _wait(lambda: taken and taken[-1] == 49, 30, "blocks 0-49 taken")
         threading.Event().wait(1.0)
-        assert taken == list(range(50))  # in order, and the 300 rad/s ones wait
+        # in order, and the 300 rad/s ones wait (Progress is keep-last 20: a reader on a
+        # loaded machine may miss some of a burst of 50, never get them out of order)
+        assert taken == sorted(set(taken)) and taken[-1] == 49
         pred_pub.publish(preds[300])
         _wait(lambda: taken[-1] == 79, 30, "blocks 50-79 taken")
-        assert taken == list(range(80))
+        assert taken == sorted(set(taken)) and 49 in taken
     finally:
         node_processes.stop(comparator)
 
