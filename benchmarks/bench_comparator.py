@@ -50,9 +50,9 @@ def make_data(path: Path) -> float:
             kind, args = events[k][1], events[k][2]
             (sim.command_fault if kind == "fault" else sim.command_speed)(*args)
             k += 1
-        w = time.perf_counter()
+        w = time.process_time()
         b = sim.step_block(BLOCK)
-        step_s.append(time.perf_counter() - w)
+        step_s.append(time.process_time() - w)
         probes.append(b.probes + rng.normal(0, 0.5e-6, b.probes.shape))
         angle.append(b.shaft_angle_rad)
         t0.append(b.t0_s)
@@ -82,16 +82,16 @@ def run_current(path: Path) -> dict:
 def _loop(d, tracker, update, setup: float) -> dict:
     fs = float(d["fs"])
     lat, flags, windows = [], set(), 0
-    c = time.process_time()  # (a clock read costs ~60 µs here: twice per run, not per block)
+    c = time.process_time()
     for p, a, t0 in zip(d["probes"], d["angle"], d["t0"], strict=True):
         t = t0 + np.arange(p.shape[1]) / fs
-        w = time.perf_counter()
+        w = time.process_time()  # CPU, not wall: the machine is shared
         for f in tracker.push(t, p, shaft_angle_rad=a):
             windows += 1
             for fl in update(f):
                 if fl.active:
                     flags.add((fl.kind, fl.plane))
-        lat.append(time.perf_counter() - w)
+        lat.append(time.process_time() - w)
     cpu = time.process_time() - c
     data_s = d["probes"].shape[0] * d["probes"].shape[2] / fs
     return {"cpu_s": cpu, "data_s": data_s, "setup_cpu_s": setup, "windows": windows,
@@ -128,7 +128,7 @@ fs = float(d["fs"]); lat = []; flags = set(); windows = 0
 c = time.process_time()
 for p, a, t0 in zip(d["probes"], d["angle"], d["t0"]):
     t = t0 + np.arange(p.shape[1]) / fs
-    w = time.perf_counter()
+    w = time.process_time()
     for f in tracker.push(t, p, shaft_angle_rad=a):
         windows += 1
         s = list(pred)[int(np.argmin(np.abs(speeds - f.speed_rad_s)))]
@@ -138,7 +138,7 @@ for p, a, t0 in zip(d["probes"], d["angle"], d["t0"]):
         for fl in comps[f.plane].update(f, sp):
             if fl.active:
                 flags.add((fl.kind, fl.plane))
-    lat.append(time.perf_counter() - w)
+    lat.append(time.process_time() - w)
 cpu = time.process_time() - c
 data_s = d["probes"].shape[0] * d["probes"].shape[2] / fs
 print(json.dumps({"cpu_s": cpu, "data_s": data_s, "setup_cpu_s": 0.0, "windows": windows,
@@ -192,8 +192,8 @@ def main() -> int:
           f"{stepper / data * 1e3:.1f} ms CPU per s of data")
     print(f"{'':28s} {'before':>10s} {'after':>10s} {'after/before':>13s}")
     for key, label, scale in (("cpu_s", "CPU per s of data (ms)", 1e3 / data),
-                              ("block_latency_p99_s", "block latency p99 (ms)", 1e3),
-                              ("block_latency_max_s", "block latency max (ms)", 1e3),
+                              ("block_latency_p99_s", "block CPU p99 (ms)", 1e3),
+                              ("block_latency_max_s", "block CPU max (ms)", 1e3),
                               ("setup_cpu_s", "setup CPU (s)", 1.0)):
         b, f = before[key] * scale, after[key] * scale
         ratio = f"{f / b:13.2f}" if b > 0 else f"{'–':>13s}"
@@ -202,10 +202,12 @@ def main() -> int:
     print(f"comparator/integrator CPU: before {before['cpu_s'] / stepper:.2f}, "
           f"after {after['cpu_s'] / stepper:.2f} (> 1: a free-running integrator outpaces "
           "the comparator, which then lags by that factor)")
-    # lag behind the integrator: real time (a block arrives when its last sample is
-    # simulated), and a free-running fast mode (the integrator on its own core, a block
-    # arrives as soon as it is stepped; in the node set the pacing holds it two blocks ahead)
-    print("lag behind the integrator (s of wall time a block waits + is processed):")
+    # lag behind the integrator, from CPU times (each node on a core of its own): real time
+    # (a block arrives when its last sample is simulated), and a free-running fast mode (a
+    # block arrives as soon as it is stepped; in the node set the pacing then holds the
+    # integrator two blocks ahead, so the twin runs at the comparator's pace instead)
+    print("lag behind the integrator (time from a block's arrival to its end of processing,"
+          " CPU times, each on its own core):")
     for name, arrival in (("real time", t_end - t_end[0]),
                           ("fast, free-running", np.cumsum(step_s))):
         lb = lag(arrival, np.asarray(before["block_latency_s"]))
