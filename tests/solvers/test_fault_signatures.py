@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 import yaml
 from rotor_twin.analysis.campbell import campbell
-from rotor_twin.analysis.oil_whirl import whirl_threshold
 from rotor_twin.faults import build_faults
+from rotor_twin.faults.oil_whirl import whirl_threshold
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.signals.order_tracking import (
     band_amplitude,

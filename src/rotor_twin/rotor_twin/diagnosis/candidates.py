@@ -142,8 +142,8 @@ def with_threshold(model: RotorModel, film: FilmCandidate) -> FilmCandidate:
     below the model's maximum speed)."""
     from dataclasses import replace
 
-    from rotor_twin.analysis.oil_whirl import whirl_threshold
     from rotor_twin.faults import registry
+    from rotor_twin.faults.oil_whirl import whirl_threshold
 
     try:
         oil = registry.build_faults(model, [film.name], {film.name: {"active": True}})[0]
