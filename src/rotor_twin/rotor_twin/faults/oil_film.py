@@ -11,32 +11,15 @@ import math
 from typing import Any, ClassVar
 
 import numpy as np
-from scipy.optimize import brentq
 
 from rotor_twin.faults import kernels
 from rotor_twin.faults.base import REQUIRED, Fault, Param, number, text
-
-
-def ocvirk_load(eps: float, viscosity: float, radius: float, length: float,
-                clearance: float, speed: float) -> float:
-    """Static load capacity (N): ``W = μ U L³/(4 C²) ε/(1−ε²)² √(π²(1−ε²) + 16 ε²)``."""
-    u = radius * speed
-    return (viscosity * u * length**3 / (4 * clearance**2) * eps / (1 - eps**2) ** 2
-            * math.sqrt(math.pi**2 * (1 - eps**2) + 16 * eps**2))
-
-
-def attitude_angle(eps: float) -> float:
-    """Ocvirk attitude angle (rad): ``tan φ = π √(1−ε²) / (4ε)``."""
-    return math.atan2(math.pi * math.sqrt(1 - eps**2), 4 * eps)
-
-
-def static_eccentricity(load: float, viscosity: float, radius: float, length: float,
-                        clearance: float, speed: float) -> float:
-    """Eccentricity ratio carrying ``load`` at ``speed`` (inverse of ``ocvirk_load``)."""
-    if load <= 0:
-        return 0.0
-    return brentq(lambda e: ocvirk_load(e, viscosity, radius, length, clearance, speed)
-                  - load, 1e-12, 1 - 1e-12, xtol=1e-14)
+from rotor_twin.model.fluid_film import (  # noqa: F401 - the closed forms, re-exported
+    attitude_angle,
+    journal_position,
+    ocvirk_load,
+    static_eccentricity,
+)
 
 
 class OilFilm(Fault):
@@ -79,12 +62,10 @@ class OilFilm(Fault):
     def static_position(self, speed: float) -> np.ndarray:
         """Journal centre (x, y) in m where the film carries ``load_n`` at ``speed``."""
         v = self.values
-        eps = static_eccentricity(v["load_n"], v["viscosity_pa_s"], v["radius_m"],
-                                  v["length_m"], v["clearance_m"], abs(speed))
-        # the film force balances the load: it points against the load direction
-        load_dir = math.radians(v["load_direction_deg"])
-        psi = load_dir + math.copysign(attitude_angle(eps), speed) if eps > 0 else 0.0
-        return eps * v["clearance_m"] * np.array([math.cos(psi), math.sin(psi)])
+        a = math.radians(v["load_direction_deg"])
+        load = v["load_n"] * np.array([math.cos(a), math.sin(a)])
+        return journal_position(load, v["viscosity_pa_s"], v["radius_m"], v["length_m"],
+                                v["clearance_m"], speed)
 
     def linearised(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Stiffness and damping (2x2, N/m and N·s/m) about the static position."""

@@ -12,13 +12,17 @@ import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import yaml
 
 from rotor_twin.errors import RotorFileError
+from rotor_twin.model.bearings import COEFFICIENT_NAMES, INTERPOLATIONS, OUTSIDE_POLICIES
 from rotor_twin.model.description import (
     BearingSpec,
+    BearingTableSpec,
     DiskSpec,
     FaultSpec,
+    FluidFilmSpec,
     MaterialSpec,
     ProbeSpec,
     RotorDescription,
@@ -69,6 +73,7 @@ _TOP_KEYS = {
     "probes",
     "faults",
     "speed",
+    "gravity",
 }
 
 
@@ -196,7 +201,7 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
     """Validate a rotor description already loaded from YAML."""
     ck = _Checker(source)
     data = ck.mapping(data, "top level")
-    ck.keys(data, "top level", _TOP_KEYS, {"materials", "shafts", "bearings"})
+    ck.keys(data, "top level", _TOP_KEYS, {"materials", "shafts"})
 
     name = data.get("name", Path(source).stem)
     description = str(data.get("description", ""))
@@ -261,14 +266,20 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         for k, seg in enumerate(seg_list):
             se = f"{entry}.segments[{k}]"
             seg = ck.mapping(seg, se)
-            ck.keys(seg, se, {"length_m", "od_m", "id_m", "material", "subdivide", "label"},
+            ck.keys(seg, se, {"length_m", "od_m", "id_m", "od_end_m", "id_end_m", "material",
+                              "subdivide", "label"},
                     {"length_m", "od_m"})
             L = ck.number(seg, "length_m", se, positive=True)
             od = ck.number(seg, "od_m", se, positive=True)
             idm = ck.number(seg, "id_m", se, default=0.0, nonnegative=True)
+            od2 = ck.number(seg, "od_end_m", se, default=od, positive=True)
+            id2 = ck.number(seg, "id_end_m", se, default=idm, nonnegative=True)
             if idm >= od:
                 ck.fail(f"{se}.id_m", f"inner diameter {idm} m must be smaller than the outer "
                         f"diameter {od} m")
+            if id2 >= od2:
+                ck.fail(f"{se}.id_end_m", f"inner diameter {id2} m at the segment's end must "
+                        f"be smaller than the outer diameter there ({od2} m)")
             mat = seg.get("material", default_mat)
             if mat is None:
                 ck.fail(se, "no material (give it here or on the shaft)")
@@ -277,7 +288,8 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
                         f"{', '.join(materials)})")
             sub = ck.integer(seg, "subdivide", se, default=1, minimum=1)
             label = str(seg.get("label", f"{sname}:{k + 1}"))
-            segs.append(SegmentSpec(label, first + k, first + k + 1, L, od, idm, mat, sub, se))
+            segs.append(SegmentSpec(label, first + k, first + k + 1, L, od, idm, mat, sub, se,
+                                    None if od2 == od else od2, None if id2 == idm else id2))
         for n in range(first, first + len(segs) + 1):
             if n in node_owner:
                 ck.fail(entry, f"node {n} is already used by shaft {node_owner[n]!r}; "
@@ -309,8 +321,8 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         ))
 
     bearings: list[BearingSpec] = []
-    bkeys = {"name", "node", "node2", "kxx", "kyy", "kxy", "kyx", "cxx", "cyy", "cxy", "cyx"}
-    for i, b in enumerate(ck.sequence(data["bearings"], "bearings")):
+    bkeys = {"name", "node", "node2", *COEFFICIENT_NAMES, "table", "fluid_film"}
+    for i, b in enumerate(ck.sequence(data.get("bearings"), "bearings")):
         entry = f"bearings[{i}]"
         b = ck.mapping(b, entry)
         ck.keys(b, entry, bkeys, {"node"})
@@ -318,18 +330,36 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         n2 = node_ref(b, "node2", entry) if "node2" in b and b["node2"] is not None else None
         if n2 == n1:
             ck.fail(f"{entry}.node2", "an inter-shaft bearing needs two different nodes")
+        bname = str(b.get("name", f"bearing{i + 1}"))
+        kinds = [key for key in ("table", "fluid_film") if key in b]
+        typed = [key for key in COEFFICIENT_NAMES if key in b]
+        if len(kinds) > 1 or (kinds and typed):
+            ck.fail(entry, "give the coefficients one way: constant kxx..cyy, a table, or a "
+                    f"fluid_film (got {', '.join(kinds + typed)})")
         k = tuple(ck.number(b, key, entry, default=0.0) for key in ("kxx", "kxy", "kyx", "kyy"))
         c = tuple(ck.number(b, key, entry, default=0.0) for key in ("cxx", "cxy", "cyx", "cyy"))
         if k[0] < 0 or k[3] < 0 or c[0] < 0 or c[3] < 0:
             ck.fail(entry, "direct stiffness and damping (kxx, kyy, cxx, cyy) must be >= 0")
-        bname = str(b.get("name", f"bearing{i + 1}"))
-        bearings.append(BearingSpec(bname, n1, n2, k, c, entry))  # type: ignore[arg-type]
+        table = _bearing_table(ck, b["table"], f"{entry}.table") if "table" in b else None
+        film = None
+        if "fluid_film" in b:
+            if n2 is not None:
+                ck.fail(f"{entry}.fluid_film", "a fluid-film bearing supports a journal on "
+                        "ground; an inter-shaft bearing takes a table or constants")
+            film = _fluid_film(ck, b["fluid_film"], f"{entry}.fluid_film")
+        bearings.append(BearingSpec(bname, n1, n2, k, c, entry,  # type: ignore[arg-type]
+                                    table=table, fluid_film=film))
     if len({b.name for b in bearings}) != len(bearings):
         ck.fail("bearings", "bearing names must be unique")
 
     damping = ck.mapping(data.get("damping", {}) or {}, "damping")
-    ck.keys(damping, "damping", {"alpha0", "beta0", "include_bearings"}, set())
+    ck.keys(damping, "damping", {"alpha0", "beta0", "include_bearings", "alpha0_mass"}, set())
     alpha0 = ck.number(damping, "alpha0", "damping", default=0.0, nonnegative=True)
+    alpha_mass = damping.get("alpha0_mass", "all")
+    if alpha_mass not in ("all", "shaft"):
+        ck.fail("damping.alpha0_mass", f"expected all (alpha0 multiplies the whole mass "
+                f"matrix, disks included) or shaft (the shaft elements' mass only), got "
+                f"{alpha_mass!r}")
     beta0 = ck.number(damping, "beta0", "damping", default=0.0, nonnegative=True)
     inc = damping.get("include_bearings", False)
     if not isinstance(inc, bool):
@@ -380,6 +410,11 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
     if vdef > vmax:
         ck.fail("speed.default_rad_s", f"{vdef} rad/s exceeds speed.max_rad_s = {vmax} rad/s")
 
+    gravity = ck.mapping(data.get("gravity", {}) or {}, "gravity")
+    ck.keys(gravity, "gravity", {"acceleration_m_s2", "direction_deg"}, set())
+    g = ck.number(gravity, "acceleration_m_s2", "gravity", default=9.80665, nonnegative=True)
+    g_dir = ck.number(gravity, "direction_deg", "gravity", default=270.0)
+
     return RotorDescription(
         source=source,
         name=str(name),
@@ -398,7 +433,109 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         speed_max_rad_s=vmax,
         speed_default_rad_s=vdef,
         raw=data,
+        damping_alpha0_mass=alpha_mass,
+        gravity_m_s2=g,
+        gravity_direction_deg=g_dir,
     )
+
+
+def _speed_list(ck: _Checker, value: Any, entry: str, *, positive: bool = False
+                ) -> tuple[float, ...]:
+    """Journal speeds (rad/s): a list, or ``{from, to, count}`` (evenly spaced)."""
+    if isinstance(value, dict):
+        ck.keys(value, entry, {"from", "to", "count"}, {"from", "to", "count"})
+        a = ck.number(value, "from", entry, nonnegative=True)
+        b = ck.number(value, "to", entry, positive=True)
+        n = ck.integer(value, "count", entry, minimum=2)
+        if n > 1000:
+            ck.fail(f"{entry}.count", f"at most 1000 speeds, got {n}")
+        if b <= a:
+            ck.fail(entry, f"'to' ({b} rad/s) must exceed 'from' ({a} rad/s)")
+        out = [float(v) for v in np.linspace(a, b, n)]
+    else:
+        seq = ck.sequence(value, entry)
+        out = []
+        for j, v in enumerate(seq):
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                ck.fail(f"{entry}[{j}]", f"expected a finite number (rad/s), got {v!r}")
+            out.append(float(v))
+        if len(out) < 2:
+            ck.fail(entry, "a table needs two speeds at least (a constant bearing takes "
+                    "kxx..cyy)")
+        if len(out) > 1000:
+            ck.fail(entry, f"at most 1000 speeds, got {len(out)}")
+    if any(b <= a for a, b in zip(out, out[1:], strict=False)):
+        ck.fail(entry, "speeds must be strictly increasing")
+    if out[0] < 0 or (positive and out[0] <= 0):
+        ck.fail(entry, f"speeds must be {'> 0' if positive else '>= 0'} rad/s, got {out[0]}")
+    return tuple(out)
+
+
+def _table_options(ck: _Checker, d: dict[str, Any], entry: str) -> tuple[str, str]:
+    interp = d.get("interpolation", "pchip")
+    if interp not in INTERPOLATIONS:
+        ck.fail(f"{entry}.interpolation", f"expected one of {', '.join(INTERPOLATIONS)} "
+                f"(pchip: monotone cubic), got {interp!r}")
+    outside = d.get("outside", "refuse")
+    if outside not in OUTSIDE_POLICIES:
+        ck.fail(f"{entry}.outside", f"expected refuse (speeds outside the table are an "
+                f"error) or hold (keep the end values), got {outside!r}")
+    return interp, outside
+
+
+def _bearing_table(ck: _Checker, value: Any, entry: str) -> BearingTableSpec:
+    """``bearings[i].table``: speeds and the eight coefficients (lists, or one number for a
+    coefficient that does not change; absent = 0)."""
+    d = ck.mapping(value, entry)
+    ck.keys(d, entry, {"speeds_rad_s", *COEFFICIENT_NAMES, "interpolation", "outside"},
+            {"speeds_rad_s"})
+    speeds = _speed_list(ck, d["speeds_rad_s"], f"{entry}.speeds_rad_s")
+    n = len(speeds)
+    cols = []
+    for key in COEFFICIENT_NAMES:
+        v = d.get(key, 0.0)
+        if isinstance(v, list):
+            if len(v) != n:
+                ck.fail(f"{entry}.{key}", f"{len(v)} values for {n} speeds")
+            col = []
+            for j, x in enumerate(v):
+                if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
+                    ck.fail(f"{entry}.{key}[{j}]", f"expected a finite number, got {x!r}")
+                col.append(float(x))
+        else:
+            col = [ck.number(d, key, entry, default=0.0)] * n
+        if key in ("kxx", "kyy", "cxx", "cyy") and min(col) < 0:
+            j = int(np.argmin(col))
+            ck.fail(f"{entry}.{key}[{j}]", f"direct coefficients must be >= 0, got {col[j]} "
+                    f"at {speeds[j]:g} rad/s")
+        cols.append(col)
+    interp, outside = _table_options(ck, d, entry)
+    values = tuple(tuple(cols[k][j] for k in range(8)) for j in range(n))
+    return BearingTableSpec(speeds, values, interp, outside)
+
+
+def _fluid_film(ck: _Checker, value: Any, entry: str) -> FluidFilmSpec:
+    """``bearings[i].fluid_film``: a short-bearing film, tabled about its static position."""
+    d = ck.mapping(value, entry)
+    ck.keys(d, entry, {"radius_m", "length_m", "clearance_m", "viscosity_pa_s", "speeds_rad_s",
+                       "load_n", "load_direction_deg", "interpolation", "outside"},
+            {"radius_m", "length_m", "clearance_m", "viscosity_pa_s", "speeds_rad_s"})
+    R = ck.number(d, "radius_m", entry, positive=True)
+    L = ck.number(d, "length_m", entry, positive=True)
+    C = ck.number(d, "clearance_m", entry, positive=True)
+    if C >= R:
+        ck.fail(f"{entry}.clearance_m", f"clearance {C} m is not smaller than the journal "
+                f"radius {R} m")
+    mu = ck.number(d, "viscosity_pa_s", entry, positive=True)
+    speeds = _speed_list(ck, d["speeds_rad_s"], f"{entry}.speeds_rad_s", positive=True)
+    load = ck.number(d, "load_n", entry, positive=True) if d.get("load_n") is not None else None
+    ldir = (ck.number(d, "load_direction_deg", entry)
+            if d.get("load_direction_deg") is not None else None)
+    if ldir is not None and load is None:
+        ck.fail(f"{entry}.load_direction_deg", "give load_n with it (without load_n the load "
+                "and its direction come from the static analysis)")
+    interp, outside = _table_options(ck, d, entry)
+    return FluidFilmSpec(R, L, C, mu, speeds, load, ldir, interp, outside)
 
 
 def load_model(path: str | Path) -> RotorModel:

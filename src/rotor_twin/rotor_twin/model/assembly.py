@@ -8,6 +8,9 @@ See docs/conventions.md for DOF order and the equation of motion.
 
 from __future__ import annotations
 
+import dataclasses
+import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 from functools import cached_property
 
@@ -15,9 +18,14 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from rotor_twin.errors import RotorFileError
+from rotor_twin.errors import RotorFileError, UserError
+from rotor_twin.model.bearings import CoefficientTable, SpeedDependentSupports
 from rotor_twin.model.description import FaultSpec, RotorDescription
 from rotor_twin.model.elements import Material, bearing_block, disk_matrices, shaft_element
+
+
+class FreeRotorError(UserError, ValueError):
+    """An analysis that needs supports asked of a free-free rotor."""
 
 DOF_NAMES = ("x", "y", "rx", "ry")
 
@@ -39,21 +47,52 @@ class ShaftElement:
     K: np.ndarray = field(repr=False)
     G: np.ndarray = field(repr=False)
     K_plane: np.ndarray = field(repr=False)
+    od_end_m: float | None = None  # tapered element: diameters at node j
+    id_end_m: float | None = None
 
     @property
     def dofs(self) -> np.ndarray:
         return np.r_[4 * self.node_i : 4 * self.node_i + 4, 4 * self.node_j : 4 * self.node_j + 4]
 
+    @property
+    def tapered(self) -> bool:
+        return self.od_end_m is not None or self.id_end_m is not None
+
+    def diameters(self, xi: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+        """Outer and inner diameter (m) at ξ = (z − z_i)/L along the element."""
+        xi = np.asarray(xi, dtype=float)
+        od2 = self.od_m if self.od_end_m is None else self.od_end_m
+        id2 = self.id_m if self.id_end_m is None else self.id_end_m
+        return self.od_m + (od2 - self.od_m) * xi, self.id_m + (id2 - self.id_m) * xi
+
 
 @dataclass(frozen=True)
 class Bearing:
-    """A linear bearing to ground (``node_j is None``) or between two nodes."""
+    """A linear bearing to ground (``node_j is None``) or between two nodes.
+
+    With a coefficient ``table`` (speed-dependent), ``K`` and ``C`` are its values at
+    the model's ``bearing_speed_rad_s``; :meth:`RotorModel.at_speed` evaluates them at
+    any speed. ``rotor`` is the rotor whose spin speed the table is indexed by (the
+    one owning ``node_i``)."""
 
     name: str
     node_i: int
     node_j: int | None
     K: np.ndarray  # 2x2 on (x, y)
     C: np.ndarray  # 2x2
+    table: CoefficientTable | None = field(default=None, repr=False)
+    rotor: int = 0
+
+    @property
+    def speed_dependent(self) -> bool:
+        return self.table is not None
+
+    def at_speed(self, journal_speed: float) -> Bearing:
+        """The constant bearing this one is at a journal speed (rad/s)."""
+        if self.table is None:
+            return self
+        K, C = self.table.matrices(journal_speed)
+        return dataclasses.replace(self, K=K, C=C, table=None)
 
     @property
     def dofs(self) -> np.ndarray:
@@ -115,6 +154,11 @@ class RotorModel:
     fault_specs: list[FaultSpec]
     max_speed_rad_s: float
     default_speed_rad_s: float
+    M_shaft: np.ndarray | None = field(default=None, repr=False)  # shaft elements' mass only
+    alpha0_mass: str = "all"  # "all": alpha0·M; "shaft": alpha0·M_shaft
+    gravity_m_s2: np.ndarray = field(default_factory=lambda: np.array([0.0, -9.80665]))
+    held: bool = True  # False: a free-free rotor (no supports; modes only)
+    bearing_speed_rad_s: float | None = None  # reference speed of K, C (table bearings)
 
     # --- sizes and names ------------------------------------------------
     @property
@@ -213,14 +257,99 @@ class RotorModel:
         keep = [b for b in self.bearings if b.name not in names]
         for n in names:
             self.bearing(n)
-        Kb, Cb = _bearing_matrices(keep, self.n_dof)
+        return self._with_bearings(keep, self.bearing_speed_rad_s
+                                   if any(b.table is not None for b in keep) else None)
+
+    def _with_bearings(self, bearings: list[Bearing], bearing_speed: float | None
+                       ) -> RotorModel:
+        Kb, Cb = _bearing_matrices(bearings, self.n_dof)
         K = self.K_shaft + Kb
-        C = _rayleigh(self.alpha0, self.beta0, self.M, self.K_shaft, Kb,
+        C = _rayleigh(self.alpha0, self.beta0, self.rayleigh_mass, self.K_shaft, Kb,
                       self.damping_include_bearings) + Cb
-        fields = {k: v for k, v in self.__dict__.items()
-                  if k not in ("sparse", "dof_names")}  # cached properties: recomputed
-        return RotorModel(**{**fields, "K": K, "C": C, "K_bearing": Kb, "C_bearing": Cb,
-                             "bearings": keep})
+        return self._replace(K=K, C=C, K_bearing=Kb, C_bearing=Cb, bearings=bearings,
+                             bearing_speed_rad_s=bearing_speed)
+
+    def _replace(self, **changes) -> RotorModel:
+        """A copy with some fields changed (cached properties recomputed)."""
+        vals = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+        return RotorModel(**{**vals, **changes})
+
+    @property
+    def rayleigh_mass(self) -> np.ndarray:
+        """The mass matrix alpha0 multiplies (all, or the shaft elements' only)."""
+        return self.M_shaft if self.alpha0_mass == "shaft" and self.M_shaft is not None \
+            else self.M
+
+    # --- speed-dependent bearings ------------------------------------------
+    @property
+    def speed_dependent(self) -> bool:
+        """True if a bearing's coefficients depend on speed (a table)."""
+        return any(b.table is not None for b in self.bearings)
+
+    def at_speed(self, speed_ref: float) -> RotorModel:
+        """The model with every table bearing evaluated at reference speed ``speed_ref``
+        (rad/s; each at the speed of the rotor owning its node): a constant-coefficient
+        model, exact at that speed. Without tables: the model itself. Cached per speed.
+        Raises :class:`SpeedOutOfRangeError` outside a table that refuses it."""
+        if not self.speed_dependent:
+            return self
+        key = float(speed_ref)
+        cache = self.__dict__.setdefault("_at_speed", OrderedDict())
+        hit = cache.get(key)
+        if hit is not None:
+            cache.move_to_end(key)
+            return hit
+        bearings = [b.at_speed(abs(self.speed_ratios[b.rotor]) * key) for b in self.bearings]
+        out = self._with_bearings(bearings, None)
+        cache[key] = out
+        if len(cache) > 64:
+            cache.popitem(last=False)
+        return out
+
+    @cached_property
+    def supports(self) -> SpeedDependentSupports | None:
+        """The table bearings as a small block on their DOFs (None without tables):
+        ``K(Ω) = K + P ΔK(Ω) Pᵀ`` (see :class:`SpeedDependentSupports`)."""
+        tabs = [b for b in self.bearings if b.table is not None]
+        if not tabs:
+            return None
+        dofs = np.unique(np.concatenate([b.dofs for b in tabs]))
+        where = {int(d): k for k, d in enumerate(dofs)}
+        entries = []
+        r = len(dofs)
+        K, C = np.zeros((r, r)), np.zeros((r, r))
+        for b in tabs:
+            loc = np.array([where[int(d)] for d in b.dofs])
+            two = b.node_j is not None
+            entries.append((b.table, loc, two, abs(float(self.speed_ratios[b.rotor]))))
+            K[np.ix_(loc, loc)] += b.block("K")
+            C[np.ix_(loc, loc)] += b.block("C")
+        beta = self.beta0 if self.damping_include_bearings else 0.0
+        return SpeedDependentSupports(dofs, entries, K, C + beta * K, beta,
+                                      float(self.bearing_speed_rad_s or 0.0))
+
+    def check_speeds(self, speeds_ref) -> None:
+        """Raise :class:`SpeedOutOfRangeError` if a reference speed leaves a bearing
+        table that refuses it (nothing to check without tables)."""
+        if self.supports is not None:
+            self.supports.check(speeds_ref)
+
+    # --- gravity and supports ----------------------------------------------
+    def gravity_load(self, gravity_m_s2: np.ndarray | None = None) -> np.ndarray:
+        """Nodal forces (N, n_dof) of the weight: the consistent mass matrix times the
+        uniform acceleration field (shaft elements' distributed weight with its
+        consistent end moments, disks' weight at their nodes)."""
+        g = self.gravity_m_s2 if gravity_m_s2 is None else np.asarray(gravity_m_s2, float)
+        a = np.zeros(self.n_dof)
+        a[0::4], a[1::4] = g[0], g[1]
+        return self.M @ a
+
+    def require_held(self, what: str) -> None:
+        """Refuse ``what`` on a free-free rotor (it needs supports)."""
+        if not self.held:
+            raise FreeRotorError(
+                f"{self.name} is a free-free rotor (no bearings): {what} needs supports; "
+                "its modes (rotor-twin modes / campbell) are available")
 
     @property
     def total_mass_kg(self) -> float:
@@ -240,6 +369,7 @@ def _bearing_matrices(bearings: list[Bearing], n: int) -> tuple[np.ndarray, np.n
 
 
 def _rayleigh(alpha0, beta0, M, K_shaft, K_bearing, include_bearings) -> np.ndarray:
+    """``alpha0 M + beta0 K_shaft (+ beta0 K_bearing)``; ``M`` is the mass alpha0 takes."""
     K_ref = K_shaft + K_bearing if include_bearings else K_shaft
     return alpha0 * M + beta0 * K_ref
 
@@ -256,7 +386,7 @@ def build_model(desc: RotorDescription) -> RotorModel:
     z: list[float] = []
     node_rot: list[int] = []
     user_to_index: dict[int, int] = {}
-    pending: list[tuple] = []  # (label, seg, i, j, rotor, L, od, id, mat)
+    pending: list[tuple] = []  # (label, seg, i, j, rotor, L, od, id, mat, od_end, id_end)
     for shaft in desc.shafts:
         r = rotor_index[shaft.rotor]
         zc = shaft.z_start_m
@@ -266,6 +396,8 @@ def build_model(desc: RotorDescription) -> RotorModel:
         node_rot.append(r)
         for k, seg in enumerate(shaft.segments):
             le = seg.length_m / seg.subdivide
+            od2 = seg.od_m if seg.od_end_m is None else seg.od_end_m
+            id2 = seg.id_m if seg.id_end_m is None else seg.id_end_m
             for s in range(seg.subdivide):
                 i = len(labels) - 1
                 zc += le
@@ -273,8 +405,14 @@ def build_model(desc: RotorDescription) -> RotorModel:
                 labels.append(str(seg.node_j) if last else f"{seg.node_i}.{s + 1}")
                 z.append(zc)
                 node_rot.append(r)
-                pending.append((seg.label, k, i, i + 1, r, le, seg.od_m, seg.id_m,
-                                materials[seg.material]))
+                a0, a1 = s / seg.subdivide, (s + 1) / seg.subdivide
+                if seg.tapered:  # linear diameters over the segment, split exactly
+                    dims = (seg.od_m + (od2 - seg.od_m) * a0, seg.id_m + (id2 - seg.id_m) * a0,
+                            seg.od_m + (od2 - seg.od_m) * a1, seg.id_m + (id2 - seg.id_m) * a1)
+                else:
+                    dims = (seg.od_m, seg.id_m, None, None)
+                pending.append((seg.label, k, i, i + 1, r, le, dims[0], dims[1],
+                                materials[seg.material], dims[2], dims[3]))
             user_to_index[seg.node_j] = len(labels) - 1
 
     n_nodes = len(labels)
@@ -284,14 +422,16 @@ def build_model(desc: RotorDescription) -> RotorModel:
     K_shaft = np.zeros((n, n))
     G = np.zeros((n_rot, n, n))
     elements: list[ShaftElement] = []
-    for label, seg, i, j, r, L, od, idm, mat in pending:
-        e = shaft_element(L, od, idm, mat)
-        el = ShaftElement(label, seg, i, j, r, L, od, idm, mat, e.M, e.K, e.G, e.K_plane)
+    for label, seg, i, j, r, L, od, idm, mat, od2, id2 in pending:
+        e = shaft_element(L, od, idm, mat, od_end=od2, id_end=id2)
+        el = ShaftElement(label, seg, i, j, r, L, od, idm, mat, e.M, e.K, e.G, e.K_plane,
+                          od2, id2)
         d = el.dofs
         M[np.ix_(d, d)] += e.M
         K_shaft[np.ix_(d, d)] += e.K
         G[r][np.ix_(d, d)] += e.G
         elements.append(el)
+    M_shaft = M.copy()
 
     for dsk in desc.disks:
         i = user_to_index[dsk.node]
@@ -300,22 +440,51 @@ def build_model(desc: RotorDescription) -> RotorModel:
         M[np.ix_(d, d)] += Md
         G[node_rot[i]][np.ix_(d, d)] += Gd
 
-    bearings = [
-        Bearing(
-            b.name,
-            user_to_index[b.node],
-            None if b.node2 is None else user_to_index[b.node2],
-            bearing_block(*b.k),
-            bearing_block(*b.c),
-        )
-        for b in desc.bearings
-    ]
+    ratios = np.array([r.speed_ratio for r in desc.rotors])
+    g_rad = math.radians(desc.gravity_direction_deg)
+    gravity = desc.gravity_m_s2 * np.array([math.cos(g_rad), math.sin(g_rad)])
+    gravity[np.abs(gravity) < 1e-15 * max(desc.gravity_m_s2, 1.0)] = 0.0
+    has_tables = any(b.table is not None or b.fluid_film is not None for b in desc.bearings)
+    ref_speed = desc.speed_default_rad_s if has_tables else None
+
+    bearings: list[Bearing] = []
+    films = []
+    for b in desc.bearings:
+        i = user_to_index[b.node]
+        j = None if b.node2 is None else user_to_index[b.node2]
+        table = None
+        if b.table is not None:
+            t = b.table
+            table = CoefficientTable(b.name, np.array(t.speeds_rad_s), np.array(t.values),
+                                     t.interpolation, t.outside)
+        bearings.append(Bearing(b.name, i, j, bearing_block(*b.k), bearing_block(*b.c),
+                                table, node_rot[i]))
+        if b.fluid_film is not None:
+            films.append((len(bearings) - 1, b))
+    if films:
+        from rotor_twin.model.fluid_film import film_tables
+
+        tabs = film_tables(desc, [(k, bearings[k], spec.fluid_film) for k, spec in films],
+                           bearings, M, K_shaft, gravity, ratios)
+        for k, tab in tabs.items():
+            bearings[k] = dataclasses.replace(bearings[k], table=tab)
+    # tables: K, C at the default speed (each clamped into its table's range)
+    for k, b in enumerate(bearings):
+        if b.table is not None:
+            lo, hi = b.table.speed_range
+            w = float(np.clip(abs(ratios[b.rotor]) * ref_speed, lo, hi))  # journal speed
+            Kb, Cb = b.table.matrices(w)
+            bearings[k] = dataclasses.replace(b, K=Kb, C=Cb)
     K_bearing, C_bearing = _bearing_matrices(bearings, n)
     K = K_shaft + K_bearing
-    C = _rayleigh(desc.damping_alpha0, desc.damping_beta0, M, K_shaft, K_bearing,
+    M_alpha = M_shaft if desc.damping_alpha0_mass == "shaft" else M
+    C = _rayleigh(desc.damping_alpha0, desc.damping_beta0, M_alpha, K_shaft, K_bearing,
                   desc.damping_include_bearings) + C_bearing
 
-    _check_supported(K, desc, labels)
+    held = bool(desc.bearings)
+    if held:  # held by the direct terms (cross-coupling neither holds nor frees a rotor)
+        direct = [dataclasses.replace(b, K=np.diag(np.diag(b.K))) for b in bearings]
+        _check_supported(K_shaft + _bearing_matrices(direct, n)[0], desc, labels)
 
     unb = np.array(
         [[user_to_index[u.node], u.mr_kg_m, u.phase_rad, node_rot[user_to_index[u.node]]]
@@ -331,7 +500,7 @@ def build_model(desc: RotorDescription) -> RotorModel:
         node_z=np.array(z),
         node_rotor=np.array(node_rot, dtype=int),
         rotor_names=[r.name for r in desc.rotors],
-        speed_ratios=np.array([r.speed_ratio for r in desc.rotors]),
+        speed_ratios=ratios,
         M=M,
         K=K,
         C=C,
@@ -349,6 +518,11 @@ def build_model(desc: RotorDescription) -> RotorModel:
         fault_specs=list(desc.faults),
         max_speed_rad_s=desc.speed_max_rad_s,
         default_speed_rad_s=desc.speed_default_rad_s,
+        M_shaft=M_shaft,
+        alpha0_mass=desc.damping_alpha0_mass,
+        gravity_m_s2=gravity,
+        held=held,
+        bearing_speed_rad_s=ref_speed,
     )
 
 
@@ -371,5 +545,6 @@ def _check_supported(K: np.ndarray, desc: RotorDescription, labels: list[str]) -
             "bearings",
             "the rotor is not held: its stiffness matrix is singular (a rigid-body motion "
             f"is free, largest at node {node}); each shaft needs bearings to ground, or to "
-            "a supported shaft, at two stations at least",
+            "a supported shaft, at two stations at least (a rotor file without bearings "
+            "describes a free-free rotor: modes only)",
         )

@@ -31,6 +31,13 @@ class SegmentSpec:
     material: str
     subdivide: int
     entry: str
+    od_end_m: float | None = None  # tapered: outer diameter at node_j (None: od_m)
+    id_end_m: float | None = None  # tapered: inner diameter at node_j (None: id_m)
+
+    @property
+    def tapered(self) -> bool:
+        return ((self.od_end_m is not None and self.od_end_m != self.od_m)
+                or (self.id_end_m is not None and self.id_end_m != self.id_m))
 
 
 @dataclass(frozen=True)
@@ -52,6 +59,33 @@ class DiskSpec:
 
 
 @dataclass(frozen=True)
+class BearingTableSpec:
+    """Coefficients typed in over journal speed (``bearings[i].table``)."""
+
+    speeds_rad_s: tuple[float, ...]
+    values: tuple[tuple[float, ...], ...]  # per speed: kxx kxy kyx kyy cxx cxy cyx cyy
+    interpolation: str
+    outside: str
+
+
+@dataclass(frozen=True)
+class FluidFilmSpec:
+    """A short-bearing (Ocvirk) film whose coefficient table is generated about its
+    static position (``bearings[i].fluid_film``); ``load_n`` None: the load comes from
+    the static analysis (gravity)."""
+
+    radius_m: float
+    length_m: float
+    clearance_m: float
+    viscosity_pa_s: float
+    speeds_rad_s: tuple[float, ...]
+    load_n: float | None
+    load_direction_deg: float | None
+    interpolation: str
+    outside: str
+
+
+@dataclass(frozen=True)
 class BearingSpec:
     name: str
     node: int
@@ -59,6 +93,8 @@ class BearingSpec:
     k: tuple[float, float, float, float]  # kxx, kxy, kyx, kyy (N/m)
     c: tuple[float, float, float, float]  # cxx, cxy, cyx, cyy (N·s/m)
     entry: str
+    table: BearingTableSpec | None = None  # speed-dependent coefficients (k, c unused)
+    fluid_film: FluidFilmSpec | None = None  # generated table (k, c unused)
 
 
 @dataclass(frozen=True)
@@ -116,3 +152,6 @@ class RotorDescription:
     speed_max_rad_s: float
     speed_default_rad_s: float
     raw: dict[str, Any] = field(repr=False, default_factory=dict)
+    damping_alpha0_mass: str = "all"  # "all": alpha0·M; "shaft": shaft elements' mass only
+    gravity_m_s2: float = 9.80665
+    gravity_direction_deg: float = 270.0  # in the x-y plane, from x toward y (270 = −y)

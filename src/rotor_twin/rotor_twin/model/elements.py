@@ -150,9 +150,19 @@ def shaft_element(
     shear: bool = True,
     rotary_inertia: bool = True,
     gyroscopic: bool = True,
+    od_end: float | None = None,
+    id_end: float | None = None,
 ) -> ShaftElementMatrices:
-    """Timoshenko shaft element with rotary inertia and gyroscopics."""
-    mt, mr, kb = _planar_matrices(length, od, id_, material, shear=shear)
+    """Timoshenko shaft element with rotary inertia and gyroscopics; with ``od_end`` /
+    ``id_end`` (diameters at node j) a tapered element (linear diameters, numerically
+    integrated section properties)."""
+    od2 = od if od_end is None else od_end
+    id2 = id_ if id_end is None else id_end
+    if od2 == od and id2 == id_:
+        mt, mr, kb = _planar_matrices(length, od, id_, material, shear=shear)
+    else:
+        mt, mr, kb = _planar_matrices_tapered(length, (od, od2), (id_, id2), material,
+                                              shear=shear)
     tx, ty = _TX, _TY
     m_plane = mt + mr if rotary_inertia else mt
     M = tx.T @ m_plane @ tx + ty.T @ m_plane @ ty
@@ -161,6 +171,76 @@ def shaft_element(
     # section: G = (Ip/Id) (Txᵀ R Ty − Tyᵀ R Tx), with R the rotary inertia.
     G = 2.0 * (tx.T @ mr @ ty - ty.T @ mr @ tx) if gyroscopic else np.zeros((8, 8))
     return ShaftElementMatrices(M=M, K=K, G=G, K_plane=kb)
+
+
+def timoshenko_shape_functions(xi: np.ndarray, length: float, phi: float
+                               ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Interdependent Timoshenko shape functions on ``[w1, phi1, w2, phi2]`` at ξ = z/L.
+
+    Returns (N_w, N_psi, dN_w/dz, dN_psi/dz), each [len(xi), 4]: deflection ``w = N_w q``
+    and section rotation ``ψ = N_psi q`` that solve the uniform Timoshenko beam's static
+    equations exactly (shear parameter ``phi = 12 EI/(κ G A L²)``), so the shear strain
+    ``w' − ψ`` is constant along the element (Friswell et al. 2010, §5.4.4).
+    """
+    x = np.asarray(xi, dtype=float)[:, None]
+    L, p = length, phi
+    d = 1.0 + p
+    one = np.ones_like(x)
+    Nw = np.hstack([1 - 3 * x**2 + 2 * x**3 + p * (1 - x),
+                    L * (x - 2 * x**2 + x**3 + p * (x - x**2) / 2),
+                    3 * x**2 - 2 * x**3 + p * x,
+                    L * (-x**2 + x**3 + p * (-x + x**2) / 2)]) / d
+    dNw = np.hstack([-6 * x + 6 * x**2 - p * one,
+                     L * (1 - 4 * x + 3 * x**2 + p * (1 - 2 * x) / 2),
+                     6 * x - 6 * x**2 + p * one,
+                     L * (-2 * x + 3 * x**2 + p * (-1 + 2 * x) / 2)]) / (d * L)
+    Np = np.hstack([6 * (-x + x**2) / L,
+                    1 - 4 * x + 3 * x**2 + p * (1 - x),
+                    6 * (x - x**2) / L,
+                    -2 * x + 3 * x**2 + p * x]) / d
+    dNp = np.hstack([6 * (-1 + 2 * x) / L**2 * one,
+                     (-4 + 6 * x - p * one) / L,
+                     6 * (1 - 2 * x) / L**2 * one,
+                     (-2 + 6 * x + p * one) / L]) / d
+    return Nw, Np, dNw, dNp
+
+
+#: Gauss–Legendre points for the tapered element's integrals (exact for polynomial
+#: integrands up to degree 23; the shear coefficient varies smoothly).
+TAPER_GAUSS_POINTS = 12
+
+
+def _planar_matrices_tapered(length: float, od: tuple[float, float], id_: tuple[float, float],
+                             material: Material, shear: bool = True
+                             ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Planar matrices of a tapered Timoshenko element (outer and inner diameters linear in
+    z from node i to node j), by Gauss quadrature of the varying section properties
+    ρA(z), ρI(z), EI(z), κGA(z) against the Timoshenko shape functions; the shape
+    functions' shear parameter uses the element's mean EI and κGA. Uniform sections give
+    the closed-form matrices of :func:`_planar_matrices` (to rounding)."""
+    L = length
+    E, rho, Gs = material.youngs_modulus_pa, material.density_kg_m3, material.shear_modulus_pa
+    xg, wg = np.polynomial.legendre.leggauss(TAPER_GAUSS_POINTS)
+    xi = 0.5 * (xg + 1.0)
+    wq = 0.5 * wg * L  # ∫_0^L f dz = Σ wq f(z_k)
+    do = od[0] + (od[1] - od[0]) * xi
+    di = id_[0] + (id_[1] - id_[0]) * xi
+    A, I = section_properties(do, di)  # noqa: E741 - I is the second moment of area
+    if shear:
+        kappa = np.array([cowper_shear_coefficient(a, b, material.poisson)
+                          for a, b in zip(do, di, strict=True)])
+        kGA = kappa * Gs * A
+        phi = 12.0 * E * float(wq @ I) / (float(wq @ kGA) * L * L)
+    else:
+        kGA, phi = None, 0.0
+    Nw, Np, dNw, dNp = timoshenko_shape_functions(xi, L, phi)
+    mt = np.einsum("k,ki,kj->ij", wq * rho * A, Nw, Nw)
+    mr = np.einsum("k,ki,kj->ij", wq * rho * I, Np, Np)
+    kb = np.einsum("k,ki,kj->ij", wq * E * I, dNp, dNp)
+    if shear:
+        g = dNw - Np  # shear strain per DOF (constant for uniform sections)
+        kb = kb + np.einsum("k,ki,kj->ij", wq * kGA, g, g)
+    return mt, mr, kb
 
 
 def disk_matrices(
