@@ -106,12 +106,21 @@ def normalise_shapes(shapes: np.ndarray) -> np.ndarray:
     return shapes / np.where(ref == 0, 1.0, ref)[None, :]
 
 
+#: A mode of a free rotor is a rigid-body mode when its strain-energy frequency
+#: √(φᴴKφ / φᴴMφ) is below this fraction of the highest frequency of the model.
+RIGID_BODY_RATIO = 1e-6
+
+
 def state_space_modes(
-    M: np.ndarray, D: np.ndarray, K: np.ndarray, *, overdamped_zeta: float = OVERDAMPED_ZETA
+    M: np.ndarray, D: np.ndarray, K: np.ndarray, *, overdamped_zeta: float = OVERDAMPED_ZETA,
+    drop_rigid: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Underdamped eigenpairs of ``M q'' + D q' + K q = 0``.
 
     Returns (λ with Im λ > 0 sorted by |λ|, displacement eigenvectors [n, m]).
+    ``drop_rigid`` (free rotors): leave out the modes without strain energy (the
+    rigid-body modes at 0 rad/s, numerically a few mrad/s, and a spinning rigid body's
+    gyroscopic precession).
     """
     n = M.shape[0]
     MinvK = sla.solve(M, K, assume_a="pos")
@@ -122,8 +131,55 @@ def state_space_modes(
     zeta = -lam.real / np.maximum(wn, 1e-300)
     keep = (lam.imag > 0) & (zeta < overdamped_zeta) & (lam.imag > 1e-9 * (wn + 1.0))
     lam, V, wn = lam[keep], V[:n, keep], wn[keep]
+    if drop_rigid and lam.size:
+        num = np.real(np.einsum("ik,ij,jk->k", V.conj(), K, V))
+        den = np.real(np.einsum("ik,ij,jk->k", V.conj(), M, V))
+        w_max2 = float(np.max(np.abs(np.diag(MinvK)))) or 1.0
+        flexible = num / den > RIGID_BODY_RATIO**2 * w_max2
+        lam, V, wn = lam[flexible], V[:, flexible], wn[flexible]
     order = np.argsort(wn, kind="stable")
     return lam[order], V[:, order]
+
+
+def pair_modes(shapes: np.ndarray, ref_lam: np.ndarray, ref_shapes: np.ndarray,
+               rtol: float = 1e-6) -> np.ndarray:
+    """For each mode in ``shapes`` the index of its partner among ``ref_shapes``
+    (e.g. the same rotor without damping), by subspace correlation.
+
+    Reference modes whose frequencies agree to ``rtol`` (the degenerate x/y pairs of an
+    isotropic rotor at rest, where any two independent combinations are eigenvectors)
+    form one cluster: a mode is compared with the cluster's whole subspace, not with one
+    arbitrary basis vector of it, and a cluster of size s takes s partners. Returns −1
+    where no partner is left."""
+    n_ref = ref_shapes.shape[1]
+    w = np.abs(ref_lam)
+    clusters: list[list[int]] = []
+    for k in np.argsort(w, kind="stable"):
+        if clusters and abs(w[k] - w[clusters[-1][0]]) <= rtol * max(w[k], 1e-300):
+            clusters[-1].append(int(k))
+        else:
+            clusters.append([int(k)])
+    unit = shapes / np.maximum(np.linalg.norm(shapes, axis=0), 1e-300)[None, :]
+    cols, owner = [], []
+    for c in clusters:
+        Q, _ = np.linalg.qr(ref_shapes[:, c])
+        score = np.sum(np.abs(Q.conj().T @ unit) ** 2, axis=0)  # share of each mode in it
+        for k in c:
+            cols.append(1.0 - score)
+            owner.append(k)
+    out = np.full(shapes.shape[1], -1, dtype=int)
+    if not cols or not n_ref:
+        return out
+    cost = np.stack(cols, axis=1)
+    rows, picked = linear_sum_assignment(cost)
+    # inside a cluster the members are interchangeable: hand them out in order
+    taken: dict[int, list[int]] = {}
+    for r, j in sorted(zip(rows, picked, strict=True)):
+        taken.setdefault(next(i for i, c in enumerate(clusters) if owner[j] in c), []).append(r)
+    for ci, rs in taken.items():
+        for r, k in zip(rs, clusters[ci], strict=False):
+            out[r] = k
+    return out
 
 
 def mac(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -144,30 +200,27 @@ def modes_from_matrices(
     node_z: np.ndarray | None = None,
     damped: bool = True,
     with_undamped: bool = True,
+    free: bool = False,
 ) -> ModalResults:
     """Modes of ``M q'' + (C + G) q' + K q = 0`` where ``G`` already includes speed.
 
     With ``damped=False`` C is left out (gyroscopic modes only). With
-    ``with_undamped`` each damped mode is paired (by MAC) with the mode of
-    the C = 0 problem to report its undamped frequency.
+    ``with_undamped`` each damped mode is paired (:func:`pair_modes`, subspace
+    correlation) with the mode of the C = 0 problem to report its undamped frequency.
+    ``free``: a free-free rotor (rigid-body modes left out).
     """
     D = (C if damped else 0.0 * C) + G
-    lam, shapes = state_space_modes(M, D, K)
+    lam, shapes = state_space_modes(M, D, K, drop_rigid=free)
     shapes = normalise_shapes(shapes)
     wi = whirl_index(shapes)
     und = None
     if with_undamped:
         if damped and np.any(C):
-            lam0, sh0 = state_space_modes(M, G, K)
+            lam0, sh0 = state_space_modes(M, G, K, drop_rigid=free)
+            und = np.full(lam.shape, np.nan)
             if lam0.size and lam.size:
-                sh0 = normalise_shapes(sh0)
-                same = np.sign(wi)[:, None] == np.sign(whirl_index(sh0))[None, :]
-                cost = (1.0 - mac(shapes, sh0)) + 1.0 * ~same
-                rows, cols = linear_sum_assignment(cost)
-                und = np.full(lam.shape, np.nan)
-                und[rows] = np.abs(lam0[cols])
-            else:
-                und = np.abs(lam)
+                idx = pair_modes(shapes, lam0, sh0)
+                und[idx >= 0] = np.abs(lam0[idx[idx >= 0]])
         else:
             und = np.abs(lam)
     dirs = ("x", "y", "rx", "ry")
@@ -193,11 +246,14 @@ def complex_modes(
 ) -> ModalResults:
     """Complex modes of a rotor model at reference speed ``speed_rad_s`` (rad/s).
 
-    Each rotor spins at ``speed_ratios[j] * speed_rad_s``. ``damped=False``
-    drops C (undamped gyroscopic modes).
+    Each rotor spins at ``speed_ratios[j] * speed_rad_s``; speed-dependent bearings
+    take their coefficients at that speed. ``damped=False`` drops C (undamped
+    gyroscopic modes). A free-free rotor (no bearings) gives its flexible modes, the
+    rigid-body modes left out.
     """
+    m = model.at_speed(speed_rad_s)
     return modes_from_matrices(
-        model.M, model.C, model.K, model.gyroscopic(speed_rad_s), speed_rad_s,
-        dof_names=model.dof_names, node_z=model.node_z, damped=damped,
-        with_undamped=with_undamped,
+        m.M, m.C, m.K, m.gyroscopic(speed_rad_s), speed_rad_s,
+        dof_names=m.dof_names, node_z=m.node_z, damped=damped,
+        with_undamped=with_undamped, free=not m.held,
     )

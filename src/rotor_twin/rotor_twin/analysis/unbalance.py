@@ -11,6 +11,14 @@ quadratic polynomial in Ω, ``K + Ω C₁ + Ω² M₂`` with ``C₁ = i r_j C`` 
 once into a generalised eigenproblem ``(A − Ω B) z = b`` and evaluates every
 speed as a diagonal solve; it is checked against direct solves at a few
 speeds and falls back to batched LU ("direct") if they disagree.
+
+Speed-dependent bearings (coefficient tables) make ``Z_j`` no longer a polynomial in Ω,
+but they only touch the few DOFs of their nodes: ``Z_j(Ω) = Z_j,ref(Ω) + P B(Ω) Pᵀ``
+with ``B = ΔK(Ω) + iΩ_j ΔC(Ω)`` the change of the bearing block from the model's
+reference coefficients. The fast path solves the reference pencil for the unbalance and
+the r bearing columns at once and adds the exact low-rank correction per speed (Woodbury:
+``x = x_ref − Y (I + B Y_P)⁻¹ B x_ref,P``, an r×r solve); "direct" assembles and solves
+the full ``Z_j(Ω)`` at every speed.
 """
 
 from __future__ import annotations
@@ -138,12 +146,16 @@ def major_semi_axis(X: np.ndarray, Y: np.ndarray) -> np.ndarray:
     return 0.5 * (np.abs(X + 1j * Y) + np.abs(X - 1j * Y))
 
 
-def _direct(K, C1, M2, f, speeds):
-    """Batched LU solves of (K + Ω C₁ + Ω² M₂) x = Ω-independent f, chunked."""
+def _direct(K, C1, M2, f, speeds, block=None):
+    """Batched LU solves of (K + Ω C₁ + Ω² M₂ [+ P B(Ω) Pᵀ]) x = Ω-independent f, chunked.
+    ``block``: (dofs, B) with B (N, r, r) the speed-dependent bearing change per speed."""
     out = np.empty((len(speeds), K.shape[0]), dtype=complex)
     for a in range(0, len(speeds), _CHUNK):
         s = speeds[a : a + _CHUNK][:, None, None]
         Z = K[None] + s * C1[None] + s * s * M2[None]
+        if block is not None:
+            d, B = block
+            Z[:, d[:, None], d[None, :]] += B[a : a + _CHUNK]
         out[a : a + _CHUNK] = np.linalg.solve(Z, np.broadcast_to(f, (len(s), len(f)))[..., None])[
             ..., 0]
     return out
@@ -151,7 +163,8 @@ def _direct(K, C1, M2, f, speeds):
 
 def _modal(K, C1, M2, f, speeds, rows):
     """Same solves through the linearised pencil (A − s B) [x; s x] = [f; 0] in the
-    scaled speed s = Ω/ω₀ (K scaled to unit size), for a well-balanced eigenproblem."""
+    scaled speed s = Ω/ω₀ (K scaled to unit size), for a well-balanced eigenproblem.
+    ``f`` (n,) or several right-hand sides (n, m): returns (N, len(rows)) or (N, rows, m)."""
     n = K.shape[0]
     k0 = np.abs(K).max()
     w0 = max(float(np.abs(speeds).max()), 1.0)
@@ -161,12 +174,37 @@ def _modal(K, C1, M2, f, speeds, rows):
     A = np.block([[K, C1], [Z0, eye]]).astype(complex)
     B = np.block([[Z0, -M2], [eye, Z0]]).astype(complex)
     lam, V = sla.eig(A, B)
-    p = sla.solve(B @ V, np.r_[f, np.zeros(n)])
+    F = f.reshape(n, -1)
+    p = sla.solve(B @ V, np.r_[F, np.zeros((n, F.shape[1]))])  # (2n, m)
     Vo = V[rows]
     with np.errstate(divide="ignore", invalid="ignore"):
         inv = 1.0 / (lam[None, :] - speeds[:, None])
     inv[~np.isfinite(inv)] = 0.0
-    return (inv * p[None, :]) @ Vo.T
+    if f.ndim == 1:
+        return (inv * p[None, :, 0]) @ Vo.T
+    return np.stack([(inv * p[None, :, m]) @ Vo.T for m in range(F.shape[1])], axis=-1)
+
+
+def _bearing_blocks(model: RotorModel, speeds: np.ndarray, ratio: float) -> np.ndarray:
+    """B(Ω) = ΔK(Ω) + iΩ_j ΔC(Ω) (N, r, r): the table bearings' change from the model's
+    reference coefficients, for rotor j's synchronous excitation Ω_j = ratio Ω."""
+    dK, dC = model.supports.blocks_many(speeds)
+    return dK + 1j * (ratio * speeds)[:, None, None] * dC
+
+
+def _modal_low_rank(K, C1, M2, f, speeds, rows, dofs, B):
+    """The modal path for ``Z_ref + P B Pᵀ``: reference solves for f and the bearing
+    columns, then the exact Woodbury correction per speed."""
+    n, r = K.shape[0], len(dofs)
+    E = np.zeros((n, r))
+    E[dofs, np.arange(r)] = 1.0
+    want = np.r_[rows, dofs]
+    X = _modal(K, C1, M2, np.column_stack([f, E]), speeds, want)  # (N, rows+r, 1+r)
+    x0, Y = X[:, :, 0], X[:, :, 1:]
+    nr = len(rows)
+    S = np.eye(r)[None] + B @ Y[:, nr:, :]
+    corr = np.linalg.solve(S, (B @ x0[:, nr:, None]))[..., 0]
+    return x0[:, :nr] - np.einsum("srk,sk->sr", Y[:, :nr, :], corr)
 
 
 def unbalance_response(
@@ -180,11 +218,15 @@ def unbalance_response(
 
     ``method``: "auto" (modal, checked, direct on disagreement), "modal" or
     "direct". ``unbalance`` overrides the model's rows (node 0-based, m·r,
-    phase, rotor). Returns x and y of every node.
+    phase, rotor). Returns x and y of every node. Speed-dependent bearings take their
+    coefficients at each speed (raises :class:`SpeedOutOfRangeError` outside a table
+    that refuses it); a free-free rotor is refused (:class:`FreeRotorError`).
     """
     if method not in ("auto", "modal", "direct"):
         raise ValueError(f"method must be auto, modal or direct, got {method!r}")
     speeds = np.asarray(speeds_rad_s, dtype=float)
+    model.require_held("an unbalance response")
+    model.check_speeds(speeds)
     if unbalance is not None:
         model = _with_unbalance(model, unbalance)
     U = model.unbalance_vectors()
@@ -200,17 +242,22 @@ def unbalance_response(
         C1 = 1j * r * model.C
         M2 = -(r * r) * model.M + 1j * r * Gref
         f = U[j]
+        block = None
+        if model.supports is not None:
+            block = (model.supports.dofs, _bearing_blocks(model, speeds, r))
         if method == "direct":
-            x = _direct(model.K, C1, M2, f, speeds)[:, rows]
+            x = _direct(model.K, C1, M2, f, speeds, block)[:, rows]
         else:
-            x = _modal(model.K, C1, M2, f, speeds, rows)
+            x = (_modal(model.K, C1, M2, f, speeds, rows) if block is None
+                 else _modal_low_rank(model.K, C1, M2, f, speeds, rows, *block))
             if method == "auto":
                 pick = np.unique(np.linspace(0, speeds.size - 1, 3).astype(int))
-                ref = _direct(model.K, C1, M2, f, speeds[pick])[:, rows]
+                bp = None if block is None else (block[0], block[1][pick])
+                ref = _direct(model.K, C1, M2, f, speeds[pick], bp)[:, rows]
                 err = (np.abs(ref - x[pick]).max(1)
                        / np.maximum(np.abs(ref).max(1), 1e-300)).max()
                 if not np.isfinite(err) or err > _CHECK_RTOL:
-                    x = _direct(model.K, C1, M2, f, speeds)[:, rows]
+                    x = _direct(model.K, C1, M2, f, speeds, block)[:, rows]
                     used = "direct"
         x = x * ((r * speeds) ** 2)[:, None]  # force Ω_j² U_j
         resp[j] = x.reshape(speeds.size, model.n_nodes, 2)

@@ -87,6 +87,8 @@ class CoefficientTable:
     def coefficients(self, speed: float | np.ndarray) -> np.ndarray:
         """The 8 coefficients at ``speed`` (rad/s): (8,) for a scalar, (N, 8) for N speeds."""
         w = np.asarray(speed, dtype=float)
+        if w.ndim == 0:
+            return self._one(float(w))
         s = self._inside(np.atleast_1d(w))
         if self.interpolation == "pchip":
             out = self._pchip(s)
@@ -94,6 +96,20 @@ class CoefficientTable:
             out = np.stack([np.interp(s, self.speeds_rad_s, self.values[:, k])
                             for k in range(8)], axis=-1)
         return out[0] if w.ndim == 0 else out
+
+    def _one(self, speed: float) -> np.ndarray:
+        """:meth:`coefficients` at one speed without the array machinery (solvers call
+        it per condensation)."""
+        sp = self.speeds_rad_s
+        lo, hi = sp[0], sp[-1]
+        if not lo <= speed <= hi:
+            speed = float(self._inside(np.array([speed]))[0])
+        i = min(max(int(np.searchsorted(sp, speed, side="right")) - 1, 0), len(sp) - 2)
+        t = speed - sp[i]
+        if self.interpolation == "pchip":
+            c = self._pchip.c[:, i, :]  # (4, 8), highest power first
+            return ((c[0] * t + c[1]) * t + c[2]) * t + c[3]
+        return self.values[i] + (self.values[i + 1] - self.values[i]) * (t / (sp[i + 1] - sp[i]))
 
     def derivative(self, speed: float) -> np.ndarray:
         """d(coefficients)/d(journal speed) (8,) at ``speed``; 0 where held constant."""
@@ -163,6 +179,23 @@ class SpeedDependentSupports:
         """(ΔK, ΔC) relative to the model's matrices, at reference speed ``speed_ref``."""
         K, C = self.absolute(speed_ref)
         return K - self.K_ref, C - self.C_ref
+
+    def blocks_many(self, speeds_ref: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(ΔK, ΔC) for N reference speeds at once, (N, r, r) each."""
+        w = np.asarray(speeds_ref, dtype=float)
+        r = self.size
+        K = np.zeros((len(w), r, r))
+        C = np.zeros((len(w), r, r))
+        for tab, loc, two, ratio in self.tables:
+            v = tab.coefficients(ratio * w)  # (N, 8)
+            Kb, Cb = v[:, :4].reshape(-1, 2, 2), v[:, 4:].reshape(-1, 2, 2)
+            if two:
+                Kb = np.block([[Kb, -Kb], [-Kb, Kb]])
+                Cb = np.block([[Cb, -Cb], [-Cb, Cb]])
+            K[:, loc[:, None], loc[None, :]] += Kb
+            C[:, loc[:, None], loc[None, :]] += Cb
+        C = C + self.beta0 * K
+        return K - self.K_ref[None], C - self.C_ref[None]
 
     def blocks_dspeed(self, speed_ref: float) -> tuple[np.ndarray, np.ndarray]:
         """∂(ΔK, ΔC)/∂Ω_ref."""

@@ -125,8 +125,11 @@ def _project(model: RotorModel, Psi: np.ndarray, b: np.ndarray, pos: np.ndarray,
         R = Psi.T @ A @ Psi
         return R
 
-    Mr, Kr = proj(model.M), proj(model.K)
-    Mr, Kr = 0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T)
+    # symmetric parts symmetrised against rounding; K's skew part (cross-coupled
+    # bearings, kxy != kyx) projected as it is
+    Ks, Ka = 0.5 * (model.K + model.K.T), 0.5 * (model.K - model.K.T)
+    Mr, Kr = proj(model.M), proj(Ks)
+    Mr, Kr = 0.5 * (Mr + Mr.T), 0.5 * (Kr + Kr.T) + (proj(Ka) if np.any(Ka) else 0.0)
     Gr = np.stack([proj(G) for G in model.G])
     Ur = model.unbalance_vectors() @ Psi
     return ReducedModel(Mr=Mr, Kr=Kr, Cr=proj(model.C), Gr=Gr, Psi=Psi,

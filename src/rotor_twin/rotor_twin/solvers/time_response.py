@@ -54,9 +54,13 @@ def resolve_faults(model: RotorModel, faults: Sequence | None) -> tuple[RotorMod
 
 def reduce_model(model: RotorModel, faults: list, n_modes: int | None) -> ReducedModel:
     """Craig–Bampton with the fault DOFs as interface (``n_modes`` normal modes),
-    or the full model (``n_modes`` None)."""
-    iface = (np.unique(np.concatenate([np.asarray(f.dofs, dtype=int) for f in faults]))
-             if faults else np.zeros(0, dtype=int))
+    or the full model (``n_modes`` None). Speed-dependent bearings' DOFs are interface
+    DOFs too, so their coefficients enter the reduced matrices exactly."""
+    sup = getattr(model, "supports", None)
+    parts = [np.asarray(f.dofs, dtype=int) for f in faults]
+    if sup is not None:
+        parts.append(np.asarray(sup.dofs, dtype=int))
+    iface = np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=int)
     if n_modes is None:
         return full_order(model, iface)
     return craig_bampton(model, iface, int(n_modes))

@@ -61,7 +61,7 @@ def linear_structure(model, faults: list, n_modes: int | None = None) -> LinearS
                          "(their DOFs are the interface)")
     return ReducedStructure.from_reduced_model(reduce_model(model, list(faults),
                                                             int(n_modes)),
-                                               list(model.dof_names))
+                                               list(model.dof_names), model.supports)
 
 
 def problem_for(model, faults: list, hset: HarmonicSet, n_modes: int | None = None

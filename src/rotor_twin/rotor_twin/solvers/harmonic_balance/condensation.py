@@ -18,6 +18,14 @@ The structure may also be a Craig–Bampton model (:class:`ReducedStructure`,
 same condensation runs on the few reduced coordinates (a batched dense LU)
 and the recovery maps back to every physical DOF, ``Q = Ψ Q_u`` — the model
 Newmark CMS-k integrates, solved in the frequency domain.
+
+Speed-dependent bearings (:class:`rotor_twin.model.bearings.SpeedDependentSupports`):
+the structure's K, C hold the table bearings at a reference speed and, on their few
+coordinates, ``K(Ω) = K + ΔK(Ω)``, ``C(Ω) = C + ΔC(Ω)``; every condensation at a speed
+adds that speed's block to the dynamic stiffness before its LU (banded or dense, the
+same factorisation as without tables), and ∂Z/∂Ω takes the coefficients' slope. On a
+Craig–Bampton structure the table bearings' DOFs are interface DOFs, so the block enters
+the reduced matrices exactly, in the interface rows and columns only.
 """
 
 from __future__ import annotations
@@ -54,8 +62,24 @@ class LinearStructure:
     speed_ratios: np.ndarray
     excitations: list[Excitation] = field(default_factory=list)
     dof_names: list[str] | None = None
+    supports: object | None = None  # SpeedDependentSupports (table bearings) or None
+    support_positions: np.ndarray | None = None  # their DOFs' coordinates here
 
     condensation = "exact"  # label in results: the full model, condensed exactly
+
+    def support_blocks(self, speed: float):
+        """(coordinates, ΔK, ΔC) of the table bearings at ``speed``, or None."""
+        if self.supports is None:
+            return None
+        dK, dC = self.supports.blocks(float(speed))
+        return self.support_positions, dK, dC
+
+    def support_blocks_dspeed(self, speed: float):
+        """(coordinates, ∂ΔK/∂Ω, ∂ΔC/∂Ω) at ``speed``, or None."""
+        if self.supports is None:
+            return None
+        dK, dC = self.supports.blocks_dspeed(float(speed))
+        return self.support_positions, dK, dC
 
     @property
     def n_dof(self) -> int:
@@ -83,6 +107,11 @@ class LinearStructure:
             self._sparse = (sp.csr_matrix(self.M), sp.csr_matrix(self.C),
                             [sp.csr_matrix(g) for g in self.G])
         M, C, G = self._sparse
+        blk = self.support_blocks(speed)
+        if blk is not None:
+            p, _, dC = blk
+            C = C + sp.csr_matrix((dC.ravel(), (np.repeat(p, len(p)), np.tile(p, len(p)))),
+                                  shape=C.shape)
         Cg = C + sum(r * speed * g for r, g in zip(self.speed_ratios, G, strict=True))
         Gs = sum(r * g for r, g in zip(self.speed_ratios, G, strict=True))
         return M, Cg, Gs
@@ -101,23 +130,44 @@ class LinearStructure:
         ratios = np.asarray(model.speed_ratios, float)
         exc = [Excitation(j, U[j] * ratios[j] ** 2, 2.0) for j in range(len(ratios))
                if np.any(U[j])]
-        return cls(model.M, model.K, model.C, model.G, ratios, exc, list(model.dof_names))
+        sup = model.supports
+        return cls(model.M, model.K, model.C, model.G, ratios, exc, list(model.dof_names),
+                   sup, None if sup is None else np.asarray(sup.dofs, dtype=int))
+
+    def matrices_at(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
+        """K and C at ``speed`` (the table bearings' block added)."""
+        blk = self.support_blocks(speed)
+        if blk is None:
+            return self.K, self.C
+        p, dK, dC = blk
+        K, C = self.K.copy(), self.C.copy()
+        K[np.ix_(p, p)] += dK
+        C[np.ix_(p, p)] += dC
+        return K, C
 
     def dynamic_stiffness(self, hset: HarmonicSet, speed: float) -> np.ndarray:
         """Z for every harmonic, (n_h, n, n) complex."""
         nu = hset.frequencies(speed)
-        Cg = self.C + np.tensordot(self.speed_ratios * speed, self.G, axes=1)
-        return (self.K[None] - (nu**2)[:, None, None] * self.M[None]
+        K, C = self.matrices_at(speed)
+        Cg = C + np.tensordot(self.speed_ratios * speed, self.G, axes=1)
+        return (K[None] - (nu**2)[:, None, None] * self.M[None]
                 + 1j * nu[:, None, None] * Cg[None])
 
     def dynamic_stiffness_dspeed(self, hset: HarmonicSet, speed: float) -> np.ndarray:
         """∂Z/∂Ω_ref for every harmonic (ν = a Ω_ref, Ω_j = ratio_j Ω_ref)."""
         a = hset.frequency_ratios()
-        Cg = self.C + np.tensordot(self.speed_ratios * speed, self.G, axes=1)
+        _, C = self.matrices_at(speed)
+        Cg = C + np.tensordot(self.speed_ratios * speed, self.G, axes=1)
         Gs = np.tensordot(self.speed_ratios, self.G, axes=1)
-        return (-2.0 * (a**2 * speed)[:, None, None] * self.M[None]
-                + 1j * a[:, None, None] * Cg[None]
-                + 1j * (a * speed)[:, None, None] * Gs[None])
+        out = (-2.0 * (a**2 * speed)[:, None, None] * self.M[None]
+               + 1j * a[:, None, None] * Cg[None]
+               + 1j * (a * speed)[:, None, None] * Gs[None])
+        blk = self.support_blocks_dspeed(speed)
+        if blk is not None:
+            p, ddK, ddC = blk
+            nu = a * speed
+            out[:, p[:, None], p[None, :]] += ddK[None] + 1j * nu[:, None, None] * ddC[None]
+        return out
 
     def forces(self, hset: HarmonicSet, speed: float, derivative: bool = False) -> np.ndarray:
         """Excitation amplitudes per harmonic (n_h, n) (or their ∂/∂Ω_ref)."""
@@ -153,10 +203,12 @@ class ReducedStructure(LinearStructure):
     physical_dof_names: list[str] | None = None
 
     @classmethod
-    def from_reduced_model(cls, reduced, physical_dof_names: list[str] | None = None
-                           ) -> ReducedStructure:
+    def from_reduced_model(cls, reduced, physical_dof_names: list[str] | None = None,
+                           supports=None) -> ReducedStructure:
         """``Mr, Kr, Cr, Gr`` with the unbalances ``Ur`` (force ratio_j² Ω² Ur_j at
-        Ω_j, the convention of :meth:`LinearStructure.from_rotor_model`)."""
+        Ω_j, the convention of :meth:`LinearStructure.from_rotor_model`). ``supports``:
+        the full model's table bearings; their DOFs must be interface DOFs of
+        ``reduced`` (then their block is the same in the reduced coordinates)."""
         ratios = np.asarray(reduced.speed_ratios, float)
         exc = [Excitation(j, reduced.Ur[j] * ratios[j] ** 2, 2.0)
                for j in range(len(ratios)) if np.any(reduced.Ur[j])]
@@ -167,7 +219,16 @@ class ReducedStructure(LinearStructure):
         names = [f"mode{i + 1}" if i < k else f"u{i}" for i in range(reduced.n)]
         for d, i in zip(iface, pos, strict=True):
             names[i] = f"dof{d}" if physical_dof_names is None else physical_dof_names[d]
+        sup_pos = None
+        if supports is not None:
+            where = {int(g): int(p) for g, p in zip(iface, pos, strict=True)}
+            missing = [int(d) for d in supports.dofs if int(d) not in where]
+            if missing:
+                raise ValueError(f"the speed-dependent bearings' DOFs {missing} are not "
+                                 "interface DOFs of the Craig–Bampton model")
+            sup_pos = np.array([where[int(d)] for d in supports.dofs], dtype=int)
         return cls(reduced.Mr, reduced.Kr, reduced.Cr, reduced.Gr, ratios, exc, names,
+                   supports, sup_pos,
                    basis=reduced.Psi, interface_dofs=iface, interface_positions=pos,
                    n_modes=k, physical_dof_names=physical_dof_names)
 
@@ -213,12 +274,16 @@ class BandedPencil:
 
     def __init__(self, structure: LinearStructure):
         mats = [structure.K, structure.M, structure.C, *structure.G]
-        pattern = sp.csr_matrix(sum(np.abs(a) for a in mats) > 0)
+        pat = sum(np.abs(a) for a in mats) > 0
+        sp_pos = structure.support_positions
+        if sp_pos is not None:  # the table bearings' block lies inside the band
+            pat[np.ix_(sp_pos, sp_pos)] = True
+        pattern = sp.csr_matrix(pat)
         perm = reverse_cuthill_mckee(pattern + pattern.T, symmetric_mode=True)
         self.perm = np.asarray(perm)
         self.inv = np.argsort(self.perm)
         P = [a[np.ix_(self.perm, self.perm)] for a in mats]
-        rows, cols = np.nonzero(sum(np.abs(a) for a in P))
+        rows, cols = np.nonzero(pat[np.ix_(self.perm, self.perm)])
         self.lower = int(max(0, (rows - cols).max()))
         self.upper = int(max(0, (cols - rows).max()))
         self.n = structure.n_dof
@@ -226,6 +291,12 @@ class BandedPencil:
         self.bands_T = np.stack([self._band(a.T, self.upper, self.lower) for a in P])
         self.dense_mats = ((structure.K, structure.M, structure.C, np.asarray(structure.G))
                            if self.n <= DENSE_MAX_DOF else None)
+        self.support_positions = sp_pos
+        if sp_pos is not None:  # band coordinates of the block entries, Z and Zᵀ
+            pi = self.inv[sp_pos]
+            ii, jj = np.meshgrid(pi, pi, indexing="ij")
+            self._blk = (self.upper + ii - jj, jj)
+            self._blk_T = (self.lower + jj - ii, ii)
 
     @staticmethod
     def _band(a: np.ndarray, lower: int, upper: int) -> np.ndarray:
@@ -258,12 +329,18 @@ class BandedPencil:
         return (coef @ b.reshape(b.shape[0], -1)).reshape((len(nu),) + b.shape[1:])
 
     def solve(self, nu: np.ndarray, rotor_speeds: np.ndarray, rhs: np.ndarray,
-              transpose: bool = False) -> np.ndarray:
+              transpose: bool = False, block=None) -> np.ndarray:
         """Solve Z(ν_h) X_h = rhs_h for all h (rhs in the original DOF order).
-        Small systems (reduced models): one compiled call assembling and solving
-        every harmonic; larger: LAPACK zgbsv per harmonic."""
+        ``block``: (ΔK, ΔC) of the table bearings at this speed, added on their
+        coordinates. Small systems (reduced models): one compiled call assembling and
+        solving every harmonic; larger: LAPACK zgbsv per harmonic."""
         if self.n <= DENSE_MAX_DOF:
             K, M, C, G = self.dense_mats
+            if block is not None:
+                p = self.support_positions
+                K, C = K.copy(), C.copy()
+                K[np.ix_(p, p)] += block[0]
+                C[np.ix_(p, p)] += block[1]
             D = C.copy()
             for w, g in zip(np.asarray(rotor_speeds, float), G, strict=True):
                 D += w * g
@@ -274,6 +351,10 @@ class BandedPencil:
             Z = K[None] - (nu**2)[:, None, None] * M[None] + 1j * nu[:, None, None] * D[None]
             return np.linalg.solve(Z, rhs)
         ab = self.assemble(nu, rotor_speeds, transpose)
+        if block is not None:
+            r_, c_ = self._blk_T if transpose else self._blk
+            dZ = block[0][None] + 1j * nu[:, None, None] * block[1][None]
+            np.add.at(ab, (slice(None), r_, c_), dZ)
         kl, ku = (self.upper, self.lower) if transpose else (self.lower, self.upper)
         rp = rhs[:, self.perm, :]
         out = np.empty_like(rp)
@@ -339,14 +420,17 @@ def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
     rhs = np.zeros((hset.n_harmonics, n, m + 1), dtype=complex)
     rhs[:, nl, np.arange(m)] = 1.0
     rhs[:, :, m] = f
-    X = pencil.solve(nu, spins, rhs)
+    blk = structure.support_blocks(speed)
+    block = None if blk is None else blk[1:]
+    X = pencil.solve(nu, spins, rhs, block=block)
     H_cols, Q_lin = X[:, :, :m], X[:, :, m]
     Zc = inverse_small(H_cols[:, nl, :])
     out = CondensedLinearPart(float(speed), nl, H_cols, Zc, Q_lin, structure=structure,
                               condensation=structure.condensation)
     if derivative:
         # rows H[N, :] from the transposed system; dH = −H dZ H
-        H_rows = np.swapaxes(pencil.solve(nu, spins, rhs[:, :, :m], transpose=True), 1, 2)
+        H_rows = np.swapaxes(pencil.solve(nu, spins, rhs[:, :, :m], transpose=True,
+                                          block=block), 1, 2)
         a = hset.frequency_ratios()
         cM = -2.0 * a**2 * speed
         cC = 1j * a
@@ -359,13 +443,20 @@ def condense(structure: LinearStructure, nl_dofs: np.ndarray, hset: HarmonicSet,
         else:
             Msp, Csp, Gsp = structure.sparse_parts(speed)
 
+            dblk = structure.support_blocks_dspeed(speed)
+
             def dZ_times(X: np.ndarray) -> np.ndarray:  # X (n_h, n, k) -> ∂Z/∂Ω X
                 k = X.shape[2]
                 Xf = np.moveaxis(X, 0, 1).reshape(n, -1)
                 parts = [np.moveaxis((A @ Xf).reshape(n, -1, k), 1, 0)
                          for A in (Msp, Csp, Gsp)]
-                return (cM[:, None, None] * parts[0] + cC[:, None, None] * parts[1]
-                        + cG[:, None, None] * parts[2])
+                out = (cM[:, None, None] * parts[0] + cC[:, None, None] * parts[1]
+                       + cG[:, None, None] * parts[2])
+                if dblk is not None:  # the bearing coefficients' slope
+                    p, ddK, ddC = dblk
+                    B = ddK[None] + 1j * (a * speed)[:, None, None] * ddC[None]
+                    out[:, p, :] += B @ X[:, p, :]
+                return out
 
         dHnn = -H_rows @ dZ_times(H_cols)
         out.dZc = -Zc @ dHnn @ Zc

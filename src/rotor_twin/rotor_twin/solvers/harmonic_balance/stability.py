@@ -42,6 +42,7 @@ class ReducedModel:
     G: np.ndarray  # (n_rotors, n_r, n_r)
     n_boundary: int
     basis: np.ndarray  # (n, n_r) physical = basis @ reduced
+    support_index: np.ndarray | None = None  # reduced coords of the table bearings' DOFs
 
 
 def craig_bampton_reduction(structure, boundary: np.ndarray, n_modes: int = 16
@@ -76,8 +77,19 @@ def _reduced_model(problem) -> ReducedModel:
     if red is None:
         st = problem.structure
         boundary = st.positions(problem.layout.nl_dofs)
-        n_modes = st.n_dof - len(boundary) if st.recovery_rows() is not None else 16
-        red = craig_bampton_reduction(st, boundary, n_modes)
+        # speed-dependent bearings: their DOFs join the interface (ahead of the faults',
+        # which stay last), so their block is added exactly at each speed
+        sup = getattr(st, "support_positions", None)
+        extra = ([] if sup is None else
+                 [int(p) for p in sup if int(p) not in set(np.ravel(boundary).tolist())])
+        full = np.r_[np.asarray(extra, dtype=int), boundary]
+        n_modes = st.n_dof - len(full) if st.recovery_rows() is not None else 16
+        red = craig_bampton_reduction(st, full, n_modes)
+        if sup is not None:
+            m = red.M.shape[0] - len(full)
+            where = {int(b): m + k for k, b in enumerate(full)}
+            red.support_index = np.array([where[int(p)] for p in sup], dtype=int)
+            red.n_boundary = len(boundary)
         problem._reduced = red
     return red
 
@@ -110,12 +122,18 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
     _, J, D = evaluate_faults(problem.layout, hs, q, qd, theta, sol.speed, True)
     nr, nb = red.M.shape[0], red.n_boundary
     spins = problem.structure.speed_ratios * sol.speed
-    Cg = red.C + np.tensordot(spins, red.G, axes=1)
+    Kr, Cr = red.K, red.C
+    if red.support_index is not None:  # table bearings at this speed
+        _, dK, dC = problem.structure.support_blocks(sol.speed)
+        Kr, Cr = Kr.copy(), Cr.copy()
+        Kr[np.ix_(red.support_index, red.support_index)] += dK
+        Cr[np.ix_(red.support_index, red.support_index)] += dC
+    Cg = Cr + np.tensordot(spins, red.G, axes=1)
     Minv = np.linalg.inv(red.M)
     s = 2 * nr
     A0 = np.zeros((s, s))
     A0[:nr, nr:] = np.eye(nr)
-    A0[nr:, :nr] = -Minv @ red.K
+    A0[nr:, :nr] = -Minv @ Kr
     A0[nr:, nr:] = -Minv @ Cg
     eye = np.eye(s)
     N0inv = np.linalg.inv(eye - 0.5 * h * A0)
