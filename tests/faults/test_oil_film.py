@@ -22,7 +22,7 @@ R, L, C, MU = 0.05, 0.04, 1e-4, 0.03
 def film(two_span):
     return make_fault(two_span, "o", "oil_film", {
         "bearing": "left_drive_end", "radius_m": R, "length_m": L, "clearance_m": C,
-        "viscosity_pa_s": MU})
+        "viscosity_pa_s": MU, "load_n": 0.0})  # unloaded: f is the film force alone
 
 
 def film_force_quadrature(x, y, xd, yd, w, n=40000):

@@ -19,6 +19,7 @@ from rotor_twin.model.assembly import RotorModel
 def film_matrices(lin: RotorModel, oil, speed: float) -> tuple[np.ndarray, np.ndarray]:
     """K and C + ΩG of ``lin`` (the rotor without the replaced bearing) with the film's
     linearised coefficients at ``speed`` (rad/s) added on its DOFs."""
+    lin = lin.at_speed(speed)  # speed-dependent bearings at this speed
     K = lin.K.copy()
     C = lin.C + lin.gyroscopic(speed)
     k, c = oil.linearised(speed)
@@ -32,7 +33,7 @@ def least_stable_eigenvalue(lin: RotorModel, oil, speed: float) -> complex:
     """Rightmost eigenvalue (1/s) of the linearised rotor–film system at ``speed``."""
     K, C = film_matrices(lin, oil, speed)
     n = K.shape[0]
-    Minv = np.linalg.inv(lin.M)
+    Minv = np.linalg.inv(lin.M)  # M does not depend on speed
     A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ K, -Minv @ C]])
     lam = np.linalg.eigvals(A)
     return complex(lam[np.argmax(lam.real)])

@@ -34,10 +34,22 @@ class OilFilm(Fault):
         "length_m": Param(REQUIRED, number(positive=True), "bearing length L (m)"),
         "clearance_m": Param(REQUIRED, number(positive=True), "radial clearance C (m)"),
         "viscosity_pa_s": Param(REQUIRED, number(positive=True), "dynamic viscosity μ (Pa·s)"),
-        "load_n": Param(0.0, number(nonnegative=True),
-                        "static load the journal carries (N), e.g. its share of the weight"),
-        "load_direction_deg": Param(270.0, number(), "direction of that load (deg; 270 = −y)"),
+        "load_n": Param(None, number(nonnegative=True),
+                        "static load the journal carries (N); default: the bearing's "
+                        "reaction in the static analysis under gravity"),
+        "load_direction_deg": Param(None, number(),
+                                    "direction of that load (deg from x toward y; default: "
+                                    "gravity's, 270 = −y)"),
     }
+
+    def _check_together(self, values: dict[str, Any]) -> None:
+        if values["load_n"] is None and values["load_direction_deg"] is not None:
+            self._fail("load_direction_deg", "give load_n with it (without load_n the load "
+                       "and its direction come from the static analysis)")
+
+    def load_vector(self) -> np.ndarray:
+        """The static load on the journal (N, x and y) the film carries."""
+        return np.array([self.params[kernels.OIL_FX], self.params[kernels.OIL_FY]])
 
     def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
         try:
@@ -54,21 +66,35 @@ class OilFilm(Fault):
         p = np.zeros(kernels.OIL_NPARAMS)
         p[kernels.OIL_K] = values["viscosity_pa_s"] * R * L**3 / (4 * C * C)
         p[kernels.OIL_C] = C
-        a = math.radians(values["load_direction_deg"])
-        p[kernels.OIL_FX] = values["load_n"] * math.cos(a)
-        p[kernels.OIL_FY] = values["load_n"] * math.sin(a)
+        if values["load_n"] is None:  # the bearing's share of the weight
+            p[kernels.OIL_FX:kernels.OIL_FY + 1] = _static_load(model, b.name)
+        else:
+            d = values["load_direction_deg"]
+            if d is None:
+                g = getattr(model, "gravity_m_s2", None)
+                a = (math.atan2(g[1], g[0]) if g is not None and np.any(g)
+                     else math.radians(270.0))
+            else:
+                a = math.radians(d)
+            p[kernels.OIL_FX] = values["load_n"] * math.cos(a)
+            p[kernels.OIL_FY] = values["load_n"] * math.sin(a)
         return [4 * b.node_i, 4 * b.node_i + 1], int(model.node_rotor[b.node_i]), p, b.name
 
     def static_position(self, speed: float) -> np.ndarray:
-        """Journal centre (x, y) in m where the film carries ``load_n`` at ``speed``."""
+        """Journal centre (x, y) in m where the film carries its load at ``speed``."""
         v = self.values
-        a = math.radians(v["load_direction_deg"])
-        load = v["load_n"] * np.array([math.cos(a), math.sin(a)])
-        return journal_position(load, v["viscosity_pa_s"], v["radius_m"], v["length_m"],
-                                v["clearance_m"], speed)
+        return journal_position(self.load_vector(), v["viscosity_pa_s"], v["radius_m"],
+                                v["length_m"], v["clearance_m"], speed)
 
     def linearised(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """Stiffness and damping (2x2, N/m and N·s/m) about the static position."""
         q = self.static_position(speed)[None]
         _, J, Jd = self.evaluate(q, np.zeros_like(q), 0.0, speed)
         return J[0], Jd[0]
+
+
+def _static_load(model: Any, bearing: str) -> np.ndarray:
+    """Load (N, x and y) on the journal of ``bearing``: minus the bearing's reaction in the
+    rotor's static deflection under gravity (the bearing as the file gives it)."""
+    q = model.static_deflection()
+    return -model.bearing_reactions(q)[bearing]

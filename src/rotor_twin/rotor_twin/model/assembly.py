@@ -344,6 +344,29 @@ class RotorModel:
         a[0::4], a[1::4] = g[0], g[1]
         return self.M @ a
 
+    def static_deflection(self, speed_ref: float | None = None,
+                          force: np.ndarray | None = None) -> np.ndarray:
+        """Static deflection (m, rad; n_dof) under gravity (or ``force``, N) on the
+        bearings at reference speed ``speed_ref`` (default: the file's default speed;
+        it matters only for speed-dependent bearings): ``K(Ω) q = f``."""
+        self.require_held("a static analysis")
+        m = self.at_speed(self.default_speed_rad_s if speed_ref is None else speed_ref)
+        f = m.gravity_load() if force is None else np.asarray(force, dtype=float)
+        return np.linalg.solve(m.K, f)
+
+    def bearing_reactions(self, q: np.ndarray, speed_ref: float | None = None
+                          ) -> dict[str, np.ndarray]:
+        """Force (N, x and y) each bearing exerts on the shaft at its ``node`` for a
+        deflection ``q`` (the stiffness part: a static load); an inter-shaft bearing
+        pushes its ``node2`` with the opposite force."""
+        m = self.at_speed(self.default_speed_rad_s if speed_ref is None else speed_ref)
+        out = {}
+        for b in m.bearings:
+            d = 4 * b.node_i + np.arange(2)
+            rel = q[d] - (q[4 * b.node_j + np.arange(2)] if b.node_j is not None else 0.0)
+            out[b.name] = -b.K @ rel
+        return out
+
     def require_held(self, what: str) -> None:
         """Refuse ``what`` on a free-free rotor (it needs supports)."""
         if not self.held:

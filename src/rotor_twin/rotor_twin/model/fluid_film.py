@@ -281,6 +281,7 @@ def film_tables(desc, films: list, bearings: list, M: np.ndarray, K_shaft: np.nd
         info = {"eccentricity_ratio": np.array([e for *_, e in data]),
                 "journal_position_m": np.array([p for _, _, p, _, _ in data]),
                 "static_load_n": np.array([np.hypot(*ld) for _, _, _, ld, _ in data]),
+                "journal_load_n": np.array([ld for _, _, _, ld, _ in data]),
                 "load_from": "static analysis" if spec.load_n is None else "load_n"}
         out[k] = CoefficientTable(b.name, speeds, values, spec.interpolation, spec.outside,
                                   origin="fluid_film", info=info)
