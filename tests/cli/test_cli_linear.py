@@ -135,7 +135,9 @@ BAD = [
      "shafts[0].segments[1].id_m", "inner diameter"),
     ("bearing_node", _mutate(["bearings", 1, "node"], 7),
      "bearings[1].node", "node 7 does not exist"),
-    ("floating", _mutate(["bearings"], []), "bearings", "not held"),
+    # one bearing holds no rotor (a rotor without any bearing is free-free: modes only)
+    ("floating", _mutate(["bearings"], [{"node": 1, "kxx": 1e8, "kyy": 1e8}]), "bearings",
+     "not held"),
     ("unknown_key", _mutate(["disks", 0, "colour"], "red"), "disks[0]", "unknown key 'colour'"),
     ("not_yaml", "shafts: [1, 2\nbearings: {", "line", "not valid YAML"),
 ]

@@ -222,8 +222,9 @@ def _report(br, method: str, kc, n_speeds: int | None) -> None:
             print(f"rotor-twin sweep: unconverged at {f['speed']:.4g} rad/s "
                   f"(residual {f['residual']:.2e}); curve ends there" + tag, file=sys.stderr)
     for f in br.folds:
+        at = f" (non-smooth: {f['at'].replace('_', ' ')})" if f.get("non_smooth") else ""
         print(f"fold ({f['kind'].replace('_', '-')}) at {f['speed']:.2f} rad/s, "
-              f"amplitude {f['amplitude'] * 1e6:.2f} µm" + tag, file=sys.stderr)
+              f"amplitude {f['amplitude'] * 1e6:.2f} µm" + at + tag, file=sys.stderr)
 
 
 def _branch_dict(br, method: str) -> dict:

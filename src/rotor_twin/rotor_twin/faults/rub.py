@@ -54,6 +54,13 @@ class Rub(Fault):
     def _arc(self, values: dict[str, Any]) -> tuple[float, float, float]:
         return 0.0, 2.0 * math.pi, 0.0
 
+    def contact_margin(self, q: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of states ``q`` [N, 2] from the contact onset: > 0 where
+        the contact law acts (r > δ), < 0 with the gap. A continuation locates the
+        onset (grazing) where the largest margin over a period crosses zero."""
+        q = np.atleast_2d(q)
+        return np.hypot(q[:, 0], q[:, 1]) - self.params[kernels.RUB_DELTA]
+
     def _pack(self, model: Any, values: dict[str, Any]) -> tuple:
         i, rotor = node_dofs(self, model)
         radius = values["radius_m"]
@@ -112,3 +119,19 @@ class PartialRub(Rub):
     def _arc(self, values: dict[str, Any]) -> tuple[float, float, float]:
         return (math.radians(values["arc_start_deg"] % 360.0),
                 math.radians(self._width(values)), math.radians(values["arc_edge_deg"]))
+
+    def contact_margin(self, q: np.ndarray) -> np.ndarray:
+        """As :meth:`Rub.contact_margin`, inside the (smoothed) arc only: the smaller of
+        the radial margin and the arc length (m) into the arc's window."""
+        q = np.atleast_2d(q)
+        r = np.hypot(q[:, 0], q[:, 1])
+        p = self.params
+        a0, width, edge = p[kernels.RUB_ARC0], p[kernels.RUB_ARCW], p[kernels.RUB_EDGE]
+        radial = r - p[kernels.RUB_DELTA]
+        if width >= 2 * math.pi:
+            return radial
+        span = width + edge  # where the window is > 0
+        d = np.mod(np.arctan2(q[:, 1], q[:, 0]) - a0 + 0.5 * edge, 2 * math.pi)
+        inside = np.where(d < span, np.minimum(d, span - d),
+                          -np.minimum(d - span, 2 * math.pi - d))
+        return np.minimum(radial, r * inside)

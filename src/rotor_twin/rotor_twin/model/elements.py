@@ -214,10 +214,19 @@ def _planar_matrices_tapered(length: float, od: tuple[float, float], id_: tuple[
                              material: Material, shear: bool = True
                              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Planar matrices of a tapered Timoshenko element (outer and inner diameters linear in
-    z from node i to node j), by Gauss quadrature of the varying section properties
-    ρA(z), ρI(z), EI(z), κGA(z) against the Timoshenko shape functions; the shape
-    functions' shear parameter uses the element's mean EI and κGA. Uniform sections give
-    the closed-form matrices of :func:`_planar_matrices` (to rounding)."""
+    z from node i to node j), by Gauss quadrature of the varying section properties.
+
+    Stiffness: from the element's exact flexibility. With node i held and end loads
+    (V, M) at node j the section forces are V(z) = V, M(z) = M + V (L − z), so
+
+        F = ∫ [[(L−z)²/EI + 1/κGA, (L−z)/EI], [(L−z)/EI, 1/EI]] dz,
+
+    ``K_jj = F⁻¹`` and the other blocks follow from the element's equilibrium. This is
+    the exact static stiffness of the varying beam (no assumed deflection shape, no
+    shear locking: the interdependent shapes of a uniform beam fit a tapered one only
+    to O(h²) in shear). Mass and rotary inertia: ∫ρA N_wᵀN_w and ∫ρI N_ψᵀN_ψ with the
+    Timoshenko shape functions at the element's mean shear parameter. Uniform sections
+    give the closed-form matrices of :func:`_planar_matrices` (to rounding)."""
     L = length
     E, rho, Gs = material.youngs_modulus_pa, material.density_kg_m3, material.shear_modulus_pa
     xg, wg = np.polynomial.legendre.leggauss(TAPER_GAUSS_POINTS)
@@ -233,14 +242,16 @@ def _planar_matrices_tapered(length: float, od: tuple[float, float], id_: tuple[
         phi = 12.0 * E * float(wq @ I) / (float(wq @ kGA) * L * L)
     else:
         kGA, phi = None, 0.0
-    Nw, Np, dNw, dNp = timoshenko_shape_functions(xi, L, phi)
+    Nw, Np, _, _ = timoshenko_shape_functions(xi, L, phi)
     mt = np.einsum("k,ki,kj->ij", wq * rho * A, Nw, Nw)
     mr = np.einsum("k,ki,kj->ij", wq * rho * I, Np, Np)
-    kb = np.einsum("k,ki,kj->ij", wq * E * I, dNp, dNp)
-    if shear:
-        g = dNw - Np  # shear strain per DOF (constant for uniform sections)
-        kb = kb + np.einsum("k,ki,kj->ij", wq * kGA, g, g)
-    return mt, mr, kb
+    arm = L * (1.0 - xi)  # L − z
+    fb = wq / (E * I)
+    F = np.array([[fb @ arm**2 + (wq @ (1.0 / kGA) if shear else 0.0), fb @ arm],
+                  [fb @ arm, fb.sum()]])
+    T = np.array([[-1.0, 0.0], [-L, -1.0], [1.0, 0.0], [0.0, 1.0]])  # (V, M) at j -> all
+    kb = T @ np.linalg.solve(F, T.T)
+    return mt, mr, 0.5 * (kb + kb.T)
 
 
 def disk_matrices(

@@ -125,3 +125,75 @@ def plot_mode_shapes(mr: ModalResults, count: int = 4, path: str | None = None):
     axes[-1, 0].set_xlabel("axial position z (m)")
     fig.suptitle(f"Mode shapes at {mr.speed_rad_s:g} rad/s", fontsize=10)
     return _save(fig, path)
+
+
+def plot_static(st, path: str | None = None, title: str | None = None):
+    """Deflection, shear force and bending moment along the shaft under gravity (in the
+    plane of gravity; the component across it dashed when there is one)."""
+    fig, axes = _figure(3, 1, figsize=(9, 8.5), sharex=True)
+    g = np.asarray(st.gravity_m_s2, float)
+    u = g / np.linalg.norm(g) if np.any(g) else np.array([0.0, -1.0])
+    v = np.array([-u[1], u[0]])
+    z = st.z_m
+    data = [(st.deflection_m * 1e6, "deflection (µm)"), (st.shear_n * 1e-3, "shear force (kN)"),
+            (st.moment_n_m * 1e-3, "bending moment (kN·m)")]
+    for ax, (arr, lab) in zip(axes, data, strict=True):
+        along, across = arr @ u, arr @ v
+        for s in np.unique(st.shaft):
+            sel = st.shaft == s
+            ax.plot(z[sel], along[sel], "-", color=f"C{s}", lw=1.5,
+                    label="along gravity" if s == 0 else None)
+            if np.abs(across).max() > 1e-3 * max(np.abs(along).max(), 1e-300):
+                ax.plot(z[sel], across[sel], "--", color=f"C{s}", lw=1.0,
+                        label="across gravity" if s == 0 else None)
+        ax.axhline(0.0, color="k", lw=0.5)
+        ax.set_ylabel(lab)
+        ax.grid(alpha=0.3)
+    # bearings and their reactions
+    for name, node in st.bearing_nodes.items():
+        zb = st.node_z[st.node_labels.index(node)]
+        r = st.reactions[name]
+        axes[0].axvline(zb, color="0.6", lw=0.8, ls=":")
+        axes[0].annotate(f"{name}\n{np.hypot(*r) / 1e3:.1f} kN", (zb, 0), fontsize=7,
+                         textcoords="offset points", xytext=(2, 4))
+    axes[0].legend(fontsize=8, loc="lower right")
+    axes[-1].set_xlabel("axial position z (m)")
+    w = np.hypot(*st.weight_n)
+    axes[0].set_title(title or f"Static deflection under gravity: {st.model_name} "
+                      f"(weight {w / 1e3:.2f} kN, at {st.speed_rad_s:g} rad/s)")
+    return _save(fig, path)
+
+
+def plot_critical_map(cm, path: str | None = None, title: str | None = None):
+    """Undamped critical speed map: forward synchronous critical speeds against support
+    stiffness (log-log), the bearings' stiffness over speed laid over it."""
+    fig, ax = _figure(figsize=(8.5, 6))
+    k = cm.stiffness_n_m
+    for m in range(cm.n_modes):
+        ax.loglog(k, cm.critical_speeds_rad_s[:, m], "-", color="C0", lw=1.6,
+                  label="forward critical speeds" if m == 0 else None)
+    top = np.nanmax(cm.critical_speeds_rad_s)
+    bottom = np.nanmin(cm.critical_speeds_rad_s)
+    for i, (name, c) in enumerate(cm.bearing_curves.items()):
+        col = f"C{(i + 1) % 10}"
+        if c["speed_dependent"]:
+            ax.loglog(c["kxx"], c["speeds_rad_s"], "-", color=col, lw=1.2, label=f"{name} kxx")
+            ax.loglog(c["kyy"], c["speeds_rad_s"], "--", color=col, lw=1.2, label=f"{name} kyy")
+        else:
+            for d, ls in (("kxx", ":"), ("kyy", "-.")):
+                ax.axvline(c[d], color=col, ls=ls, lw=1.0,
+                           label=f"{name} {d} = {c[d]:.3g} N/m" if d == "kxx" or
+                           c["kyy"] != c["kxx"] else None)
+    for x in cm.crossings:
+        ax.plot(x["stiffness_n_m"], x["speed_rad_s"], "o", mfc="none", color="k", ms=6)
+    if cm.crossings:
+        ax.plot([], [], "o", mfc="none", color="k", label="crossing (critical speed on it)")
+    ax.set_ylim(0.5 * bottom, 2 * top)
+    ax.set_xlim(k[0], k[-1])
+    ax.set_xlabel("support stiffness k (N/m)")
+    ax.set_ylabel("critical speed (rad/s)")
+    ax.set_title(title or f"Undamped critical speed map: {cm.model_name} "
+                 f"(varied: {', '.join(cm.bearings)})")
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=7, loc="upper left")
+    return _save(fig, path)

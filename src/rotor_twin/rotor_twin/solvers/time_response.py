@@ -132,6 +132,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be positive, got {duration}")
+    model.require_held("a time response")
     if ramp_to is not None and not ramp_rate:
         raise ValueError("a ramp needs a ramp rate (rad/s^2) > 0")
     model, fobjs = resolve_faults(model, faults)

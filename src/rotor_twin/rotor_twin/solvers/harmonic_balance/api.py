@@ -24,8 +24,10 @@ _SOLUTIONS: OrderedDict[tuple, PeriodicSolution] = OrderedDict()
 def resolve_faults(model, faults: Sequence | None, overrides: dict | None = None):
     """(model without replaced bearings, active fault objects). ``faults``: names
     from the rotor file (switched on), fault objects, or None (the file's
-    faults marked active)."""
+    faults marked active). Refuses a free-free rotor (no supports)."""
     from rotor_twin.faults import build_faults
+
+    model.require_held("a harmonic-balance steady state")
 
     if faults is None:
         objs = [f for f in build_faults(model, None) if f.active]

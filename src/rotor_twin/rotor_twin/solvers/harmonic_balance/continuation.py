@@ -8,6 +8,16 @@ it needs many, and halves on failure down to ``ds_min`` (then the failure is
 recorded with its speed and residual). Folds (turning points) are where the
 tangent's Ω component changes sign; they are located by a quadratic fit
 through the three neighbouring points.
+
+Contact onsets are events: a fault with a contact law (rub, partial rub) gives a
+signed margin (> 0 in contact, ``Fault.contact_margin``), and its largest value over a
+period changes sign where the orbit grazes the stator. Such a point is non-smooth (the
+branch's slope jumps; at grazing on the falling flank the branch turns back in speed
+there, a fold with a corner), so a step must not pass over it: when the margin changes
+sign between two points, the point where it is zero is located on the branch (secant
+in speed on the smooth branch on the side out of contact), inserted, and a turn of the
+speed direction across it is reported as a fold *at* that point, never fitted through
+the corner.
 """
 
 from __future__ import annotations
@@ -41,6 +51,9 @@ class ContinuationOptions:
     amplitude_scale: float = 0.0  # typical |z| (m) for scaling; default |z| at the start
     skip_gaps: bool = True  # after a failure, restart further on (the gap is reported)
     gap_step: float = 0.005  # restart trials at k·gap_step·|to − from|, k = 1..8
+    events: bool = True  # locate contact onsets exactly (never step over them)
+    event_tol: float = 1e-9  # |margin| at a located onset, relative to the amplitude scale
+    samples_per_period: int = 1024  # time samples for the margins over a period
 
 
 def _tangent(J: np.ndarray, r_w: np.ndarray, prev: np.ndarray | None) -> np.ndarray:
@@ -79,7 +92,12 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
     z_s = max(float(np.abs(sol.z).max()), opt.amplitude_scale, 1e-30)
     points = [_point(sol, output)]
     failures: list[dict] = []
+    events: list[dict] = []
     z, w = sol.z.copy(), float(speed_from)
+    track = opt.events and any(callable(getattr(f, "contact_margin", None))
+                               for f in problem.layout.faults)
+    g = _margins(problem, sol, opt.samples_per_period) if track else None
+    after_event = None  # y of the last located onset: orient the next tangent away from it
 
     def scaled_jac(zc, wc):
         lin = problem.cache.get(wc, derivative=True)
@@ -124,6 +142,8 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                     restart.stability = floquet_stability(problem, restart)
                 points.append(_point(restart, output))
                 points[-1].gap_before = True
+                if track:
+                    g = _margins(problem, restart, opt.samples_per_period)
                 _, Js, rws, fscale = scaled_jac(z, w)
                 t = _tangent(Js, rws, None)
                 if t[-1] * sign < 0:
@@ -135,6 +155,28 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
                 continue
             yc, its, sol_c, t = corner
             ds = opt.ds
+        if track:
+            g_new = _margins(problem, sol_c, opt.samples_per_period)
+            crossed = np.nonzero((np.sign(g) != np.sign(g_new)) & np.isfinite(g)
+                                 & np.isfinite(g_new))[0]
+            ev = (_locate_onset(problem, y, yc, g, g_new, crossed, z_s, w_s, opt, nopt)
+                  if crossed.size else None)
+            if ev is not None:
+                y_ev, sol_ev, k_ev = ev
+                if opt.stability:
+                    from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
+
+                    sol_ev.stability = floquet_stability(problem, sol_ev)
+                pt = _point(sol_ev, output)
+                name = str(getattr(problem.layout.faults[k_ev], "name", k_ev))
+                pt.event = f"contact_onset:{name}"
+                points.append(pt)
+                tangents.append(t)  # the incoming direction (the branch has a corner here)
+                events.append({"index": len(points) - 1, "speed": float(sol_ev.speed),
+                               "amplitude": pt.amplitude, "kind": "contact_onset",
+                               "fault": name, "contact": "begins" if g[k_ev] < 0 else "ends"})
+                after_event = y_ev
+            g = g_new
         z_new, w_new = yc[:-1] * z_s, yc[-1] * w_s
         if (w_new - speed_to) * sign > 0 and (w - speed_to) * sign < 0:
             # land on the end speed exactly (interpolated start, Newton at fixed speed)
@@ -152,7 +194,15 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
             sol_c.stability = floquet_stability(problem, sol_c)
         points.append(_point(sol_c, output))
         _, Js, rws, fscale = scaled_jac(z, w)
-        t = _tangent(Js, rws, t)
+        if after_event is not None:
+            # past a corner the previous tangent may point back into it: orient the new
+            # one away from the located onset instead
+            t = _tangent(Js, rws, None)
+            if t @ (np.r_[z / z_s, w / w_s] - after_event) < 0:
+                t = -t
+            after_event = None
+        else:
+            t = _tangent(Js, rws, t)
         tangents.append(t)
         if its <= opt.target_iterations - 2:
             ds *= 2.0
@@ -170,7 +220,111 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
         bar.close()
     folds = _folds(points, tangents)
     return Branch(points=points, folds=folds, failures=failures, node_label=label,
-                  bifurcations=_bifurcations(points), time_s=time.perf_counter() - t_start)
+                  bifurcations=_bifurcations(points), time_s=time.perf_counter() - t_start,
+                  events=events)
+
+
+def _margins(problem, sol: PeriodicSolution, n_per_period: int) -> np.ndarray:
+    """Largest contact margin over the period per fault (nan: no contact law)."""
+    E = np.exp(1j * np.outer(sol.sample_times(n_per_period), sol.frequencies))
+    return _margins_of(problem, E, sol.Q_nl)
+
+
+def _margins_of(problem, E: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """Largest contact margin per fault of the fault-DOF harmonics ``Q`` sampled by ``E``
+    (time samples × harmonics)."""
+    faults = problem.layout.faults
+    out = np.full(len(faults), np.nan)
+    q = (E @ Q).real
+    for k, f in enumerate(faults):
+        fun = getattr(f, "contact_margin", None)
+        if callable(fun) and getattr(f, "active", True):
+            out[k] = float(np.max(fun(q[:, problem.layout.local[k]])))
+    return out
+
+
+def _locate_onset(problem, y, yc, g0, g1, crossed, z_s, w_s, opt, nopt):
+    """The contact onset of a fault whose margin changed sign between branch points ``y``
+    and ``yc``. On the side out of contact the fault's force vanishes identically, so
+    the branch there is the smooth branch of the problem without it (the linear response
+    when it is the only fault): the onset is where that branch's largest margin is zero,
+    found by the secant method in speed (Illinois once bracketed) on fixed-speed
+    solutions with the fault switched off. This is exact on both sides of the corner a
+    grazing point makes; a search along the step would approach it from one side only.
+    Returns (y_event, solution, fault index) of the first onset along the step, or
+    None."""
+    best = None
+    for k in crossed:
+        fault = problem.layout.faults[int(k)]
+        out_y = y if g0[k] < 0 else yc
+        w_in = float((yc if g0[k] < 0 else y)[-1] * w_s)
+        z_out, w_out = out_y[:-1] * z_s, float(out_y[-1] * w_s)
+        others = any(getattr(f, "active", True) for f in problem.layout.faults
+                     if f is not fault)
+        warm = {"z": z_out}
+
+        def G(w, fault=fault, k=k, others=others, warm=warm):
+            fault.active = False
+            try:
+                if others:
+                    sol = problem.solve(w, z0=warm["z"], options=nopt, stability=False,
+                                        robust=False)
+                else:  # nothing else acts: the linear response on the fault DOFs
+                    lin = problem.cache.get(w)
+                    sol = problem.make_solution(problem.pack(lin.Q_lin_nl), w, lin,
+                                                np.zeros_like(lin.Q_lin_nl), 0, 0.0, 0.0)
+            finally:
+                fault.active = True
+            warm["z"] = sol.z
+            return float(_margins(problem, sol, opt.samples_per_period)[k]), sol
+
+        span = max(abs(w_in - w_out), 1e-6 * w_s)
+        tol = opt.event_tol * z_s
+        try:
+            a, (fa, _) = w_out, G(w_out)
+            b = w_in if abs(w_in - w_out) > 1e-12 * w_s else w_out + span
+            fb, sol_b = G(b)
+            bracket = np.sign(fa) != np.sign(fb)
+            side = 0
+            for _ in range(60):
+                if abs(fb) <= tol:
+                    break
+                if bracket:  # Illinois
+                    c = b - fb * (b - a) / (fb - fa)
+                    fc, sol_c = G(c)
+                    if np.sign(fc) == np.sign(fb):
+                        b, fb, sol_b = c, fc, sol_c
+                        if side == 1:
+                            fa *= 0.5
+                        side = 1
+                    else:
+                        a, fa = b, fb
+                        b, fb, sol_b = c, fc, sol_c
+                        side = -1 if side == 1 else side
+                    continue
+                c = b - fb * (b - a) / (fb - fa) if fb != fa else b + span
+                c = float(np.clip(c, b - 4 * span, b + 4 * span))  # no wild secant steps
+                if c <= 0:
+                    break
+                fc, sol_c = G(c)
+                if np.sign(fc) != np.sign(fb):
+                    a, fa, bracket = b, fb, True
+                else:
+                    a, fa = b, fb
+                b, fb, sol_b = c, fc, sol_c
+        except ConvergenceError:
+            continue
+        if abs(fb) > max(tol, 1e-6 * z_s) or abs(b - w_out) > 10 * span + 1e-9 * w_s:
+            continue
+        try:  # a solution of the whole problem (the fault is on, its force is zero here)
+            sol = problem.solve(b, z0=sol_b.z, options=nopt, stability=False, robust=False)
+        except ConvergenceError:
+            continue
+        y_ev = np.r_[sol.z / z_s, sol.speed / w_s]
+        dist = float(np.linalg.norm(y_ev - y))
+        if best is None or dist < best[0]:
+            best = (dist, y_ev, sol, int(k))
+    return None if best is None else best[1:]
 
 
 def _skip_gap(problem, w, sign, w_s, nopt, opt, z_last=None):
@@ -256,7 +410,16 @@ def _point(sol: PeriodicSolution, output) -> BranchPoint:
 
 
 def _folds(points: list[BranchPoint], tangents: list[np.ndarray]) -> list[dict]:
+    """Turning points: at a located contact onset whose neighbours both lie on one side
+    of it in speed (a corner), and elsewhere where the tangent's speed component
+    changes sign (smooth folds, fitted); sign changes next to an onset belong to its
+    corner (the tangents there are one-sided)."""
     out = []
+    ev = [e for e in range(1, len(points) - 1) if points[e].event]
+    for e in ev:
+        a, b = points[e - 1].speed - points[e].speed, points[e + 1].speed - points[e].speed
+        if a * b > 0:
+            out.append(_corner_fold(points, e, is_max=a < 0))
     for i in range(1, len(points) - 1):
         a, b = tangents[i - 1][-1], tangents[i][-1]
         c = tangents[i + 1][-1]
@@ -266,7 +429,7 @@ def _folds(points: list[BranchPoint], tangents: list[np.ndarray]) -> list[dict]:
             j = i
         else:
             continue
-        if any(abs(f["index"] - j) <= 1 for f in out):
+        if any(abs(f["index"] - j) <= 1 for f in out) or any(abs(e - j) <= 2 for e in ev):
             continue
         k = int(np.clip(j, 1, len(points) - 2))
         s = np.array([-1.0, 0.0, 1.0])
@@ -284,7 +447,21 @@ def _folds(points: list[BranchPoint], tangents: list[np.ndarray]) -> list[dict]:
         kind = "jump_down" if other.amplitude < stable_side.amplitude else "jump_up"
         out.append({"index": j, "speed": w0, "amplitude": a0, "kind": kind,
                     "turn": "max_speed" if is_max else "min_speed"})
-    return out
+    return sorted(out, key=lambda f: f["index"])
+
+
+def _corner_fold(points: list[BranchPoint], e: int, is_max: bool) -> dict:
+    """A turning point at a located contact onset (non-smooth: the branch has a corner
+    there): the speed and amplitude of the onset point itself."""
+    before, after = points[e - 1], points[e + 1]
+    stable_side, other = (before, after) if is_max else (after, before)
+    if stable_side.stable is False and other.stable:
+        stable_side, other = other, stable_side
+    kind = "jump_down" if other.amplitude < stable_side.amplitude else "jump_up"
+    p = points[e]
+    return {"index": e, "speed": float(p.speed), "amplitude": float(p.amplitude), "kind": kind,
+            "turn": "max_speed" if is_max else "min_speed", "non_smooth": True,
+            "at": p.event}
 
 
 def _bifurcations(points: list[BranchPoint]) -> list[dict]:

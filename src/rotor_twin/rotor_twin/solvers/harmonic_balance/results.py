@@ -165,6 +165,7 @@ class BranchPoint:
     kind: str
     amplitude: float  # max radius at the output node (m)
     gap_before: bool = False  # the branch restarted here after unconverged speeds
+    event: str | None = None  # e.g. "contact_onset:rub": located exactly on the branch
 
 
 @dataclass
@@ -178,6 +179,7 @@ class Branch:
     contact_stiffness: float | None = None
     bifurcations: list[dict] = field(default_factory=list)
     time_s: float = 0.0
+    events: list[dict] = field(default_factory=list)  # {"speed", "amplitude", "fault", ...}
 
     @property
     def speeds(self) -> np.ndarray:
@@ -202,9 +204,11 @@ class Branch:
             "contact_stiffness": self.contact_stiffness,
             "points": [{"speed": p.speed, "amplitude_m": p.amplitude, "stable": p.stable,
                         "stability_kind": p.kind, "converged": p.converged,
-                        "residual": p.residual, "gap_before": p.gap_before}
+                        "residual": p.residual, "gap_before": p.gap_before,
+                        **({"event": p.event} if p.event else {})}
                        for p in self.points if p.converged],
             "folds": self.folds,
+            "events": self.events,
             "bifurcations": self.bifurcations,
             "unconverged": self.failures,
             "time_s": self.time_s,
