@@ -67,6 +67,7 @@ class CoefficientTable:
             object.__setattr__(self, "_pchip", PchipInterpolator(s, v, axis=0,
                                                                   extrapolate=False))
             object.__setattr__(self, "_dpchip", self._pchip.derivative())
+            object.__setattr__(self, "_pc", np.ascontiguousarray(self._pchip.c))
 
     @property
     def speed_range(self) -> tuple[float, float]:
@@ -107,7 +108,7 @@ class CoefficientTable:
         i = min(max(int(np.searchsorted(sp, speed, side="right")) - 1, 0), len(sp) - 2)
         t = speed - sp[i]
         if self.interpolation == "pchip":
-            c = self._pchip.c[:, i, :]  # (4, 8), highest power first
+            c = self._pc[:, i, :]  # (4, 8), highest power first
             return ((c[0] * t + c[1]) * t + c[2]) * t + c[3]
         return self.values[i] + (self.values[i + 1] - self.values[i]) * (t / (sp[i + 1] - sp[i]))
 
@@ -161,6 +162,19 @@ class SpeedDependentSupports:
     beta0: float  # Rayleigh share added to C (0 unless damping.include_bearings)
     reference_speed_rad_s: float
 
+    def __post_init__(self):
+        # per table: flat positions in the r×r block, which of its 4 coefficients each
+        # entry takes and with which sign (a bearing between two nodes: [[k, −k], [−k, k]])
+        r = len(self.dofs)
+        self._scatter = []
+        for _, loc, two, _ in self.tables:
+            n = 4 if two else 2
+            a, b = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+            flat = (np.asarray(loc)[a] * r + np.asarray(loc)[b]).ravel()
+            pick = (2 * (a % 2) + (b % 2)).ravel()
+            sign = np.where((a // 2) == (b // 2), 1.0, -1.0).ravel()
+            self._scatter.append((flat, pick, sign))
+
     @property
     def size(self) -> int:
         return len(self.dofs)
@@ -168,11 +182,13 @@ class SpeedDependentSupports:
     def absolute(self, speed_ref: float) -> tuple[np.ndarray, np.ndarray]:
         """Table-bearing K and C (r×r) at reference speed ``speed_ref``."""
         r = self.size
-        K, C = np.zeros((r, r)), np.zeros((r, r))
-        for tab, loc, two, ratio in self.tables:
-            Kb, Cb = tab.matrices(ratio * speed_ref)
-            K[np.ix_(loc, loc)] += bearing_block(Kb, two)
-            C[np.ix_(loc, loc)] += bearing_block(Cb, two)
+        K, C = np.zeros(r * r), np.zeros(r * r)
+        for (tab, _, _, ratio), (flat, pick, sign) in zip(self.tables, self._scatter,
+                                                          strict=True):
+            v = tab.coefficients(ratio * float(speed_ref))
+            K[flat] += sign * v[pick]
+            C[flat] += sign * v[4 + pick]
+        K, C = K.reshape(r, r), C.reshape(r, r)
         return K, C + self.beta0 * K
 
     def blocks(self, speed_ref: float) -> tuple[np.ndarray, np.ndarray]:

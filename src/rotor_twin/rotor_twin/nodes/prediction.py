@@ -48,6 +48,7 @@ def linear_steady_state(model: RotorModel, speed_ref: float, n_harmonics: int = 
     """Exact periodic unbalance response of the linear (healthy) model: for each rotor j,
     ``(K - ω_j² M + i ω_j (C + Σ Ω G)) X_j = ω_j² U_j`` with ``ω_j = speed_ratio_j Ω``."""
     t = time.perf_counter()
+    model = model.at_speed(speed_ref)  # speed-dependent bearings at this speed
     speeds = model.speeds(speed_ref)
     D = model.damping_with_gyroscopic(speed_ref)
     U = model.unbalance_vectors()
@@ -92,6 +93,7 @@ def linear_steady_state(model: RotorModel, speed_ref: float, n_harmonics: int = 
 
 def linear_stability(model: RotorModel, speed_ref: float) -> bool:
     """All eigenvalues of the linear state matrix at ``speed_ref`` have negative real part."""
+    model = model.at_speed(speed_ref)
     n = model.n_dof
     Minv_K = np.linalg.solve(model.M, model.K)
     Minv_D = np.linalg.solve(model.M, model.damping_with_gyroscopic(speed_ref))

@@ -68,11 +68,19 @@ class LinearStructure:
     condensation = "exact"  # label in results: the full model, condensed exactly
 
     def support_blocks(self, speed: float):
-        """(coordinates, ΔK, ΔC) of the table bearings at ``speed``, or None."""
+        """(coordinates, ΔK, ΔC) of the table bearings at ``speed``, or None (the last
+        few speeds cached: a condensation asks for it more than once)."""
         if self.supports is None:
             return None
-        dK, dC = self.supports.blocks(float(speed))
-        return self.support_positions, dK, dC
+        cache = self.__dict__.setdefault("_blocks", OrderedDict())
+        key = float(speed)
+        hit = cache.get(key)
+        if hit is None:
+            dK, dC = self.supports.blocks(key)
+            hit = cache[key] = (self.support_positions, dK, dC)
+            if len(cache) > 8:
+                cache.popitem(last=False)
+        return hit
 
     def support_blocks_dspeed(self, speed: float):
         """(coordinates, ∂ΔK/∂Ω, ∂ΔC/∂Ω) at ``speed``, or None."""
@@ -353,8 +361,7 @@ class BandedPencil:
         ab = self.assemble(nu, rotor_speeds, transpose)
         if block is not None:
             r_, c_ = self._blk_T if transpose else self._blk
-            dZ = block[0][None] + 1j * nu[:, None, None] * block[1][None]
-            np.add.at(ab, (slice(None), r_, c_), dZ)
+            ab[:, r_, c_] += block[0][None] + 1j * nu[:, None, None] * block[1][None]
         kl, ku = (self.upper, self.lower) if transpose else (self.lower, self.upper)
         rp = rhs[:, self.perm, :]
         out = np.empty_like(rp)
