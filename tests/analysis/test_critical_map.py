@@ -74,7 +74,7 @@ def test_speed_dependent_bearing_curve_crossing_is_its_critical_speed():
     m = build_model(parse_rotor_dict(d, "tables"))
     cm = critical_speed_map(m, np.logspace(7, 10, 121), count=1)
     x = [c for c in cm.crossings if c["mode"] == 1]
-    assert len(x) == 8  # four bearings, kxx and kyy each (isotropic: all the same)
+    assert len(x) == 8  # four tables, kxx and kyy each (isotropic: all the same)
     assert max(c["speed_rad_s"] for c in x) - min(c["speed_rad_s"] for c in x) < 1e-9
     cr = campbell(m, np.linspace(100.0, 1000.0, 37), n_modes=2)
     fw = min(c.speed_rad_s for c in cr.critical_speeds if c.whirl == "forward")

@@ -129,12 +129,16 @@ def _bearing_curve(b) -> dict:
 
 
 def _crossings(cm: CriticalSpeedMap) -> list[dict]:
-    """Where a bearing's curve meets a critical-speed line (log-linear interpolation of
-    the line in log k): the critical speeds of the rotor on that bearing alone varied."""
+    """Where a bearing's curve meets a critical-speed line (the line interpolated in
+    log k): API 684's reading of the map, the critical speed of a rotor whose varied
+    supports all had that bearing's stiffness (exact when they are alike)."""
     out = []
     lk = np.log(cm.stiffness_n_m)
     for name, c in cm.bearing_curves.items():
-        for d in ("kxx", "kyy"):
+        dirs = ("kxx", "kyy")
+        if not c["speed_dependent"] and c["kxx"] == c["kyy"]:
+            dirs = ("kxx",)  # isotropic: one line
+        for d in dirs:
             for m in range(cm.n_modes):
                 line = cm.critical_speeds_rad_s[:, m]
                 good = np.isfinite(line)
@@ -145,8 +149,9 @@ def _crossings(cm: CriticalSpeedMap) -> list[dict]:
                     if not lk[good][0] <= np.log(kv) <= lk[good][-1]:
                         continue
                     w = float(np.exp(np.interp(np.log(kv), lk[good], np.log(line[good]))))
-                    out.append({"bearing": name, "direction": d[1], "mode": m + 1,
-                                "speed_rad_s": w, "stiffness_n_m": float(kv)})
+                    lab = d[1:] if len(dirs) > 1 else "xx=yy"
+                    out.append({"bearing": name, "direction": lab,
+                                "mode": m + 1, "speed_rad_s": w, "stiffness_n_m": float(kv)})
                     continue
                 s, kv = c["speeds_rad_s"], c[d]
                 inside = (kv > 0) & (np.log(np.maximum(kv, 1e-300)) >= lk[good][0]) & (
@@ -158,7 +163,7 @@ def _crossings(cm: CriticalSpeedMap) -> list[dict]:
                 for j in np.nonzero(np.sign(gap[:-1]) != np.sign(gap[1:]))[0]:
                     f = gap[j] / (gap[j] - gap[j + 1])
                     ss, kk = s[inside][j:j + 2], kv[inside][j:j + 2]
-                    out.append({"bearing": name, "direction": d[1], "mode": m + 1,
+                    out.append({"bearing": name, "direction": d[1:], "mode": m + 1,
                                 "speed_rad_s": float(ss[0] + f * (ss[1] - ss[0])),
                                 "stiffness_n_m": float(kk[0] + f * (kk[1] - kk[0]))})
     return out

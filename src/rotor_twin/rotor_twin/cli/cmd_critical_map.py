@@ -75,10 +75,13 @@ def run(args: argparse.Namespace) -> int:
             print(f"  k = {k[i]:10.3g} N/m: " + ", ".join(f"{v:.1f}" for v in w
                                                           if np.isfinite(v)) + " rad/s")
         if cm.crossings:
-            print("bearing curves cross the critical-speed lines at:")
-            for x in sorted(cm.crossings, key=lambda c: c["speed_rad_s"]):
-                print(f"  {x['speed_rad_s']:9.2f} rad/s  mode {x['mode']}  {x['bearing']} "
-                      f"k{x['direction']}{x['direction']} = {x['stiffness_n_m']:.3g} N/m")
+            print("bearing curves cross the critical-speed lines at (rad/s):")
+            for mode in sorted({x["mode"] for x in cm.crossings}):
+                xs = sorted((x for x in cm.crossings if x["mode"] == mode),
+                            key=lambda c: c["speed_rad_s"])
+                print(f"  mode {mode}: " + ", ".join(
+                    f"{x['speed_rad_s']:.1f} ({x['bearing']} k{x['direction']}"
+                    f" {x['stiffness_n_m']:.3g} N/m)" for x in xs))
         if plot:
             print(f"wrote {plot}")
     return 0

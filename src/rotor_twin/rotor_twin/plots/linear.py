@@ -132,31 +132,36 @@ def plot_static(st, path: str | None = None, title: str | None = None):
     plane of gravity; the component across it dashed when there is one)."""
     fig, axes = _figure(3, 1, figsize=(9, 8.5), sharex=True)
     g = np.asarray(st.gravity_m_s2, float)
-    u = g / np.linalg.norm(g) if np.any(g) else np.array([0.0, -1.0])
+    # the plane of gravity, measured against gravity ("up"): a beam sagging under its
+    # weight has negative deflection and a positive (sagging) moment in its spans
+    u = -g / np.linalg.norm(g) if np.any(g) else np.array([0.0, 1.0])
     v = np.array([-u[1], u[0]])
     z = st.z_m
-    data = [(st.deflection_m * 1e6, "deflection (µm)"), (st.shear_n * 1e-3, "shear force (kN)"),
-            (st.moment_n_m * 1e-3, "bending moment (kN·m)")]
+    data = [(st.deflection_m * 1e6, "deflection (µm, up +)"),
+            (st.shear_n * 1e-3, "shear force (kN)"),
+            (st.moment_n_m * 1e-3, "bending moment (kN·m, sagging +)")]
     for ax, (arr, lab) in zip(axes, data, strict=True):
         along, across = arr @ u, arr @ v
         for s in np.unique(st.shaft):
             sel = st.shaft == s
             ax.plot(z[sel], along[sel], "-", color=f"C{s}", lw=1.5,
-                    label="along gravity" if s == 0 else None)
+                    label="in the plane of gravity" if s == 0 else None)
             if np.abs(across).max() > 1e-3 * max(np.abs(along).max(), 1e-300):
                 ax.plot(z[sel], across[sel], "--", color=f"C{s}", lw=1.0,
-                        label="across gravity" if s == 0 else None)
+                        label="across it (+90°)" if s == 0 else None)
         ax.axhline(0.0, color="k", lw=0.5)
         ax.set_ylabel(lab)
         ax.grid(alpha=0.3)
     # bearings and their reactions
-    for name, node in st.bearing_nodes.items():
+    for i, (name, node) in enumerate(st.bearing_nodes.items()):
         zb = st.node_z[st.node_labels.index(node)]
         r = st.reactions[name]
-        axes[0].axvline(zb, color="0.6", lw=0.8, ls=":")
-        axes[0].annotate(f"{name}\n{np.hypot(*r) / 1e3:.1f} kN", (zb, 0), fontsize=7,
-                         textcoords="offset points", xytext=(2, 4))
-    axes[0].legend(fontsize=8, loc="lower right")
+        for ax in axes:
+            ax.axvline(zb, color="0.6", lw=0.8, ls=":")
+        axes[0].annotate(f"{name}: {np.hypot(*r) / 1e3:.2f} kN", (zb, 0.0), fontsize=7,
+                         xycoords=("data", "axes fraction"), textcoords="offset points",
+                         xytext=(3, 4 + 10 * (i % 3)))
+    axes[0].legend(fontsize=8, loc="best")
     axes[-1].set_xlabel("axial position z (m)")
     w = np.hypot(*st.weight_n)
     axes[0].set_title(title or f"Static deflection under gravity: {st.model_name} "
@@ -192,8 +197,8 @@ def plot_critical_map(cm, path: str | None = None, title: str | None = None):
     ax.set_xlim(k[0], k[-1])
     ax.set_xlabel("support stiffness k (N/m)")
     ax.set_ylabel("critical speed (rad/s)")
-    ax.set_title(title or f"Undamped critical speed map: {cm.model_name} "
-                 f"(varied: {', '.join(cm.bearings)})")
+    ax.set_title(title or f"Undamped critical speed map: {cm.model_name}\n"
+                 f"(varied together: {', '.join(cm.bearings)})", fontsize=10)
     ax.grid(alpha=0.3, which="both")
     ax.legend(fontsize=7, loc="upper left")
     return _save(fig, path)
