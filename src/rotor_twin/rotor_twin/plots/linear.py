@@ -31,14 +31,25 @@ def _save(fig, path: str | None):
 
 
 def plot_campbell(cr: CampbellResults, path: str | None = None, title: str | None = None):
-    """Tracked frequencies vs speed (forward solid, backward dashed), order lines, criticals."""
-    fig, ax = _figure(figsize=(8, 5.5))
+    """Tracked frequencies vs speed (forward solid, backward dashed), order lines, criticals;
+    damped: the damping ratios below (a mode whose ratio turns negative is unstable)."""
+    if cr.damped:
+        fig, (ax, axz) = _figure(2, 1, figsize=(8, 8), sharex=True,
+                                 gridspec_kw={"height_ratios": [2.2, 1]})
+    else:
+        fig, ax = _figure(figsize=(8, 5.5))
+        axz = None
     s = cr.speeds_rad_s
+    labelled = set()
     for k in range(cr.n_modes):
         fw = cr.whirl(k) == "forward"
+        lab = "forward" if fw else "backward"
         ax.plot(s, cr.natural_frequency_rad_s[:, k], "-" if fw else "--",
-                color="C0" if fw else "C3", lw=1.5,
-                label=("forward" if fw else "backward") if k < 2 else None)
+                color="C0" if fw else "C3", lw=1.5, label=None if lab in labelled else lab)
+        labelled.add(lab)
+        if axz is not None:
+            axz.plot(s, cr.damping_ratio[:, k], "-" if fw else "--",
+                     color=f"C{k % 10}", lw=1.2)
     top = np.nanmax(cr.natural_frequency_rad_s)
     for i, order in enumerate(cr.orders):
         ax.plot(s, order * s, ":", color="k" if i == 0 else f"C{i + 4}", lw=1,
@@ -50,7 +61,14 @@ def plot_campbell(cr: CampbellResults, path: str | None = None, title: str | Non
                     xytext=(6, -13) if i % 2 else (-58, 6), fontsize=8)
     ax.set_ylim(0, 1.05 * top)
     ax.set_xlim(s[0], s[-1])
-    ax.set_xlabel("reference speed Ω (rad/s)")
+    if axz is not None:
+        axz.axhline(0.0, color="k", lw=0.8)
+        axz.set_ylabel("damping ratio ζ")
+        axz.set_xlabel("reference speed Ω (rad/s)")
+        axz.grid(alpha=0.3)
+        lo = float(np.nanmin(cr.damping_ratio))
+        axz.set_ylim(min(lo * 1.1, -0.02), min(1.0, float(np.nanmax(cr.damping_ratio)) * 1.1))
+    ax.set_xlabel("" if axz is not None else "reference speed Ω (rad/s)")
     ax.set_ylabel("natural frequency (rad/s)")
     ax.set_title(title or ("Campbell diagram (damped)" if cr.damped else
                            "Campbell diagram (undamped, gyroscopic)"))

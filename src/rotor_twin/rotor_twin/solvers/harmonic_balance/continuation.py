@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rotor_twin.model.bearings import SpeedOutOfRangeError
 from rotor_twin.solvers.harmonic_balance.results import Branch, BranchPoint, PeriodicSolution
 from rotor_twin.solvers.harmonic_balance.solve import (
     ConvergenceError,
@@ -116,7 +117,12 @@ def continue_branch(problem: HarmonicBalanceProblem, speed_from: float, speed_to
         y = np.r_[z / z_s, w / w_s]
         ok = False
         while ds >= opt.ds_min:
-            yp = y + ds * t
+            step = ds
+            if (w + step * t[-1] * w_s - speed_to) * sign > 0 and t[-1] * sign > 0:
+                # the predictor would pass the end: aim at it (speed-dependent bearings
+                # may have no coefficients beyond)
+                step = max(min(ds, (speed_to - w) / (t[-1] * w_s)), opt.ds_min)
+            yp = y + step * t
             try:
                 yc, its, sol_c = _correct(problem, yp, t, z_s, w_s, rws, fscale, opt)
                 ok = True
@@ -377,7 +383,10 @@ def _correct(problem, yp, t, z_s, w_s, rws, scale, opt):
         z, w = y[:-1] * z_s, y[-1] * w_s
         if w <= 0:
             raise ConvergenceError(w, res, it, "speed left the positive range")
-        lin = problem.cache.get(w)
+        try:
+            lin = problem.cache.get(w)
+        except SpeedOutOfRangeError as exc:  # a bearing table ends here: step back
+            raise ConvergenceError(w, res, it, str(exc)) from None
         r, J, F = problem.residual(z, w, True, lin)
         if not np.all(np.isfinite(r)):
             raise ConvergenceError(w, res, it, "fault forces not finite here")
