@@ -251,3 +251,24 @@ def test_film_table_with_typed_load_matches_the_fault_linearisation(two_span):
         Kt, Ct = tab.matrices(w)
         np.testing.assert_allclose(Kt, K, rtol=1e-9, atol=1e-9 * np.abs(K).max())
         np.testing.assert_allclose(Ct, C, rtol=1e-9, atol=1e-9 * np.abs(C).max())
+
+
+def test_time_domain_at_constant_speed_uses_the_bearings_at_that_speed():
+    """Newmark on the Jeffcott rotor at a constant speed: the steady orbit is the closed
+    form with the support at that speed; a ramp is refused (not supported yet)."""
+    from rotor_twin.errors import UserError
+    from rotor_twin.solvers.time_response import simulate
+
+    m = jeffcott()
+    w = 640.0
+    ks = shaft_stiffness()
+    k, c = support(w)
+    Z_eq = 1.0 / (1.0 / ks + 1.0 / (2.0 * (k + 1j * w * c)))
+    X = MD * ECC * w**2 / (Z_eq - MD * w**2)
+    T = 2 * np.pi / w
+    r = simulate(m, w, 300 * T, nodes=["2"], n_modes=None, steps_per_rev=200)
+    sel = r.t > r.t[-1] - 150 * T + 1e-12  # whole periods: the 1× line by projection
+    X_nm = 2 * np.mean(r.outputs[sel, 0] * np.exp(-1j * w * r.t[sel]))
+    assert abs(X_nm) == pytest.approx(abs(X), rel=1e-2)
+    with pytest.raises(UserError, match="speed ramp on speed-dependent bearings"):
+        simulate(m, 300.0, 0.1, ramp_to=400.0, ramp_rate=100.0)

@@ -19,7 +19,8 @@ from rotor_twin.errors import UserError
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("modes", help="complex modes at a speed",
                        description="Natural frequencies, damping ratios, log decrements and "
-                       "whirl directions at a reference speed (rad/s; each rotor at its ratio).")
+                       "whirl directions at a reference speed (rad/s; each rotor at its ratio; "
+                       "default 0, or the file's default speed with speed-dependent bearings).")
     add_case_argument(p)
     add_speed_arguments(p)
     p.add_argument("--count", type=int, default=8, metavar="N", help="modes to list (default 8)")
@@ -49,7 +50,8 @@ def run(args: argparse.Namespace) -> int:
     if args.count < 1:
         raise UserError(f"--count must be >= 1, got {args.count}")
     model = load_case(args.case)
-    w = speed_from_args(args, model, default=0.0)
+    # at rest by default; a rotor on speed-dependent bearings at its default speed
+    w = speed_from_args(args, model, default=None if model.speed_dependent else 0.0)
     res = complex_modes(model, w, damped=not args.undamped)
     if args.plot:
         import matplotlib

@@ -133,6 +133,16 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be positive, got {duration}")
     model.require_held("a time response")
+    if model.speed_dependent:
+        # constant speed: the bearings at that speed, exact; a ramp would need the
+        # integrator to follow the tables (not yet)
+        if ramp_to is not None and ramp_to != speed:
+            from rotor_twin.errors import UserError
+
+            raise UserError("a speed ramp on speed-dependent bearings is not supported in "
+                            "the time domain yet: simulate at constant speeds, or follow the "
+                            "speed with harmonic balance (rotor-twin sweep)")
+        model = model.at_speed(speed)
     if ramp_to is not None and not ramp_rate:
         raise ValueError("a ramp needs a ramp rate (rad/s^2) > 0")
     model, fobjs = resolve_faults(model, faults)
