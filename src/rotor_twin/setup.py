@@ -26,6 +26,8 @@ setup(
     name=package_name,
     version="0.1.0",
     packages=find_packages(exclude=["test", "tests", "tests.*"]),
+    # the Fast DDS loopback profile, found beside rotor_twin/nodes/loopback.py at run time
+    package_data={"rotor_twin.nodes": ["*.xml"]},
     data_files=data_files,
     python_requires=">=3.11",
     install_requires=[
@@ -53,7 +55,7 @@ setup(
             "rotor-twin-steady-state = rotor_twin.nodes.steady_state:main",
             "rotor-twin-comparator = rotor_twin.nodes.comparator:main",
             "rotor-twin-recorder = rotor_twin.nodes.recorder:main",
-            "rotor-twin-replay = rotor_twin.nodes.replay:main",
+            "rotor-twin-replay = rotor_twin.cli.main:replay_main",
         ],
     },
 )

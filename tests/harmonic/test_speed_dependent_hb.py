@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from rotor_twin.faults.resolve import resolve_faults
 from rotor_twin.io.rotor_file import parse_rotor_dict
 from rotor_twin.model.assembly import build_model
 from rotor_twin.reduction.craig_bampton import craig_bampton
@@ -62,7 +63,7 @@ def test_craig_bampton_structure_follows_the_bearing_exactly(setup, w):
     matrices exactly: the CMS-10 structure at speed w equals the CMS-10 reduction of the
     rebuilt rotor with the same interface."""
     m, hs, nl = setup
-    _, objs = api.resolve_faults(m, ["rub"])
+    _, objs = resolve_faults(m, ["rub"])
     rs = api.linear_structure(m, objs, 10)
     iface = np.r_[nl, m.supports.dofs]
     ref = ReducedStructure.from_reduced_model(craig_bampton(rebuilt_at(w), iface, 10),
@@ -79,7 +80,7 @@ def test_continuation_satisfies_the_rebuilt_rotor_at_its_points(setup):
     m, hs, nl = setup
     br = api.sweep(m, 300.0, 700.0, ["rub"], node=24)
     assert not br.failures and len(br.points) > 20
-    _, objs = api.resolve_faults(m, ["rub"])
+    _, objs = resolve_faults(m, ["rub"])
     checked = 0
     for p in br.points[::6]:
         ref = HarmonicBalanceProblem(LinearStructure.from_rotor_model(rebuilt_at(p.speed)),

@@ -159,6 +159,9 @@ class RotorModel:
     gravity_m_s2: np.ndarray = field(default_factory=lambda: np.array([0.0, -9.80665]))
     held: bool = True  # False: a free-free rotor (no supports; modes only)
     bearing_speed_rad_s: float | None = None  # reference speed of K, C (table bearings)
+    # constant-coefficient models at recent speeds (at_speed); never copied to a new model
+    _speed_models: OrderedDict = field(init=False, default_factory=OrderedDict, repr=False,
+                                       compare=False)
 
     # --- sizes and names ------------------------------------------------
     @property
@@ -270,9 +273,9 @@ class RotorModel:
                              bearing_speed_rad_s=bearing_speed)
 
     def _replace(self, **changes) -> RotorModel:
-        """A copy with some fields changed (cached properties recomputed)."""
-        vals = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
-        return RotorModel(**{**vals, **changes})
+        """A copy with some fields changed: a new instance, whose cached properties
+        (sparse, dof_names, supports, the per-speed models) are computed afresh."""
+        return dataclasses.replace(self, **changes)
 
     @property
     def rayleigh_mass(self) -> np.ndarray:
@@ -294,7 +297,7 @@ class RotorModel:
         if not self.speed_dependent:
             return self
         key = float(speed_ref)
-        cache = self.__dict__.setdefault("_at_speed", OrderedDict())
+        cache = self._speed_models
         hit = cache.get(key)
         if hit is not None:
             cache.move_to_end(key)

@@ -27,7 +27,10 @@ from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
+from rotor_twin.errors import RotorTwinError
+from rotor_twin.nodes.loopback import loopback_env
 from rotor_twin.nodes.scenario import Scenario
+from rotor_twin.records import FaultFlag
 
 NODES = (  # (node name, console script, module)
     ("integrator", "rotor-twin-integrator", "rotor_twin.nodes.integrator"),
@@ -41,18 +44,8 @@ DRAIN_TIMEOUT_S = 60.0  # wall time allowed for comparator/recorder to take the 
 PREDICTION_TIMEOUT_S = 60.0  # wall time a scenario waits for the new speed's prediction
 
 
-class LaunchError(RuntimeError):
+class LaunchError(RotorTwinError, RuntimeError):
     """The node set could not be started or died; the message says which node and why."""
-
-
-@dataclass
-class FaultFlag:
-    kind: str
-    active: bool
-    confidence: float
-    onset_s: float
-    stamp_s: float
-    plane: str = ""
 
 
 @dataclass
@@ -110,6 +103,7 @@ def child_env() -> dict[str, str]:
         prefixes.append(sys.prefix)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(prefixes)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    env.update(loopback_env(env))  # DDS on 127.0.0.1 / shared memory only (nodes/loopback.py)
     return env
 
 
@@ -222,12 +216,8 @@ class _Monitor:
             self.predictions.append((float(speed), float(msg.solve_time_s)))
 
     def _on_report(self, msg) -> None:
-        from rotor_twin.nodes.common import stamp_s
-
         with self.lock:
-            self.flags.append(FaultFlag(msg.kind, bool(msg.active), float(msg.confidence),
-                                        stamp_s(msg.onset), stamp_s(msg.header.stamp),
-                                        msg.header.frame_id))
+            self.flags.append(FaultFlag.from_msg(msg))
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:
@@ -502,7 +492,11 @@ def _execute(monitor: _Monitor, step) -> tuple[bool, str]:
 
 def _read_back(result: LaunchResult) -> None:
     from rotor_twin.io.bag_reader import BagError, open_bag
+    from rotor_twin.io.reindex import repair_for_tools
 
+    # a recorder that died leaves a cut-off bag: index it for every reader (io/reindex.py)
+    repair_for_tools(result.bag_dir, say=lambda s: print(f"rotor-twin launch: {s}",
+                                                         file=sys.stderr))
     try:
         with open_bag(result.bag_dir) as bag:
             result.mcap_files = bag.files

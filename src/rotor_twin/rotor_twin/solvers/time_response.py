@@ -16,54 +16,14 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rotor_twin.errors import UserError
+from rotor_twin.faults.resolve import resolve_faults
 from rotor_twin.model.assembly import RotorModel
-from rotor_twin.reduction.craig_bampton import ReducedModel, craig_bampton, full_order
+from rotor_twin.reduction.craig_bampton import reduce_model
 from rotor_twin.solvers import speed_profile
 from rotor_twin.solvers.newmark import newmark_full
 from rotor_twin.solvers.results import TimeResponse
 from rotor_twin.solvers.stepper import NewmarkIntegrator, check_time_step
-
-
-def resolve_faults(model: RotorModel, faults: Sequence | None) -> tuple[RotorModel, list]:
-    """Fault objects for names (built with ``rotor_twin.faults.build_faults`` and
-    switched on) or objects as given; the model without the bearings that a
-    fault replaces (e.g. an oil film)."""
-    if not faults:
-        return model, []
-    names = [f for f in faults if isinstance(f, str)]
-    objs = [f for f in faults if not isinstance(f, str)]
-    if names:
-        try:
-            from rotor_twin.faults import build_faults
-        except ImportError:
-            raise RuntimeError("fault models (rotor_twin.faults.build_faults) are not "
-                               "available in this installation") from None
-        built = list(build_faults(model, names))
-        for f in built:
-            f.active = True
-        objs = built + objs
-    replaced: list[str] = []
-    for f in objs:
-        r = getattr(f, "replaces_bearing", None)
-        if r:
-            replaced += [r] if isinstance(r, str) else list(r)
-    if replaced:
-        model = model.without_bearings(sorted(set(replaced)))
-    return model, objs
-
-
-def reduce_model(model: RotorModel, faults: list, n_modes: int | None) -> ReducedModel:
-    """Craig–Bampton with the fault DOFs as interface (``n_modes`` normal modes),
-    or the full model (``n_modes`` None). Speed-dependent bearings' DOFs are interface
-    DOFs too, so their coefficients enter the reduced matrices exactly."""
-    sup = getattr(model, "supports", None)
-    parts = [np.asarray(f.dofs, dtype=int) for f in faults]
-    if sup is not None:
-        parts.append(np.asarray(sup.dofs, dtype=int))
-    iface = np.unique(np.concatenate(parts)) if parts else np.zeros(0, dtype=int)
-    if n_modes is None:
-        return full_order(model, iface)
-    return craig_bampton(model, iface, int(n_modes))
 
 
 def output_rows(model: RotorModel, nodes: Sequence[str | int],
@@ -123,12 +83,14 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
 
     ``speed``: reference speed (rad/s) at t = 0; with ``ramp_to`` and
     ``ramp_rate`` (rad/s²) it then moves linearly to ``ramp_to`` and holds.
-    ``n_modes``: Craig–Bampton with that many fixed-interface modes (fault
-    DOFs as interface), None for the full model. ``method``: ``"kernel"``
-    (compiled, blocks) or ``"reference"`` (full-order NumPy Newton, ignores
-    ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
+    ``faults``: rotor-file names (switched on) or fault objects, None for none (see
+    :func:`rotor_twin.faults.resolve.resolve_faults`). ``n_modes``: Craig–Bampton with
+    that many fixed-interface modes (fault DOFs as interface), None for the full model.
+    ``method``: ``"kernel"`` (compiled, blocks) or ``"reference"`` (full-order NumPy
+    Newton, ignores ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
     :class:`NewmarkIntegrator`). Warns (:class:`TimeStepWarning`) when dt is too coarse;
-    raises :class:`ConvergenceError` when a step fails even with substeps.
+    raises :class:`~rotor_twin.errors.TimeStepConvergenceError` when a step fails even with
+    substeps.
     """
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be positive, got {duration}")
@@ -137,15 +99,13 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         # constant speed: the bearings at that speed, exact; a ramp would need the
         # integrator to follow the tables (not yet)
         if ramp_to is not None and ramp_to != speed:
-            from rotor_twin.errors import UserError
-
             raise UserError("a speed ramp on speed-dependent bearings is not supported in "
                             "the time domain yet: simulate at constant speeds, or follow the "
                             "speed with harmonic balance (rotor-twin sweep)")
         model = model.at_speed(speed)
     if ramp_to is not None and not ramp_rate:
         raise ValueError("a ramp needs a ramp rate (rad/s^2) > 0")
-    model, fobjs = resolve_faults(model, faults)
+    model, fobjs = resolve_faults(model, faults or [])
     nodes = [str(n) for n in (nodes or [])]
     dt = time_step(speed, steps_per_rev, ramp_to)
     n_steps = int(np.ceil(duration / dt - 1e-9))

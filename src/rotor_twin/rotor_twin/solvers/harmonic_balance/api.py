@@ -7,6 +7,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from rotor_twin.errors import HarmonicBalanceConvergenceError
+from rotor_twin.faults.resolve import file_faults, resolve_faults
+from rotor_twin.reduction.craig_bampton import reduce_model
 from rotor_twin.solvers.harmonic_balance.condensation import LinearStructure, ReducedStructure
 from rotor_twin.solvers.harmonic_balance.continuation import (
     ContinuationOptions,
@@ -21,41 +24,34 @@ _PROBLEMS: OrderedDict[tuple, HarmonicBalanceProblem] = OrderedDict()
 _SOLUTIONS: OrderedDict[tuple, PeriodicSolution] = OrderedDict()
 
 
-def resolve_faults(model, faults: Sequence | None, overrides: dict | None = None):
-    """(model without replaced bearings, active fault objects). ``faults``: names
-    from the rotor file (switched on), fault objects, or None (the file's
-    faults marked active). Refuses a free-free rotor (no supports)."""
-    from rotor_twin.faults import build_faults
-
+def _resolve(model, faults: Sequence | None, overrides: dict | None = None):
+    """The faults of the HB entry points: as given, or (None) the file's active ones.
+    Refuses a free-free rotor (no supports)."""
     model.require_held("a harmonic-balance steady state")
+    return resolve_faults(model, file_faults(model) if faults is None else faults, overrides)
 
-    if faults is None:
-        objs = [f for f in build_faults(model, None) if f.active]
-    else:
-        names = [f for f in faults if isinstance(f, str)]
-        objs = [f for f in faults if not isinstance(f, str)]
-        if names:
-            ov = {n: {"active": True, **(overrides or {}).get(n, {})} for n in names}
-            objs = list(build_faults(model, names, overrides=ov)) + objs
-    objs = [f for f in objs if getattr(f, "active", True)]
-    replaced = sorted({r for f in objs for r in ([f.replaces_bearing]
-                                                  if isinstance(f.replaces_bearing, str)
-                                                  else list(f.replaces_bearing or []))})
-    if replaced:
-        model = model.without_bearings(replaced)
-    return model, objs
+
+def _branch_problem(what: str, model, faults, overrides, hset, harmonics: int, torus: bool,
+                    n_modes: int | None, node):
+    """(model the faults leave, a fresh problem, output node index) of a speed sweep;
+    the output node defaults to the first fault's."""
+    model2, objs = _resolve(model, faults, overrides)
+    if not objs:
+        raise ValueError(f"{what} needs at least one active fault")
+    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
+    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
+    node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
+    return model2, prob, node_i
 
 
 def linear_structure(model, faults: list, n_modes: int | None = None) -> LinearStructure:
     """The linear part HB condenses: the full FE model (``n_modes`` None, exact
     condensation) or its Craig–Bampton model with ``n_modes`` fixed-interface
     modes and the faults' DOFs as interface — built by the same
-    :func:`rotor_twin.solvers.time_response.reduce_model` as Newmark CMS-k, so
+    :func:`rotor_twin.reduction.craig_bampton.reduce_model` as Newmark CMS-k, so
     both solve the same reduced model. Raises ValueError for a bad ``n_modes``."""
     if n_modes is None:
         return LinearStructure.from_rotor_model(model)
-    from rotor_twin.solvers.time_response import reduce_model
-
     if isinstance(n_modes, bool) or int(n_modes) != n_modes:
         raise ValueError(f"n_modes must be an integer or None, got {n_modes!r}")
     if not faults:
@@ -98,9 +94,10 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
     condensation of the full model; an int = the Craig–Bampton model with that
     many fixed-interface modes (the model Newmark ``n_modes`` integrates).
     Solutions are cached per speed and warm-start neighbours. Raises
-    ``ConvergenceError`` (speed, residual) when Newton fails.
+    :class:`~rotor_twin.errors.HarmonicBalanceConvergenceError` (speed, residual)
+    when Newton fails.
     """
-    model2, objs = resolve_faults(model, faults)
+    model2, objs = _resolve(model, faults)
     if not objs:
         raise ValueError("steady_state needs at least one active fault; the linear "
                          "response is model-level (unbalance response)")
@@ -115,11 +112,9 @@ def steady_state(model, speed: float, faults: Sequence | None = None, harmonics:
         best = min(near, key=lambda s: abs(s.speed - speed))
         if abs(best.speed - speed) <= 0.02 * max(speed, 1.0):
             z0 = best.z
-    from rotor_twin.solvers.harmonic_balance.solve import ConvergenceError
-
     try:
         sol = prob.solve(speed, z0=z0, stability=stability)
-    except ConvergenceError:
+    except HarmonicBalanceConvergenceError:
         if z0 is None:
             raise
         sol = prob.solve(speed, stability=stability)
@@ -138,15 +133,8 @@ def sweep(model, speed_from: float, speed_to: float, faults: Sequence | None = N
           n_modes: int | None = None) -> Branch:
     """Amplitude–speed branch by pseudo-arclength continuation (through folds).
     ``torus``, ``n_modes``: as in :func:`steady_state`."""
-    model2, objs = resolve_faults(model, faults, overrides)
-    if not objs:
-        raise ValueError("sweep needs at least one active fault")
-    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
-    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
-    if node is None:
-        node_i = int(objs[0].dofs[0]) // 4
-    else:
-        node_i = model2.node_index(node)
+    model2, prob, node_i = _branch_problem("sweep", model, faults, overrides, hset, harmonics,
+                                           torus, n_modes, node)
     lab = model2.node_labels[node_i]
     opt = options or ContinuationOptions()
     if opt.amplitude_scale <= 0:
@@ -198,12 +186,8 @@ def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
     ``stability``: Floquet multipliers of every converged point with
     ``n_stability_steps`` Cayley steps per period (default :func:`stability_steps`).
     ``torus``, ``n_modes``: as in :func:`steady_state`."""
-    model2, objs = resolve_faults(model, faults, overrides)
-    if not objs:
-        raise ValueError("run_up needs at least one active fault")
-    hs = hset or for_model(model2.speed_ratios, harmonics, torus=torus)
-    prob = HarmonicBalanceProblem(linear_structure(model2, objs, n_modes), objs, hs)
-    node_i = int(objs[0].dofs[0]) // 4 if node is None else model2.node_index(node)
+    model2, prob, node_i = _branch_problem("run_up", model, faults, overrides, hset,
+                                           harmonics, torus, n_modes, node)
     lab = model2.node_labels[node_i]
     br = fixed_speed_sweep(prob, speeds, lambda s: s.max_radius(node_i), stability=False,
                            progress=progress, label=label or f"node {lab}")
@@ -212,7 +196,7 @@ def run_up(model, speeds: Sequence[float], faults: Sequence | None = None, *,
 
         from rotor_twin.solvers.harmonic_balance.stability import floquet_stability
 
-        t0, n_steps = time.perf_counter(), n_stability_steps or stability_steps(hs)
+        t0, n_steps = time.perf_counter(), n_stability_steps or stability_steps(prob.hset)
         pts = [p for p in br.points if p.converged]
         if progress:
             import sys
