@@ -9,7 +9,9 @@ by their constant coefficients there, ``model.at_speed(450)``), in one run, side
   correction per speed);
 - a 200-point rub sweep by harmonic balance (fixed speeds 100–1000 rad/s, H = 3, exact
   condensation), and the same on the Craig–Bampton CMS-10 model (``n_modes=10``);
-- the undamped critical-speed map (61 stiffnesses).
+- the undamped critical-speed map (61 stiffnesses);
+- the running twin's stepper through a 400 -> 500 rad/s ramp (1 s at 10 kHz), the table
+  bearings taken anew every 0.5 % of speed (the real-time budget is 1 s).
 
     MPLBACKEND=Agg PYTHONPATH=$PWD/src/rotor_twin python benchmarks/bench_speed_dependent.py
 """
@@ -50,6 +52,20 @@ def rub_sweep(model, n_modes=None):
                       n_modes=n_modes)
 
 
+def twin_ramp(model):
+    """The running twin's stepper (CMS-20 + compiled Newmark) through a 100 rad/s² ramp,
+    in 10 blocks of 1000 samples: with tables the bearings are taken anew every 0.5 %."""
+    from rotor_twin.nodes.simulation import TwinSimulation
+
+    sim = TwinSimulation(model, initial_speed_rad_s=400.0, sample_rate_hz=10_000.0)
+    sim.command_speed(500.0, 100.0)
+    t = time.perf_counter()
+    blocks = [sim.step_block(1000) for _ in range(10)]
+    sim.wall_s = time.perf_counter() - t
+    sim.blocks = blocks
+    return sim
+
+
 def main() -> None:
     t_load = time.perf_counter()
     table = load_model(CASE)
@@ -65,6 +81,7 @@ def main() -> None:
         ("rub sweep, 200 fixed speeds (HB, exact)", rub_sweep),
         ("rub sweep, 200 fixed speeds (HB, CMS-10)", lambda m: rub_sweep(m, 10)),
         ("critical-speed map, 61 stiffnesses", lambda m: critical_speed_map(m)),
+        ("twin integrator, 1 s at 10 kHz, ramp 400->500", twin_ramp),
     ]:
         t_const, r_const = best_of(lambda fn=fn: fn(frozen))
         t_tab, r_tab = best_of(lambda fn=fn: fn(table))
@@ -92,6 +109,12 @@ def _note(a, b) -> str:
         nb = sum(p.converged for p in b.points)
         return (f"{na}/200 converged, max {a.amplitudes.max() * 1e6:.1f} µm | {nb}/200, "
                 f"{b.amplitudes.max() * 1e6:.1f} µm")
+    if hasattr(a, "blocks"):
+        x = np.concatenate([blk.probes for blk in a.blocks], axis=1)
+        y = np.concatenate([blk.probes for blk in b.blocks], axis=1)
+        return (f"stepping {a.wall_s:.3f} | {b.wall_s:.3f} s per simulated second; "
+                f"bearing speed at the end {a.stepper.bearing_speed:.1f} rad/s; "
+                f"probe max {np.abs(x).max() * 1e6:.1f} | {np.abs(y).max() * 1e6:.1f} µm")
     if hasattr(a, "crossings"):
         xs = sorted(c["speed_rad_s"] for c in a.crossings)[:3]
         return f"crossings {', '.join(f'{x:.1f}' for x in xs)} rad/s"

@@ -255,7 +255,8 @@ def test_film_table_with_typed_load_matches_the_fault_linearisation(two_span):
 
 def test_time_domain_at_constant_speed_uses_the_bearings_at_that_speed():
     """Newmark on the Jeffcott rotor at a constant speed: the steady orbit is the closed
-    form with the support at that speed; a ramp is refused (not supported yet)."""
+    form with the support at that speed; after a ramp the integrator has followed the
+    tables to the new speed (tests/model/test_speed_following.py: the same for the twin)."""
     from rotor_twin.errors import UserError
     from rotor_twin.solvers.time_response import simulate
 
@@ -270,5 +271,13 @@ def test_time_domain_at_constant_speed_uses_the_bearings_at_that_speed():
     sel = r.t > r.t[-1] - 150 * T + 1e-12  # whole periods: the 1× line by projection
     X_nm = 2 * np.mean(r.outputs[sel, 0] * np.exp(-1j * w * r.t[sel]))
     assert abs(X_nm) == pytest.approx(abs(X), rel=1e-2)
-    with pytest.raises(UserError, match="speed ramp on speed-dependent bearings"):
-        simulate(m, 300.0, 0.1, ramp_to=400.0, ramp_rate=100.0)
+    # ramp 300 -> 640 rad/s in 0.17 s, then 150 periods at 640: the same closed form
+    r = simulate(m, 300.0, 0.17 + 300 * T, ramp_to=w, ramp_rate=2000.0, nodes=["2"],
+                 n_modes=2, steps_per_rev=200)
+    sel = r.t > r.t[-1] - 150 * T + 1e-12
+    X_nm = 2 * np.mean(r.outputs[sel, 0] * np.exp(-1j * r.theta[sel, 0]))
+    assert abs(X_nm) == pytest.approx(abs(X), rel=1e-2)
+    with pytest.raises(UserError, match="reference method runs speed-dependent bearings"):
+        simulate(m, 300.0, 0.1, ramp_to=400.0, ramp_rate=100.0, method="reference")
+    with pytest.raises(SpeedOutOfRangeError, match="outside its coefficient table"):
+        simulate(m, 300.0, 0.1, ramp_to=1300.0, ramp_rate=100.0)

@@ -229,3 +229,45 @@ class SpeedDependentSupports:
         s = np.atleast_1d(np.asarray(speeds_ref, dtype=float))
         for tab, _, _, ratio in self.tables:
             tab.coefficients(ratio * s)
+
+
+#: How far (relative) the speed may move before a time-domain solver takes the table
+#: bearings' coefficients at the new speed (:class:`SpeedFollower`). The coefficients then
+#: lag the speed by at most 0.5 % of it: well inside a table's own accuracy, and at a
+#: 50 rad/s² ramp an update every few hundred steps.
+FOLLOW_BAND = 5e-3
+
+
+class SpeedFollower:
+    """The table bearings on a reduced model ``q = Ψ u``, followed through a speed
+    history by a time-domain solver.
+
+    ``K_r(Ω) = K_r + Tᵀ ΔK(Ω) T`` and ``C_r(Ω) = C_r + Tᵀ ΔC(Ω) T`` with ``T = Ψ[dofs, :]``:
+    exact for the basis. With the bearings' DOFs in the Craig–Bampton interface the basis
+    itself does not depend on their coefficients (they load the interface block only), so
+    this is the reduction of the model at Ω. :meth:`outside_band` says at which step of a
+    speed history the coefficients are taken anew (the speed has left a band of
+    :data:`FOLLOW_BAND` around the speed they were taken at): a function of the history
+    only, so any split of it into blocks gives the same updates.
+    """
+
+    def __init__(self, supports: SpeedDependentSupports, Psi: np.ndarray, Kr: np.ndarray,
+                 Cr: np.ndarray, band: float = FOLLOW_BAND) -> None:
+        self.supports = supports
+        self.T = np.ascontiguousarray(np.asarray(Psi)[np.asarray(supports.dofs, int), :])
+        self.Kr, self.Cr = np.array(Kr, dtype=float), np.array(Cr, dtype=float)
+        self.band = float(band)
+
+    def matrices(self, speed_ref: float) -> tuple[np.ndarray, np.ndarray]:
+        """Reduced (K, C) with the table bearings at reference speed ``speed_ref`` (new
+        arrays). Raises :class:`SpeedOutOfRangeError` outside a table that refuses it."""
+        dK, dC = self.supports.blocks(float(speed_ref))
+        T = self.T
+        return self.Kr + T.T @ dK @ T, self.Cr + T.T @ dC @ T
+
+    def outside_band(self, speeds: np.ndarray, held: float) -> int:
+        """Index of the first speed that leaves the band around ``held`` (len if none)."""
+        w = np.asarray(speeds, dtype=float)
+        out = np.abs(w - held) > self.band * max(abs(held), 1.0)
+        k = int(np.argmax(out)) if out.size else 0
+        return k if out.size and out[k] else w.size

@@ -9,6 +9,7 @@ Newmark kernel with the fault forces).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
@@ -17,6 +18,7 @@ import numpy as np
 
 from rotor_twin.faults import registry
 from rotor_twin.model.assembly import RotorModel
+from rotor_twin.model.bearings import SpeedFollower, SpeedOutOfRangeError
 
 TWO_PI = 2.0 * math.pi
 
@@ -56,6 +58,18 @@ def check_speed_command(target_rad_s: float, ramp_rad_s2: float, max_rad_s: floa
                 f"speed.max_rad_s = {max_rad_s:g} rad/s")
     if not math.isfinite(ramp_rad_s2) or ramp_rad_s2 < 0.0:
         return f"ramp must be a finite number >= 0 rad/s^2 (0 = default), got {ramp_rad_s2}"
+    return ""
+
+
+def check_bearing_tables(model: RotorModel, target_rad_s: float) -> str:
+    """Why a speed is refused by a bearing table that refuses speeds outside its range
+    ('' when every table takes it). A ramp between two accepted speeds stays inside."""
+    if model.supports is None or not math.isfinite(target_rad_s):
+        return ""
+    try:
+        model.supports.check([target_rad_s])
+    except SpeedOutOfRangeError as exc:
+        return str(exc)
     return ""
 
 
@@ -165,6 +179,7 @@ class CraigBamptonStepper:
         self.names = [p.name for p in model.probes]
         self.faults: list = []
         self.speed, self.theta = float(speed), 0.0
+        self.bearing_speed = float(speed)  # table bearings' coefficients taken here
         self._key: tuple | None = None
         self._reductions: dict[tuple, tuple] = {}
         self._reduce((), ())
@@ -181,18 +196,27 @@ class CraigBamptonStepper:
         key = (dofs, replaced)
         if key not in self._reductions:
             m = self.model.without_bearings(list(replaced)) if replaced else self.model
-            rm = craig_bampton(m, np.array(dofs, dtype=int), self.n_modes)
+            iface = np.array(dofs, dtype=int)
+            sup = m.supports  # table bearings: their DOFs in the interface, followed
+            if sup is not None:
+                iface = np.union1d(iface, np.asarray(sup.dofs, dtype=int))
+            rm = craig_bampton(m, iface, self.n_modes)
+            follow = None if sup is None else SpeedFollower(sup, rm.Psi, rm.Kr, rm.Cr)
             Mphys = m.M
-            self._reductions[key] = (rm, np.linalg.solve(rm.Mr, rm.Psi.T @ Mphys))
+            self._reductions[key] = (rm, np.linalg.solve(rm.Mr, rm.Psi.T @ Mphys), follow)
         self._key = key
-        self.reduced, self.projector = self._reductions[key]
+        self.reduced, self.projector, self.follow = self._reductions[key]
         self.interface = self.reduced.interface_dofs
 
     def _integrator(self, u0=None, ud0=None):
         from rotor_twin.solvers.stepper import NewmarkIntegrator
 
         active = [f for f in self.faults if f.active]
-        return NewmarkIntegrator(self.reduced, self.dt, speed=self.speed, faults=active,
+        rm = self.reduced
+        if self.follow is not None:  # the table bearings at the speed they were taken at
+            K, C = self.follow.matrices(self.bearing_speed)
+            rm = dataclasses.replace(rm, Kr=K, Cr=C)
+        return NewmarkIntegrator(rm, self.dt, speed=self.speed, faults=active,
                                  output_matrix=self.P, output_names=self.names,
                                  theta0=self.theta, u0=u0, ud0=ud0)
 
@@ -224,10 +248,11 @@ class CraigBamptonStepper:
         g = self.integ
         arrays = {k: getattr(g, k).copy() for k in self._KERNEL_STATE if hasattr(g, k)}
         return (g, g.t, g.omega, g.theta, g.q.copy(), g.qd.copy(), g.qdd.copy(), arrays,
-                self.speed, self.theta)
+                self.speed, self.theta, self.bearing_speed, g.K, g.C)
 
     def restore_state(self, saved: tuple) -> None:
-        g, t, omega, theta, q, qd, qdd, arrays, self.speed, self.theta = saved
+        (g, t, omega, theta, q, qd, qdd, arrays, self.speed, self.theta, self.bearing_speed,
+         g.K, g.C) = saved
         self.integ = g
         g.t, g.omega, g.theta = t, omega, theta
         g.q[:], g.qd[:], g.qdd[:] = q, qd, qdd
@@ -235,12 +260,39 @@ class CraigBamptonStepper:
             getattr(g, k)[...] = v
 
     def advance(self, w: np.ndarray, theta0: float, speed0: float):
-        """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""
+        """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact).
+
+        Table bearings follow the speed: where it leaves the band around the speed their
+        coefficients were taken at (:class:`~rotor_twin.model.bearings.SpeedFollower`),
+        the block is split and the reduced K, C are taken anew (the step matrices with
+        them); at constant speed nothing changes."""
         self.integ.omega, self.integ.theta = float(speed0), float(theta0)
-        b = self.integ.step_block(len(w), speed=w)
+        w = np.asarray(w, dtype=float)
+        if self.follow is None:
+            blocks = [self.integ.step_block(len(w), speed=w)]
+        else:
+            blocks, start = [], 0
+            while start < w.size:
+                k = start + self.follow.outside_band(w[start:], self.bearing_speed)
+                if k > start:
+                    blocks.append(self.integ.step_block(k - start, speed=w[start:k]))
+                if k < w.size:
+                    self._take_bearings_at(float(w[k]))
+                start = k
         self.speed, self.theta = self.integ.omega, self.integ.theta
-        return b.theta[:, 0] / self.model.speed_ratios[0], b.outputs.T, \
-            b.contact.any(axis=1) if b.contact.size else None
+        theta = np.concatenate([b.theta[:, 0] for b in blocks])
+        outputs = np.concatenate([b.outputs for b in blocks], axis=0)
+        contact = np.concatenate([b.contact for b in blocks], axis=0)
+        return theta / self.model.speed_ratios[0], outputs.T, \
+            contact.any(axis=1) if contact.size else None
+
+    def _take_bearings_at(self, speed: float) -> None:
+        """The integrator's reduced K, C with the table bearings at ``speed`` (new arrays,
+        so a saved state keeps its own), its step matrices prepared again."""
+        g = self.integ
+        g.K, g.C = (np.ascontiguousarray(a) for a in self.follow.matrices(speed))
+        g._prep_omega[0] = np.nan
+        self.bearing_speed = speed
 
 
 def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float) -> CraigBamptonStepper:
@@ -277,7 +329,8 @@ class TwinSimulation:
         if default_ramp_rad_s2 <= 0 or not math.isfinite(default_ramp_rad_s2):
             raise ValueError(f"default_ramp_rad_s2 must be positive, got {default_ramp_rad_s2}")
         speed0 = model.default_speed_rad_s if initial_speed_rad_s is None else initial_speed_rad_s
-        reason = check_speed_command(speed0, 0.0, model.max_speed_rad_s)
+        reason = (check_speed_command(speed0, 0.0, model.max_speed_rad_s)
+                  or check_bearing_tables(model, speed0))
         if reason:
             raise ValueError(f"initial_speed_rad_s: {reason}")
         self.model = model
@@ -319,7 +372,8 @@ class TwinSimulation:
     # ------------------------------------------------------------------ commands
     def command_speed(self, target_rad_s: float, ramp_rad_s2: float = 0.0) -> CommandResult:
         """Ramp the reference speed to ``target_rad_s`` (``ramp_rad_s2`` 0 = default)."""
-        reason = check_speed_command(target_rad_s, ramp_rad_s2, self.max_speed_rad_s)
+        reason = (check_speed_command(target_rad_s, ramp_rad_s2, self.max_speed_rad_s)
+                  or check_bearing_tables(self.model, target_rad_s))
         if reason:
             return CommandResult(False, reason)
         self.ramp.command(target_rad_s, ramp_rad_s2 or self.default_ramp_rad_s2)

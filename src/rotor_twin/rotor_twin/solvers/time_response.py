@@ -10,6 +10,7 @@ holds 5·steps_per_rev steps).
 
 from __future__ import annotations
 
+import dataclasses
 import sys
 import time
 from collections.abc import Sequence
@@ -19,6 +20,7 @@ import numpy as np
 from rotor_twin.errors import UserError
 from rotor_twin.faults.resolve import resolve_faults
 from rotor_twin.model.assembly import RotorModel
+from rotor_twin.model.bearings import SpeedFollower
 from rotor_twin.reduction.craig_bampton import reduce_model
 from rotor_twin.solvers import speed_profile
 from rotor_twin.solvers.newmark import newmark_full
@@ -95,14 +97,19 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     if not (np.isfinite(duration) and duration > 0):
         raise ValueError(f"duration must be positive, got {duration}")
     model.require_held("a time response")
+    follow_tables = False
     if model.speed_dependent:
-        # constant speed: the bearings at that speed, exact; a ramp would need the
-        # integrator to follow the tables (not yet)
+        # constant speed: the bearings at that speed, exact. A ramp: the compiled
+        # integrator takes them anew whenever the speed leaves a 0.5 % band
+        # (model.bearings.SpeedFollower); the reference method runs constant speeds only.
         if ramp_to is not None and ramp_to != speed:
-            raise UserError("a speed ramp on speed-dependent bearings is not supported in "
-                            "the time domain yet: simulate at constant speeds, or follow the "
-                            "speed with harmonic balance (rotor-twin sweep)")
-        model = model.at_speed(speed)
+            if method == "reference":
+                raise UserError("the reference method runs speed-dependent bearings at "
+                                "constant speed only; use the kernel method for a ramp")
+            model.supports.check([speed, ramp_to])
+            follow_tables = True
+        else:
+            model = model.at_speed(speed)
     if ramp_to is not None and not ramp_rate:
         raise ValueError("a ramp needs a ramp rate (rad/s^2) > 0")
     model, fobjs = resolve_faults(model, faults or [])
@@ -140,6 +147,11 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         info = {"newton_iterations": int(h.iterations.sum())}
     elif method == "kernel":
         rm = reduce_model(model, fobjs, n_modes)
+        follow = None
+        if follow_tables and model.supports is not None:
+            follow = SpeedFollower(model.supports, rm.Psi, rm.Kr, rm.Cr)
+            Kr, Cr = follow.matrices(speed)
+            rm = dataclasses.replace(rm, Kr=Kr, Cr=Cr)
         check_time_step(dt, w_max * float(np.max(model.speed_ratios)),
                         rm.max_frequency() if rm.method != "full" else None)
         u0, ud0 = (None if key not in start else np.linalg.lstsq(rm.Psi, start[key],
@@ -156,9 +168,23 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         bar = _progress(n_steps, progress)
         done = 0
         block_steps = max(record_every, block_steps // record_every * record_every)
+        if follow is not None:
+            sched = speed_profile.ramp(speed, 0.0, ramp_to, ramp_rate, dt, n_steps)[0]
+            held = float(speed)
         while done < n_steps:
             k = min(block_steps, n_steps - done)
-            blocks.append(ig.step_block(k))
+            if follow is None:
+                blocks.append(ig.step_block(k))
+            else:  # split where the speed leaves the band; the tables taken anew there
+                w = sched[done:done + k]
+                j = follow.outside_band(w, held)
+                if j == 0:
+                    held = float(w[0])
+                    ig.K, ig.C = follow.matrices(held)
+                    ig._prep_omega[0] = np.nan
+                    j = follow.outside_band(w, held)
+                k = max(record_every, j // record_every * record_every) if j < k else k
+                blocks.append(ig.step_block(k, speed=w[:k]))
             done += k
             if bar is not None:
                 bar.update(k)
