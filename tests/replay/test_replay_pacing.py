@@ -57,7 +57,7 @@ def test_replay_node_delivers_simulated_seconds_at_the_rate(default_scenario_run
         env=os.environ.copy(), capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stdout + proc.stderr
     deadline = time.monotonic() + 10
-    while len(got) < 2 and time.monotonic() < deadline:
+    while (len(got) < 2 or got[-1][0] < START + DURATION - 0.01) and time.monotonic() < deadline:
         threading.Event().wait(0.05)
     period = 0.01
     stamps = [s for s, _ in got]
@@ -65,8 +65,12 @@ def test_replay_node_delivers_simulated_seconds_at_the_rate(default_scenario_run
     assert stamps[0] == pytest.approx(START, abs=period)
     assert stamps[-1] == pytest.approx(START + DURATION, abs=period)
     # never ahead of the schedule (the issue: blocks of 12-25 s in 1.8 s of wall time);
-    # measured from the 10th block on (the first ones may wait for the match)
+    # measured from the 10th block on (the first ones may wait for the match). Times are
+    # taken on receipt, so the anchor block's own delivery delay on a loaded machine shows
+    # up as every later block seeming early: 0.4 s of slack for it, against a schedule
+    # that spans DURATION / RATE of wall time (all blocks at once would be that far ahead).
+    slack = 0.4
+    assert slack < 0.5 * DURATION / RATE
     s0, w0 = got[10]
     for s, w in got[10:]:
-        assert w - w0 >= (s - s0) / RATE - 0.1, (s, w - w0)
-    assert got[-1][1] - w0 >= (got[-1][0] - s0) / RATE - 0.1
+        assert w - w0 >= (s - s0) / RATE - slack, (s, w - w0)
