@@ -253,6 +253,9 @@ def test_film_table_with_typed_load_matches_the_fault_linearisation(two_span):
         np.testing.assert_allclose(Ct, C, rtol=1e-9, atol=1e-9 * np.abs(C).max())
 
 
+# the shaft is nearly massless (ρ = 1 kg/m³): its few retained modes are far above what
+# the step resolves, harmless for average-acceleration Newmark (unconditionally stable)
+@pytest.mark.filterwarnings("ignore::rotor_twin.errors.TimeStepWarning")
 def test_time_domain_at_constant_speed_uses_the_bearings_at_that_speed():
     """Newmark on the Jeffcott rotor at a constant speed: the steady orbit is the closed
     form with the support at that speed; after a ramp the integrator has followed the

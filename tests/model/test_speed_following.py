@@ -90,6 +90,9 @@ def _frozen(w, k, c):
     return MD * ECC * w**2 / (Z - MD * w**2)
 
 
+# the shaft is nearly massless (ρ = 1 kg/m³): its few retained modes are far above what
+# the step resolves, harmless for average-acceleration Newmark (unconditionally stable)
+@pytest.mark.filterwarnings("ignore::rotor_twin.errors.TimeStepWarning")
 def test_simulate_follows_the_tables_through_a_ramp():
     from rotor_twin.solvers.time_response import simulate
 
