@@ -74,7 +74,7 @@ def test_orbit_after_a_ramp_is_the_closed_form_at_the_new_speed():
     assert sim.command_speed(500.0, 2000.0).accepted  # 0.1 s ramp
     sim.step_blocks(1000, 3)
     assert sim.speed_rad_s == 500.0
-    assert sim.stepper.bearing_speed == pytest.approx(500.0, rel=FOLLOW_BAND)
+    assert sim.stepper.bearing_speed == 500.0  # taken where the ramp ended
     blocks = [sim.step_block(1000) for _ in range(12)]  # 1.2 s at 500 rad/s
     a = one_x(blocks, 500.0)
     assert a == pytest.approx(abs(closed_form(500.0)), rel=1e-2)
@@ -136,3 +136,23 @@ def test_speed_outside_a_refusing_table_is_refused():
     assert sim.target_rad_s == 300.0
     with pytest.raises(ValueError, match="initial_speed_rad_s: .*outside its coefficient"):
         TwinSimulation(m, initial_speed_rad_s=100.0)
+
+
+def test_follower_matrices_and_band():
+    """On the identity basis the follower's matrices are the model rebuilt at that speed;
+    updates come where the speed leaves the band or settles elsewhere."""
+    from rotor_twin.model.bearings import SpeedFollower
+
+    m = jeffcott()
+    f = SpeedFollower(m.supports, np.eye(m.n_dof), m.K, m.C)
+    for w in (120.0, 640.0):
+        K, C = f.matrices(w)
+        ref = m.at_speed(w)
+        np.testing.assert_allclose(K, ref.K, rtol=1e-12, atol=1e-6)
+        np.testing.assert_allclose(C, ref.C, rtol=1e-12, atol=1e-9)
+    w = np.r_[np.linspace(400.0, 401.9, 20), np.linspace(402.1, 410.0, 5), [410.0, 410.0]]
+    assert f.outside_band(w, 400.0, 400.0) == 20  # 402.1 > 400 (1 + FOLLOW_BAND)
+    held = 410.0 * (1 - 0.8 * FOLLOW_BAND)  # within the band of 409 and 410
+    assert f.outside_band(np.array([409.0, 410.0, 410.0]), held, 408.5) == 2  # settled
+    assert f.outside_band(np.full(5, 410.0), 410.0, 410.0) == 5
+    assert FOLLOW_BAND == 5e-3

@@ -247,8 +247,9 @@ class SpeedFollower:
     itself does not depend on their coefficients (they load the interface block only), so
     this is the reduction of the model at Ω. :meth:`outside_band` says at which step of a
     speed history the coefficients are taken anew (the speed has left a band of
-    :data:`FOLLOW_BAND` around the speed they were taken at): a function of the history
-    only, so any split of it into blocks gives the same updates.
+    :data:`FOLLOW_BAND` around the speed they were taken at, or has settled at another
+    one): a function of the history only, so any split of it into blocks gives the same
+    updates.
     """
 
     def __init__(self, supports: SpeedDependentSupports, Psi: np.ndarray, Kr: np.ndarray,
@@ -265,9 +266,17 @@ class SpeedFollower:
         T = self.T
         return self.Kr + T.T @ dK @ T, self.Cr + T.T @ dC @ T
 
-    def outside_band(self, speeds: np.ndarray, held: float) -> int:
-        """Index of the first speed that leaves the band around ``held`` (len if none)."""
+    def outside_band(self, speeds: np.ndarray, held: float, previous: float) -> int:
+        """Index of the first step whose speed leaves the band around ``held``, or that
+        settles (equals the step before it, ``previous`` before the first) at a speed
+        other than ``held``: after a ramp the bearings are taken at the speed it ends
+        at, not left up to a band behind. ``len(speeds)`` if none."""
         w = np.asarray(speeds, dtype=float)
-        out = np.abs(w - held) > self.band * max(abs(held), 1.0)
-        k = int(np.argmax(out)) if out.size else 0
-        return k if out.size and out[k] else w.size
+        if not w.size:
+            return 0
+        before = np.empty_like(w)
+        before[0], before[1:] = previous, w[:-1]
+        out = (np.abs(w - held) > self.band * max(abs(held), 1.0)) | (
+            (w == before) & (w != held))
+        k = int(np.argmax(out))
+        return k if out[k] else w.size

@@ -273,7 +273,8 @@ class CraigBamptonStepper:
         else:
             blocks, start = [], 0
             while start < w.size:
-                k = start + self.follow.outside_band(w[start:], self.bearing_speed)
+                prev = float(speed0) if start == 0 else float(w[start - 1])
+                k = start + self.follow.outside_band(w[start:], self.bearing_speed, prev)
                 if k > start:
                     blocks.append(self.integ.step_block(k - start, speed=w[start:k]))
                 if k < w.size:

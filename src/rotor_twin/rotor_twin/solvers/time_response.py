@@ -177,12 +177,13 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
                 blocks.append(ig.step_block(k))
             else:  # split where the speed leaves the band; the tables taken anew there
                 w = sched[done:done + k]
-                j = follow.outside_band(w, held)
+                prev = float(speed) if done == 0 else float(sched[done - 1])
+                j = follow.outside_band(w, held, prev)
                 if j == 0:
                     held = float(w[0])
                     ig.K, ig.C = follow.matrices(held)
                     ig._prep_omega[0] = np.nan
-                    j = follow.outside_band(w, held)
+                    j = follow.outside_band(w, held, prev)
                 k = max(record_every, j // record_every * record_every) if j < k else k
                 blocks.append(ig.step_block(k, speed=w[:k]))
             done += k
