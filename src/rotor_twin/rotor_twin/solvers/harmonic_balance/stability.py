@@ -43,6 +43,8 @@ def floquet_model(structure: LinearStructure, fault_dofs: np.ndarray) -> Reduced
     if isinstance(structure, ReducedStructure):
         return structure.reduced
     b = np.unique(structure.positions(fault_dofs))
+    if structure.supports is not None:  # table bearings in the interface: exact per speed
+        b = np.union1d(b, structure.support_positions)
     n_modes = min(FLOQUET_MODES, structure.n_dof - b.size)
     unbalance = np.zeros((len(structure.speed_ratios), structure.n_dof), dtype=complex)
     return craig_bampton(structure, b, n_modes, unbalance=unbalance)
@@ -78,12 +80,20 @@ def monodromy(problem, sol: PeriodicSolution, n_steps: int | None = None) -> np.
     pos = red.positions(problem.layout.nl_dofs)  # fault DOFs in u, in the layout's order
     nb = pos.size
     spins = problem.structure.speed_ratios * sol.speed
-    Cg = red.Cr + np.tensordot(spins, red.Gr, axes=1)
+    Kr, Cr = red.Kr, red.Cr
+    blk = problem.structure.support_blocks(sol.speed)
+    if blk is not None:  # the table bearings at this speed, on their interface coordinates
+        _, dK, dC = blk
+        ix = np.ix_(*(2 * (red.positions(problem.structure.supports.dofs),)))
+        Kr, Cr = Kr.copy(), Cr.copy()
+        Kr[ix] += dK
+        Cr[ix] += dC
+    Cg = Cr + np.tensordot(spins, red.Gr, axes=1)
     Minv = np.linalg.inv(red.Mr)
     s = 2 * nr
     A0 = np.zeros((s, s))
     A0[:nr, nr:] = np.eye(nr)
-    A0[nr:, :nr] = -Minv @ red.Kr
+    A0[nr:, :nr] = -Minv @ Kr
     A0[nr:, nr:] = -Minv @ Cg
     eye = np.eye(s)
     N0inv = np.linalg.inv(eye - 0.5 * h * A0)
