@@ -129,3 +129,27 @@ def test_candidates_from_the_rotor_file(model):
     assert film.label == "bearing right_outboard"
     assert film.threshold_rad_s == pytest.approx(707.4, abs=1.0)
     assert film.whirl_ratio == pytest.approx(0.47, abs=0.01)
+
+
+def test_bearing_table_reference_is_the_rotor_rebuilt_at_each_speed():
+    # a table bearing has no constant pencil: the reference solves at each speed; the
+    # expectation is the rotor typed in with the coefficients interpolated independently
+    import sys
+
+    from rotor_twin.io.rotor_file import parse_rotor_dict
+    from rotor_twin.model.assembly import build_model
+
+    sys.path.insert(0, str(Path(__file__).parents[1] / "analysis"))
+    from test_speed_dependent import rebuilt_at, table_case
+
+    m = build_model(parse_rotor_dict(table_case(), "table"))
+    planes = [m.node_index(24), m.node_index(8)]
+    ref = HealthyReference(m, planes)
+    for s in (260.0, 515.0):
+        exact = HealthyReference(rebuilt_at(s), planes).sync_xy(s)
+        got = ref.sync_xy(s)
+        # (the pencil of the rebuilt rotor is exact to ~1e-7: pole-residue round-off)
+        assert np.allclose(got, exact, rtol=1e-6, atol=1e-6 * np.abs(exact).max())
+        H = ref.receptance(s, 2.0)
+        He = HealthyReference(rebuilt_at(s), planes).receptance(s, 2.0)
+        assert np.allclose(H, He, rtol=1e-8, atol=1e-9 * np.abs(He).max())

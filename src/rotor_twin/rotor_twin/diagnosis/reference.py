@@ -78,6 +78,34 @@ class _Pencil:
         return (self.ratio * w)[:, None] ** 2 * (inv @ res.T)
 
 
+class _DirectSync:
+    """One rotor's synchronous unbalance response by a direct solve at each speed, for a
+    rotor whose bearings' coefficients depend on speed (tables: no constant pencil)."""
+
+    def __init__(self, model: RotorModel, j: int) -> None:
+        self.model = model
+        self.ratio = float(model.speed_ratios[j])
+        self.u = model.unbalance_vectors()[j]
+        self.gt = np.tensordot(model.speed_ratios, model.G, axes=1)
+        self._cache: OrderedDict[float, np.ndarray] = OrderedDict()
+
+    def response(self, speeds: np.ndarray, dofs: np.ndarray) -> np.ndarray:
+        out = []
+        r = self.ratio
+        for w in np.atleast_1d(np.asarray(speeds, dtype=float)):
+            key = float(w)
+            x = self._cache.get(key)
+            if x is None:
+                m = self.model.at_speed(key)
+                Z = m.K + 1j * key * r * m.C - key ** 2 * (r * r * m.M - 1j * r * self.gt)
+                x = np.linalg.solve(Z, (r * key) ** 2 * self.u)
+                self._cache[key] = x
+                if len(self._cache) > 512:
+                    self._cache.popitem(last=False)
+            out.append(x[dofs])
+        return np.array(out).reshape(-1, len(dofs))
+
+
 class _HarmonicBalanceGrid:
     """Healthy periodic response with nonlinear model elements, by harmonic balance on a
     log-spaced speed grid (0.5 %), solved on demand and interpolated linearly."""
@@ -143,7 +171,8 @@ class HealthyReference:
             self._pencils = []
         else:
             U = model.unbalance_vectors()
-            self._pencils = [_Pencil(model, j) for j in range(model.n_rotors) if np.any(U[j])]
+            sync = _DirectSync if model.speed_dependent else _Pencil
+            self._pencils = [sync(model, j) for j in range(model.n_rotors) if np.any(U[j])]
         self._receptance: OrderedDict[tuple, np.ndarray] = OrderedDict()
         self._modes: OrderedDict[float, tuple[np.ndarray, np.ndarray]] = OrderedDict()
         self._cache_size = int(cache_size)
@@ -191,7 +220,7 @@ class HealthyReference:
 
     def _matrices(self, speed: float) -> tuple[np.ndarray, np.ndarray]:
         """K and C of the healthy rotor with its model elements linearised at ``speed``."""
-        m = self._lin_model
+        m = self._lin_model.at_speed(float(speed))  # (itself unless bearings are tables)
         K, C = m.K, m.C
         if self._linearised:
             K, C = K.copy(), C.copy()
