@@ -593,7 +593,7 @@ def main() -> int:
         "design rate is 0.01 per hour (per-window test level from it). Its own noise-model "
         f"check on those windows: {h_exc / max(h_win, 1):.4f} of {h_win:.0f} windows passed "
         f"the loose monitor level (expected {expected:.4f} if the uncertainties were "
-        "exact; less: the 1 % model uncertainty is conservative for this twin).",
+        "exact).",
         f"- Flags before an injection: {before}. Flags still active or raised after the "
         f"clear: {len(after)}{' (' + '; '.join(after) + ')' if after else ''}.",
         f"- Missed: {', '.join(misses) or 'none'}.",
