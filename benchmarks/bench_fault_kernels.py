@@ -11,8 +11,10 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 from rotor_twin.faults import build_faults, fault_eval
+from rotor_twin.faults import kernels as _kernels_module
 from rotor_twin.faults.kernels import RUB_CELL, RUB_DELTA
 from rotor_twin.io.rotor_file import load_model
+from rotor_twin.numba_cache import drop_stale
 from rotor_twin.solvers.harmonic_balance.aft import fault_fields
 
 CONFIG = Path(__file__).resolve().parents[1] / "config"
@@ -26,6 +28,9 @@ def _loop(kind, params, q, qd, speed, n, f, J, Jd):
         fault_eval(kind, params, q, qd, 0.001 * k, speed, f, J, Jd)
         s += f[0]
     return s
+
+
+drop_stale(__file__, _loop, [_kernels_module.__file__])  # _loop inlines fault_eval
 
 
 def bench(fault, q, qd, speed, n=2_000_000):

@@ -30,7 +30,9 @@ from rotor_twin.solvers.time_response import simulate
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = {"A": {5: 14.08, 10: 16.11, 20: 19.76, "IHB": 0.29},
          "B": {5: 6.49, 10: 8.85, 20: 10.48, "IHB": 34.7}}
-ROSS_US_PER_STEP_24_MODES = 30.0  # /work/shared/notes/ross-peer-study.md (25-90 µs measured)
+# ROSS (ross-rotordynamics) Newmark with 24 pseudo-modes on a comparable rotor: 25-90 µs per
+# step measured in a peer study; 30 µs taken as its figure
+ROSS_US_PER_STEP_24_MODES = 30.0
 
 
 def steady_error(r, ref, node):
@@ -112,25 +114,15 @@ def cms_table(m, runs, quick):
 
 
 def real_time(m, quick):
-    """CMS-20 with the rub at 450 rad/s: the fast kernel against the classic one
-    (same equations; kept callable for this comparison), best of 3 each."""
+    """CMS-20 with the rub at 450 rad/s, best of 3, and the same without the rub."""
     T = 2.0 if quick else 10.0
-    best = {}
-    for _ in range(3):
-        for kern in ("classic", "fast"):
-            r = simulate(m, 450.0, T, faults=["rub"], nodes=[24], n_modes=20,
-                         steps_per_rev=100, kernel=kern)
-            if kern not in best or r.stepping_time_s < best[kern].stepping_time_s:
-                best[kern] = r
-    b, c = best["fast"], best["classic"]
-    diff = np.abs(b.outputs - c.outputs).max() / np.abs(c.outputs).max()
+    b = min((simulate(m, 450.0, T, faults=["rub"], nodes=[24], n_modes=20, steps_per_rev=100)
+             for _ in range(3)), key=lambda r: r.stepping_time_s)
     print(f"\n== real-time factor: CMS-20, rub at 450 rad/s, 100 steps/rev, {b.n_steps} steps "
           f"(best of 3) ==")
-    for name, r in (("classic kernel", c), ("fast kernel", b)):
-        print(f"{name:<16}{r.us_per_step:>8.2f} µs/step  real-time factor "
-              f"{r.real_time_factor:>6.0f}")
-    print(f"fast/classic speed-up {c.stepping_time_s / b.stepping_time_s:.2f}x; outputs differ "
-          f"by {diff:.1e} (relative); goal RTF >= 100 (<= {1e6 * b.dt / 100:.2f} µs/step); "
+    print(f"{'kernel':<16}{b.us_per_step:>8.2f} µs/step  real-time factor "
+          f"{b.real_time_factor:>6.0f}")
+    print(f"goal RTF >= 100 (<= {1e6 * b.dt / 100:.2f} µs/step); "
           f"Newton iterations/step {b.info['newton_iterations'] / b.n_steps:.2f}, contact in "
           f"{100 * b.contact.mean():.0f} % of steps; ROSS ~{ROSS_US_PER_STEP_24_MODES:.0f} "
           f"µs/step with 24 pseudo-modes -> {ROSS_US_PER_STEP_24_MODES / b.us_per_step:.0f}x")

@@ -79,14 +79,64 @@ def test_newton_failure_is_reported_with_time_and_state(two_span):
     assert ig.t == pytest.approx(e.time_s - ig.dt)  # state kept at the failed step's start
 
 
-def test_fast_kernel_equals_classic_kernel_in_a_run_up_with_rub(two_span):
-    """The fast block loop (transposed mat-vecs, Newton restart) and the classic
-    one solve the same equations: equal to round-off through a ramp (S refactored,
-    speed-change iteration) with the rub in contact."""
-    kw = {"faults": ["rub"], "nodes": [24], "n_modes": 10, "ramp_to": 480.0,
-          "ramp_rate": 400.0}
-    a = simulate(two_span, 420.0, 0.3, kernel="classic", **kw)
-    b = simulate(two_span, 420.0, 0.3, kernel="fast", **kw)
-    assert a.contact.mean() > 0.2 and b.info["refactorisations"] > 1
+def test_kernel_equals_full_newton_reference_in_a_run_up_with_rub(two_span):
+    """Through a ramp (S refactored, speed-change iteration at every step) with the
+    rub in contact, the compiled kernel on the full model equals plain Newton on
+    the full Jacobian at the exact speed of every step."""
+    dt = 2 * np.pi / 450.0 / 100
+    n = 1500
+    w, th, al = speed_profile.ramp(420.0, 0.0, 480.0, 400.0, dt, n)
+    faults = rub(two_span)
+    h = newmark_full(two_span, dt, w, th, al, faults=faults, omega0=420.0)
+    assert h.contact[:, 0].mean() > 0.2
+    ig = NewmarkIntegrator(full_order(two_span, faults[0].dofs), dt, speed=420.0,
+                           faults=faults, output_matrix=np.eye(two_span.n_dof))
+    b = ig.step_block(n, target=480.0, ramp_rate=400.0)
+    assert ig.stats[3] > 1  # refactorised during the ramp
+    assert np.abs(b.outputs - h.q[1:]).max() < 1e-9 * np.abs(h.q).max()
+    np.testing.assert_array_equal(b.contact[:, 0], h.contact[1:, 0])
+
+
+def test_a_retried_step_equals_four_steps_of_a_quarter(two_span):
+    """A step whose Newton fails is done again as 4 substeps: the same state as
+    4 steps of dt/4 (speed linear in time) from the state before it."""
+    faults = rub(two_span)
+    rm = reduce_model(two_span, faults, 10)
+    dt = 2 * np.pi / 450.0 / 25  # coarse: Newton needs several iterations in contact
+    ig = NewmarkIntegrator(rm, dt, speed=400.0, faults=faults, max_iter=2)
+    ig.set_speed(450.0, 2000.0)
+    for _ in range(500):
+        before = ig.snapshot()
+        ig.step_block(1)
+        if ig.stats[2]:
+            break
+    assert ig.stats[2] == 1, "no step was retried"
+    fine = NewmarkIntegrator(rm, dt / 4, speed=400.0, faults=faults)
+    fine.restore(before)
+    w0, w1 = before.omega, ig.omega
+    fine.step_block(4, speed=w0 + (w1 - w0) * np.arange(1, 5) / 4)
+    assert fine.theta == pytest.approx(ig.theta, rel=1e-12)
+    scale = np.abs(ig.q).max()
+    assert np.abs(fine.q - ig.q).max() < 1e-8 * scale
+    assert np.abs(fine.qd - ig.qd).max() < 1e-8 * np.abs(ig.qd).max()
+
+
+def test_restored_snapshot_repeats_the_steps_exactly(two_span):
+    """snapshot/restore rewinds: the same blocks again, bit for bit, also after
+    the step matrices were prepared for another speed in between."""
+    faults = rub(two_span)
+    rm = reduce_model(two_span, faults, 10)
+    ig = NewmarkIntegrator(rm, 2 * np.pi / 450 / 100, speed=450.0, faults=faults,
+                           output_matrix=np.eye(two_span.n_dof)[faults[0].dofs])
+    ig.step_block(500)
+    s = ig.snapshot()
+    a = ig.step_block(800, target=470.0, ramp_rate=300.0)
+    ig.step_block(300, target=300.0)  # far from the snapshot's speed: S refactored
+    ig.restore(s)
+    assert (ig.t, ig.omega, ig.target) == (s.t, s.omega, s.target)
+    b = ig.step_block(800, target=470.0, ramp_rate=300.0)
+    np.testing.assert_array_equal(a.outputs, b.outputs)
     np.testing.assert_array_equal(a.contact, b.contact)
-    assert np.abs(a.outputs - b.outputs).max() < 1e-9 * np.abs(a.outputs).max()
+    with pytest.raises(ValueError, match="cannot restore"):
+        NewmarkIntegrator(reduce_model(two_span, faults, 5), ig.dt, speed=450.0,
+                          faults=faults).restore(s)

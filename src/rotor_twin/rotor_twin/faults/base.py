@@ -179,14 +179,15 @@ class Fault(ABC):
         ``theta, speed`` [N] (or scalars). Returns ``f`` [N, n_local],
         ``∂f/∂q`` and ``∂f/∂q'`` [N, n_local, n_local]; zeros when inactive.
         """
-        q = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
-        qd = np.ascontiguousarray(np.atleast_2d(qd), dtype=np.float64)
+        # fresh writable C arrays: one compiled signature whatever the caller passes
+        q = np.array(q, dtype=np.float64, order="C", ndmin=2)
+        qd = np.array(qd, dtype=np.float64, order="C", ndmin=2)
         n_inst, n = q.shape
         if n != self.n_local or qd.shape != q.shape:
             raise ValueError(f"fault {self.name}: q and qd must be [N, {self.n_local}], "
                              f"got {q.shape} and {qd.shape}")
-        theta = np.ascontiguousarray(np.broadcast_to(theta, (n_inst,)), dtype=np.float64)
-        speed = np.ascontiguousarray(np.broadcast_to(speed, (n_inst,)), dtype=np.float64)
+        theta = np.array(np.broadcast_to(theta, (n_inst,)), dtype=np.float64)
+        speed = np.array(np.broadcast_to(speed, (n_inst,)), dtype=np.float64)
         f, J, Jd = kernels.empty_outputs(n_inst, n)
         if self.active:
             kernels.fault_eval_many(self.kind_code, self.params, q, qd, theta, speed, f, J, Jd)

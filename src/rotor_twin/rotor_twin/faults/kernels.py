@@ -8,12 +8,14 @@ without allocating, the restoring force ``f`` (left-hand side of
 ``Jd = ∂f/∂q'`` into the caller's arrays. ``fault_eval`` dispatches on the kind
 code so a compiled Newmark loop can call any fault; ``fault_eval_many`` loops
 over N instants (harmonic balance, AFT). Equations: docs/faults.md.
-The dispatcher and the rub kernels are inlined at Numba IR level
-(``inline="always"``) into their callers' loops: 2.5x faster per instant in
-the AFT than separate calls (measured, 2048 instants of the dual rotor's
-partial rub: 550 -> 220 µs). The rub kernels' arithmetic is on scalars
-(``rub_force``, ``partial_rub_force``: result tuples), which hot loops call
-directly (see the note above ``NO_FORCE``).
+The dispatcher and the rub kernels are marked ``forceinline``: numba compiles
+each once (one signature) and LLVM inlines the machine code into the callers'
+loops, as fast per instant as numba's IR-level inlining (``inline="always"``),
+which instead re-runs numba's type inference on the inlined code at every call
+site and cost about 25 s of CPU per site for the dispatcher (benchmarks/
+bench_compile.py). The rub kernels' arithmetic is on scalars (``rub_force``,
+``partial_rub_force``: result tuples), which hot loops call directly (see the
+note above ``NO_FORCE``).
 """
 
 from __future__ import annotations
@@ -22,6 +24,8 @@ import math
 
 import numpy as np
 from numba import njit
+
+import rotor_twin.numba_cache  # noqa: F401  (one cache directory; before any @njit)
 
 KIND_RUB = 1
 KIND_PARTIAL_RUB = 2
@@ -40,13 +44,13 @@ RUB_NPARAMS = 10
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _wrap(angle):
     """``angle % 2π`` without the float modulo (4x faster in compiled loops)."""
     return angle - TWO_PI * math.floor(angle / TWO_PI)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _zero(f, J, Jd):
     n = f.shape[0]
     for i in range(n):
@@ -70,7 +74,7 @@ def _zero(f, J, Jd):
 NO_FORCE = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def rub_params(params):
     """The rub parameter vector (``RUB_*`` layout) as a tuple of floats."""
     return (params[RUB_KC], params[RUB_DELTA], params[RUB_MU], params[RUB_RADIUS],
@@ -78,7 +82,7 @@ def rub_params(params):
             params[RUB_EDGE], params[RUB_CELL])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _store(out, f, J, Jd):
     """Write a kernel's result tuple into the caller's (f, J, Jd)."""
     f[0] = out[0]
@@ -93,7 +97,7 @@ def _store(out, f, J, Jd):
     Jd[1, 1] = out[9]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def rub_force(p, x, y, xd, yd, speed):
     """:func:`rub_eval` on scalars: ``p = rub_params(params)``, the node's
     ``(x, y)``, ``(ẋ, ẏ)``; returns ``(f0, f1, J00, J01, J10, J11, Jd00, Jd01,
@@ -157,7 +161,7 @@ def rub_force(p, x, y, xd, yd, speed):
             g_xd * uy + g * x * a_xd, g_yd * uy + g * x * a_yd)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def rub_eval(params, q, qd, theta, speed, f, J, Jd):
     """Rotor–stator rub at a node: penalty contact plus Coulomb friction.
 
@@ -170,7 +174,7 @@ def rub_eval(params, q, qd, theta, speed, f, J, Jd):
     _store(rub_force(rub_params(params), q[0], q[1], qd[0], qd[1], speed), f, J, Jd)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def arc_window(x, y, arc_start, arc_width, edge):
     """Stator-arc window ``w(φ)`` of the whirl angle φ = atan2(y, x), with
     ``dw/dφ`` and ``d²w/dφ²``.
@@ -200,7 +204,7 @@ def arc_window(x, y, arc_start, arc_width, edge):
             60.0 * u * (1.0 - 2.0 * t) / (edge * edge))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _window_derivatives(d, width, edge):
     """w and its first four derivatives in φ at ``d = φ − arc_start + edge/2``
     (any real d; the window of :func:`arc_window`, ``edge > 0``)."""
@@ -223,7 +227,7 @@ def _window_derivatives(d, width, edge):
             (720.0 * t - 360.0) * ie * ie * ie * ie)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _window_value(d, width, edge):
     """w at ``d`` (edge >= 0; edge 0: the indicator of [0, width])."""
     if edge > 0.0:
@@ -231,7 +235,7 @@ def _window_value(d, width, edge):
     return 1.0 if _wrap(d) <= width else 0.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _window_integral(d, width, edge):
     """Antiderivative ``W(d) = ∫_0^d w``, unwrapped over whole turns (W grows by
     ``width`` per turn): the quintic's integral ``P(t) = 5t⁴/2 − 3t⁵ + t⁶``."""
@@ -251,7 +255,7 @@ def _window_integral(d, width, edge):
     return base + width
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def arc_window_cell(x, y, phidot, cell, arc_start, arc_width, edge):
     """The stator-arc window averaged over a quadrature cell of ``cell`` seconds
     in which the whirl angle moves linearly, φ(τ) = φ + φ̇ τ, |τ| ≤ cell/2:
@@ -300,7 +304,7 @@ def arc_window_cell(x, y, phidot, cell, arc_start, arc_width, edge):
     return wb, a1, a2, a1, b1, b2
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def partial_rub_force(p, x, y, xd, yd, speed):
     """:func:`partial_rub_eval` on scalars (``p = rub_params(params)``), the
     result tuple of :func:`rub_force`: the cell-averaged window if
@@ -346,7 +350,7 @@ def partial_rub_force(p, x, y, xd, yd, speed):
             J10 + (h + x * hx), J11 + x * hy, D00, D01, D10, D11)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     """Partial rub: the contact potential ``V = w(φ) kc (r − δ)²/2`` windowed by
     the stator arc (``arc_window``), plus the windowed damping and friction.
@@ -363,7 +367,7 @@ def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     _store(partial_rub_force(rub_params(params), q[0], q[1], qd[0], qd[1], speed), f, J, Jd)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _partial_rub_cell_force(p, x, y, xd, yd, speed):
     """The partial rub with the window averaged over the AFT cell
     (``arc_window_cell``, cell = p[RUB_CELL] s): ``f = w̄ f_rub + h̄ (−y, x)``,
@@ -611,7 +615,7 @@ def oil_film_eval(params, q, qd, theta, speed, f, J, Jd):
         Jd[1, k] = K * fy[3 + k]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def fault_eval(kind_code, params, q, qd, theta, speed, f, J, Jd):
     """Dispatch to the kernel of ``kind_code`` (see the KIND_* constants)."""
     if kind_code == KIND_RUB:

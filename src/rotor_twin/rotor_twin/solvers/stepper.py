@@ -33,6 +33,28 @@ class Block:
     fault_names: list[str]
 
 
+@dataclass(frozen=True)
+class IntegratorState:
+    """A snapshot of :class:`NewmarkIntegrator`'s state (:meth:`~NewmarkIntegrator.snapshot`).
+
+    Time (s), reference speed (rad/s), angle (rad), setpoint and ramp rate, the
+    reduced displacement, velocity and acceleration, the interface fault force of
+    the last step (the next step's Newton predictor) and the speed the step
+    matrices were prepared for. The faults' ``active`` flags and parameters
+    belong to the fault objects, not to this state."""
+
+    t: float
+    omega: float
+    theta: float
+    target: float
+    ramp_rate: float
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    fault_force: np.ndarray
+    prepared_speed: float
+
+
 def _fault_name(f, i: int) -> str:
     return str(getattr(f, "name", None) or f"fault{i}")
 
@@ -43,10 +65,9 @@ class NewmarkIntegrator:
     ``output_matrix`` rows map physical displacements q (full model) to the
     recorded outputs (probe readings, chosen DOFs). The initial state is at
     rest (u = u' = 0) unless ``u0``/``ud0`` are given; u'' follows from the
-    equation of motion. ``kernel``: ``"fast"`` (``kernel.run_block_fast``) or
-    ``"classic"`` (``kernel.run_block``, kept for comparison); same results to
-    round-off. ``stats`` accumulates [Newton iterations, steps, substep retries,
-    refactorisations of S].
+    equation of motion. ``stats`` accumulates [Newton iterations, steps, substep
+    retries, refactorisations of S]. :meth:`snapshot` and :meth:`restore` save and
+    rewind the state (stepping on from a restored snapshot repeats the same steps).
     """
 
     def __init__(self, reduced: ReducedModel, dt: float, *, speed: float,
@@ -54,8 +75,7 @@ class NewmarkIntegrator:
                  output_names: list[str] | None = None, theta0: float = 0.0,
                  u0: np.ndarray | None = None, ud0: np.ndarray | None = None,
                  beta: float = 0.25, gamma: float = 0.5, rtol: float = 1e-10,
-                 max_iter: int = 30, speed_tol: float = 0.01, record_every: int = 1,
-                 kernel: str = "fast"):
+                 max_iter: int = 30, speed_tol: float = 0.01, record_every: int = 1):
         if not (np.isfinite(dt) and dt > 0):
             raise ValueError(f"time step must be positive, got {dt}")
         if not (gamma >= 0.5 and beta >= 0.25 * (gamma + 0.5) ** 2 - 1e-15):
@@ -66,14 +86,9 @@ class NewmarkIntegrator:
         self.beta, self.gamma = float(beta), float(gamma)
         self.rtol, self.max_iter, self.speed_tol = float(rtol), int(max_iter), float(speed_tol)
         self.record_every = int(record_every)
-        if kernel not in ("fast", "classic"):
-            raise ValueError(f"kernel must be 'fast' or 'classic', got {kernel!r}")
-        self.kernel = kernel
         n = reduced.n
         self.faults = list(faults or [])
         self.fault_names = [_fault_name(f, i) for i, f in enumerate(self.faults)]
-        if self.faults and not kn.HAVE_FAULTS:
-            raise RuntimeError("faults given but rotor_twin.faults.kernels is not available")
 
         # interface coordinates: all interface DOFs; each fault's local DOFs index into them
         b = np.asarray(reduced.interface_dofs, dtype=int)
@@ -108,12 +123,7 @@ class NewmarkIntegrator:
         self.output_names = list(output_names or [f"out{i}" for i in range(self.R.shape[0])])
 
         m, nr = self.pos.size, self.ratios.size
-        self._Sinv = np.empty((n, n))
-        self._SinvM = np.empty((n, n))
-        self._SinvC = np.empty((n, n))
-        self._H = np.empty((n, n))
         self._W = np.empty((m, m))
-        self._Y = np.empty((n, m))
         self._SinvA = np.empty((nr, n))
         self._SinvB = np.empty((nr, n))
         self._T2 = np.empty((2 * n, n))
@@ -173,6 +183,37 @@ class NewmarkIntegrator:
                - self._fault_force_reduced())
         return np.linalg.solve(self.M, rhs)
 
+    def snapshot(self) -> IntegratorState:
+        """The state now (copies): :meth:`restore` returns to it."""
+        return IntegratorState(self.t, self.omega, self.theta, self.target, self.ramp_rate,
+                               self.q.copy(), self.qd.copy(), self.qdd.copy(),
+                               self._Fprev.copy(), float(self._prep_omega[0]))
+
+    def restore(self, state: IntegratorState) -> None:
+        """Back to a :meth:`snapshot` of this integrator: stepping on repeats the
+        steps taken from it exactly (the step matrices are prepared again for the
+        snapshot's speed if they changed since)."""
+        if state.q.shape != self.q.shape or state.fault_force.shape != self._Fprev.shape:
+            raise ValueError(f"state of a model with {state.q.size} coordinates and "
+                             f"{state.fault_force.size} interface DOFs cannot restore an "
+                             f"integrator with {self.q.size} and {self._Fprev.size}")
+        self.t, self.omega, self.theta = state.t, state.omega, state.theta
+        self.target, self.ramp_rate = state.target, state.ramp_rate
+        self.q[:], self.qd[:], self.qdd[:] = state.q, state.qd, state.qdd
+        self._Fprev[:] = state.fault_force
+        w = state.prepared_speed
+        if not (w == self._prep_omega[0] or (np.isnan(w) and np.isnan(self._prep_omega[0]))):
+            self._prep_omega[0] = w
+            if not np.isnan(w):
+                kn.prepare(self.M, self.C, self.Gs, self.K, w,
+                           1.0 / (self.beta * self.dt * self.dt),
+                           self.gamma / (self.beta * self.dt),
+                           self.pos, self.A, self.B, *self._prepared())
+
+    def _prepared(self) -> tuple[np.ndarray, ...]:
+        """The step matrices of :func:`kernel.prepare` (T2, HT, W, YT, S⁻¹A, S⁻¹B)."""
+        return self._T2, self._HT, self._W, self._YT, self._SinvA, self._SinvB
+
     # --------------------------------------------------------------- controls
     def set_speed(self, target: float, ramp_rate: float | None = None) -> None:
         """New speed setpoint (rad/s), reached at ``ramp_rate`` rad/s² (None or 0:
@@ -224,21 +265,12 @@ class NewmarkIntegrator:
         par_off = np.cumsum([0] + [p.size for p in params]).astype(np.int64)
         state = np.array([self.t, self.omega, self.theta])
         t_start = self.t
-        common = (n_steps, self.dt, self.beta, self.gamma, w, th, al, state,
-                  self.q, self.qd, self.qdd, self.M, self.C, self.Gs, self.K, self.A, self.B,
-                  self.ratios, self.pos, self._prep_omega, self._Sinv, self._SinvM,
-                  self._SinvC, self._H, self._W, self._Y, self._SinvA, self._SinvB)
-        faults = (self.kinds, par, par_off, self.loc, self.loc_off, self.frotor, active,
-                  self._Fprev)
-        if self.kernel == "fast":
-            status, k = kn.run_block_fast(
-                *common, self._T2, self._HT, self._YT, *faults, self._RT, self.record_every,
-                out, contact, self.rtol, self.max_iter, self.speed_tol, self._diag,
-                self.stats)
-        else:
-            status, k = kn.run_block(
-                *common, *faults, self.R, self.record_every, out, contact, self.rtol,
-                self.max_iter, self.speed_tol, self._diag)
+        status, k = kn.run_block(
+            n_steps, self.dt, self.beta, self.gamma, w, th, al, state, self.q, self.qd,
+            self.qdd, self.M, self.C, self.Gs, self.K, self.A, self.B, self.ratios, self.pos,
+            self._prep_omega, *self._prepared(), self.kinds, par, par_off, self.loc,
+            self.loc_off, self.frotor, active, self._Fprev, self._RT, self.record_every, out,
+            contact, self.rtol, self.max_iter, self.speed_tol, self._diag, self.stats)
         self.t, self.omega, self.theta = state
         if status != kn.STATUS_OK:
             raise self._failure(k, w, status)

@@ -109,7 +109,6 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
              ramp_rate: float | None = None, nodes: Sequence[str | int] | None = None,
              method: str = "kernel", record_every: int = 1, progress: bool = False,
              block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5,
-             kernel: str = "fast",
              initial_displacement: np.ndarray | None = None,
              initial_velocity: np.ndarray | None = None) -> TimeResponse:
     """Newmark time response from rest (or from ``initial_displacement`` (m) and
@@ -122,8 +121,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     ``n_modes``: Craig–Bampton with that many fixed-interface modes (fault
     DOFs as interface), None for the full model. ``method``: ``"kernel"``
     (compiled, blocks) or ``"reference"`` (full-order NumPy Newton, ignores
-    ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
-    :class:`NewmarkIntegrator`). Warns (:class:`TimeStepWarning`) when dt is too coarse;
+    ``n_modes``). Warns (:class:`TimeStepWarning`) when dt is too coarse;
     raises :class:`ConvergenceError` when a step fails even with substeps.
     """
     if not (np.isfinite(duration) and duration > 0):
@@ -172,7 +170,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
                    for key in ("displacement", "velocity"))
         ig = NewmarkIntegrator(rm, dt, speed=speed, faults=fobjs, output_matrix=R,
                                output_names=names, record_every=record_every, beta=beta,
-                               gamma=gamma, kernel=kernel, u0=u0, ud0=ud0)
+                               gamma=gamma, u0=u0, ud0=ud0)
         if ramp_to is not None:
             ig.set_speed(ramp_to, ramp_rate)
         ig.step_block(0)  # loads the compiled kernel before timing
@@ -196,7 +194,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         out = np.concatenate([b.outputs for b in blocks])
         contact = np.concatenate([b.contact for b in blocks])
         n_modes_used = n_modes
-        info = {"kernel": kernel, "newton_iterations": int(ig.stats[0]),
+        info = {"newton_iterations": int(ig.stats[0]),
                 "substep_retries": int(ig.stats[2]), "refactorisations": int(ig.stats[3])}
     else:
         raise ValueError(f"unknown method {method!r} (kernel or reference)")

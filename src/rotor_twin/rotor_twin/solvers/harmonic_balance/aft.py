@@ -272,7 +272,7 @@ def real_jacobian_1d(X: np.ndarray, n: np.ndarray, nu: np.ndarray, Zc: np.ndarra
                                       Zc, float(factor))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _rub_fields(partial, p, ix, iy, spin, x, m, out):
     """Rub or partial rub (``partial``) on nonlinear DOFs ``ix, iy`` at all
     samples, through the scalar kernels (no per-sample arrays), added to ``out``."""

@@ -18,6 +18,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+import rotor_twin.numba_cache  # noqa: F401  (one cache directory; before any @njit)
+
 
 @njit(cache=True)
 def fft_tables(n):
@@ -61,7 +63,7 @@ def fft_inplace(xr, xi, tables, sign):
     fft_bit_reversed(xr, xi, tables, sign)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, forceinline=True)
 def _dft4(x0r, x0i, x1r, x1i, x2r, x2i, x3r, x3i, sign):
     """4-point DFT of inputs in bit-reversed order (x0, x1, x2, x3 = samples 0, 2, 1, 3)."""
     a0r, a0i = x0r + x1r, x0i + x1i

@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+import rotor_twin.numba_cache  # noqa: F401  (one cache directory; before any @njit)
+
 
 @njit(cache=True)
 def _solve_all(K, M, D, nu, rhs, out):  # pragma: no cover - compiled
