@@ -1,6 +1,9 @@
 """The stale-cache guard: a module's numba cache entries are dropped when a
 dependency's source changes, kept while it does not."""
 
+import os
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -34,3 +37,34 @@ def test_cache_entries_dropped_when_a_dependency_changes(tmp_path):
 def test_needs_a_cached_compiled_function():
     with pytest.raises(TypeError, match="njit"):
         drop_stale(__file__, len, [])
+
+
+def test_one_cache_directory_for_every_process(monkeypatch, tmp_path):
+    """NUMBA_CACHE_DIR wins; else a writable virtual environment's numba_cache; else
+    numba's default (None)."""
+    from rotor_twin import numba_cache
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "given"))
+    assert numba_cache.shared_cache_dir() == tmp_path / "given"
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.setattr(sys, "prefix", str(tmp_path))
+    monkeypatch.setattr(sys, "base_prefix", "/usr")
+    assert numba_cache.shared_cache_dir() == tmp_path / "numba_cache"
+    assert numba_cache.use_shared_cache() == tmp_path / "numba_cache"
+    assert os.environ["NUMBA_CACHE_DIR"] == str(tmp_path / "numba_cache")  # children too
+    monkeypatch.delenv("NUMBA_CACHE_DIR")
+    monkeypatch.setattr(sys, "base_prefix", str(tmp_path))  # not a venv
+    assert numba_cache.shared_cache_dir() is None
+
+
+def test_a_process_started_outside_twin_uses_the_venv_cache():
+    """A console script or ``ros2 run`` with the venv's Python and no NUMBA_CACHE_DIR
+    keeps the kernels in ``<venv>/numba_cache``, where ``./twin setup`` put them."""
+    if sys.prefix == sys.base_prefix:
+        pytest.skip("not running in a virtual environment")
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    code = ("from rotor_twin.solvers import kernel; "
+            "print(kernel.run_block._cache._cache_path)")
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.strip()
+    assert Path(out).is_relative_to(Path(sys.prefix) / "numba_cache"), out

@@ -308,9 +308,10 @@ def arc_window_cell(x, y, phidot, cell, arc_start, arc_width, edge):
 def partial_rub_force(p, x, y, xd, yd, speed):
     """:func:`partial_rub_eval` on scalars (``p = rub_params(params)``), the
     result tuple of :func:`rub_force`: the cell-averaged window if
-    ``p[RUB_CELL] > 0`` (:func:`_partial_rub_cell_force`), else the window at the instant."""
+    ``p[RUB_CELL] > 0`` (:func:`partial_rub_cell_force`, called), else the window at
+    the instant (inlined)."""
     if p[RUB_CELL] > 0.0:
-        return _partial_rub_cell_force(p, x, y, xd, yd, speed)
+        return _partial_rub_cell_force_call(p, x, y, xd, yd, speed)
     w, w1, w2 = arc_window(x, y, p[RUB_ARC0], p[RUB_ARCW], p[RUB_EDGE])
     if w == 0.0 and w1 == 0.0:
         return NO_FORCE
@@ -363,12 +364,21 @@ def partial_rub_eval(params, q, qd, theta, speed, f, J, Jd):
     on by the angle pumps energy ``kc (r − δ)²/2`` into every orbit entering the
     arc at depth. Exact Jacobians (``∂φ/∂q = (−y, x)/r²``). With
     ``params[RUB_CELL] > 0`` the window is averaged over the AFT cell
-    (:func:`_partial_rub_cell_force`). Computed by :func:`partial_rub_force`."""
+    (:func:`partial_rub_cell_force`). Computed by :func:`partial_rub_force`."""
     _store(partial_rub_force(rub_params(params), q[0], q[1], qd[0], qd[1], speed), f, J, Jd)
 
 
+@njit(cache=True)
+def _partial_rub_cell_force_call(p, x, y, xd, yd, speed):
+    """:func:`partial_rub_cell_force`, not inlined: only the harmonic balance's AFT
+    uses the cell average, and its hot loop (``aft._rub_fields``) inlines that
+    function itself; the Newmark loop, which inlines ``fault_eval``, never takes
+    this branch and does not carry its code."""
+    return partial_rub_cell_force(p, x, y, xd, yd, speed)
+
+
 @njit(cache=True, forceinline=True)
-def _partial_rub_cell_force(p, x, y, xd, yd, speed):
+def partial_rub_cell_force(p, x, y, xd, yd, speed):
     """The partial rub with the window averaged over the AFT cell
     (``arc_window_cell``, cell = p[RUB_CELL] s): ``f = w̄ f_rub + h̄ (−y, x)``,
     ``h̄ = m̄ kc (r − δ)²/(2r²)``. w̄ and m̄ depend on φ and on the whirl rate

@@ -7,7 +7,7 @@ the m interface (fault) coordinates. Per step the Newmark relations
 
     S u = b − Pᵀ f,   S = a0 M + a1 (C + Ω_f G_s) + K,
 
-with S inverted once for a speed Ω_f (Woodbury / Schur complement on the
+with S factored once for a speed Ω_f (Woodbury / Schur complement on the
 interface). Then ``u = u0 − Y f`` with ``u0 = S⁻¹ b``, ``Y = S⁻¹ Pᵀ``, and the
 interface unknowns z = P u solve the small system
 
@@ -40,6 +40,8 @@ from numba import njit
 from rotor_twin.faults import kernels as _fk
 from rotor_twin.faults.kernels import fault_eval
 from rotor_twin.numba_cache import drop_stale
+from rotor_twin.solvers import lapack as _lapack
+from rotor_twin.solvers.lapack import lu_solve_columns
 
 STATUS_OK = 0
 STATUS_NEWTON = 1
@@ -57,31 +59,50 @@ def newmark_coefficients(dt: float, beta: float = 0.25, gamma: float = 0.5) -> n
 
 @njit(cache=True)
 def prepare(M, C, Gs, K, omega, a0, a1, pos, A, B, T2, HT, W, YT, SinvA, SinvB):
-    """Invert S at speed ``omega`` and form the products a step uses, in place,
+    """Factor S at speed ``omega`` and form the products a step uses, in place,
     stored transposed so that every mat-vec of the step is contiguous axpy
     updates: ``T2 = [(S⁻¹M)ᵀ; (S⁻¹C_f)ᵀ]`` (2n × n), ``HT = (S⁻¹G_s)ᵀ``,
-    ``W = P S⁻¹ Pᵀ``, ``YT = (S⁻¹Pᵀ)ᵀ`` (m × n), ``SinvA = (S⁻¹ A_j)_j``, ``SinvB``."""
-    Ceff = C + omega * Gs
-    S = a0 * M + a1 * Ceff + K
-    Si = np.linalg.inv(S)
-    SinvM = Si @ M
-    SinvC = Si @ Ceff
-    H = Si @ Gs
-    n = Si.shape[0]
+    ``W = P S⁻¹ Pᵀ``, ``YT = (S⁻¹Pᵀ)ᵀ`` (m × n), ``SinvA = (S⁻¹ A_j)_j``, ``SinvB``:
+    one LU factorisation and one solve with all these right-hand sides (LAPACK,
+    whose Fortran order holds exactly these transposes). Raises LinAlgError if S
+    is singular or not finite."""
+    n = M.shape[0]
     m = pos.size
+    nr = A.shape[0]
+    ST = np.empty((n, n))  # Sᵀ in C order = S in Fortran order
+    X = np.zeros((3 * n + m + 2 * nr, n))  # right-hand sides, one per row
     for i in range(n):
         for j in range(n):
-            T2[j, i] = SinvM[i, j]
-            T2[n + j, i] = SinvC[i, j]
-            HT[j, i] = H[i, j]
-    for i in range(m):
-        for j in range(m):
-            W[i, j] = Si[pos[i], pos[j]]
-        for r in range(n):
-            YT[i, r] = Si[r, pos[i]]
-    for j in range(A.shape[0]):
-        SinvA[j, :] = Si @ A[j]
-        SinvB[j, :] = Si @ B[j]
+            c = C[i, j] + omega * Gs[i, j]
+            v = a0 * M[i, j] + a1 * c + K[i, j]
+            if not np.isfinite(v):
+                raise np.linalg.LinAlgError("Newmark matrix S is not finite")
+            ST[j, i] = v
+            X[j, i] = M[i, j]
+            X[n + j, i] = c
+            X[2 * n + j, i] = Gs[i, j]
+    for k in range(m):
+        X[3 * n + k, pos[k]] = 1.0
+    for j in range(nr):
+        for i in range(n):
+            X[3 * n + m + j, i] = A[j, i]
+            X[3 * n + m + nr + j, i] = B[j, i]
+    if lu_solve_columns(ST, X) != 0:
+        raise np.linalg.LinAlgError("Newmark matrix S is singular")
+    for j in range(n):
+        for i in range(n):
+            T2[j, i] = X[j, i]
+            T2[n + j, i] = X[n + j, i]
+            HT[j, i] = X[2 * n + j, i]
+    for k in range(m):
+        for i in range(n):
+            YT[k, i] = X[3 * n + k, i]
+        for i in range(m):
+            W[i, k] = X[3 * n + k, pos[i]]
+    for j in range(nr):
+        for i in range(n):
+            SinvA[j, i] = X[3 * n + m + j, i]
+            SinvB[j, i] = X[3 * n + m + nr + j, i]
 
 
 @njit(cache=True)
@@ -400,6 +421,6 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
     return STATUS_OK, n_steps
 
 
-# numba's on-disk cache keys on this file only; the fault kernels are compiled
-# into it: drop the cache when ``faults/kernels.py`` changes
-drop_stale(__file__, run_block, [_fk.__file__])
+# numba's on-disk cache keys on this file only; the fault kernels and the LU
+# solve are compiled into it: drop the cache when those files change
+drop_stale(__file__, run_block, [_fk.__file__, _lapack.__file__])

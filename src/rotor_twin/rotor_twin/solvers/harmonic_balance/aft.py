@@ -25,6 +25,7 @@ from rotor_twin.faults.kernels import (
     KIND_RUB,
     RUB_CELL,
     fault_eval,
+    partial_rub_cell_force,
     partial_rub_force,
     rub_force,
     rub_params,
@@ -277,10 +278,14 @@ def _rub_fields(partial, p, ix, iy, spin, x, m, out):
     """Rub or partial rub (``partial``) on nonlinear DOFs ``ix, iy`` at all
     samples, through the scalar kernels (no per-sample arrays), added to ``out``."""
     pt = rub_params(p)
+    cell = pt[RUB_CELL] > 0.0
     mm = m * m
     cj = (m + ix * m + ix, m + ix * m + iy, m + iy * m + ix, m + iy * m + iy)
     for k in range(x.shape[0]):
-        if partial:
+        if partial and cell:
+            o = partial_rub_cell_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy],
+                                       spin)
+        elif partial:
             o = partial_rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
         else:
             o = rub_force(pt, x[k, ix], x[k, iy], x[k, m + ix], x[k, m + iy], spin)
@@ -304,11 +309,9 @@ def fault_fields(codes, params, locs, n_loc, thetas, spins, x, m):
         code = codes[fi]
         n = n_loc[fi]
         p = params[fi]
-        if code == KIND_PARTIAL_RUB and n == 2:
-            _rub_fields(True, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
-            continue
-        if code == KIND_RUB and n == 2:
-            _rub_fields(False, p, locs[fi, 0], locs[fi, 1], spins[fi], x, m, out)
+        if (code == KIND_RUB or code == KIND_PARTIAL_RUB) and n == 2:
+            _rub_fields(code == KIND_PARTIAL_RUB, p, locs[fi, 0], locs[fi, 1], spins[fi], x,
+                        m, out)
             continue
         a = np.empty(n)
         b = np.empty(n)

@@ -16,12 +16,11 @@ kernels; here one call does the solve.
 from __future__ import annotations
 
 import numpy as np
-from llvmlite import binding as _llvm
-from numba import njit, types
-from numba.extending import get_cython_function_address
+from numba import njit
 
 from rotor_twin.faults import kernels as _kernels_module
 from rotor_twin.numba_cache import drop_stale
+from rotor_twin.solvers import lapack as _lapack_module
 from rotor_twin.solvers.harmonic_balance import aft as _aft_module
 from rotor_twin.solvers.harmonic_balance import aft_compiled as _aft_compiled_module
 from rotor_twin.solvers.harmonic_balance import fft_compiled as _fft_module
@@ -40,14 +39,7 @@ from rotor_twin.solvers.harmonic_balance.solve import (
     _norms,
     _step_size,
 )
-
-# LAPACK from compiled code: scipy's dgetrf registered under a symbol name of our
-# own and called as an external function (resolved at link time, so its callers
-# stay cacheable, unlike through a ctypes function pointer)
-_llvm.add_symbol("rotor_twin_dgetrf",
-                 get_cython_function_address("scipy.linalg.cython_lapack", "dgetrf"))
-_IP, _DP = types.CPointer(types.int32), types.CPointer(types.float64)
-_dgetrf = types.ExternalFunction("rotor_twin_dgetrf", types.void(_IP, _IP, _DP, _IP, _IP, _IP))
+from rotor_twin.solvers.lapack import dgetrf
 
 CONVERGED, SINGULAR, NONFINITE_STEP, NONFINITE_FORCES, MAX_ITER = range(5)
 REASONS = {SINGULAR: "singular Jacobian", NONFINITE_STEP: "non-finite Newton step",
@@ -62,7 +54,7 @@ def lu_factor(J):
     n = np.array([J.shape[0]], dtype=np.int32)
     piv = np.empty(J.shape[0], dtype=np.int32)
     info = np.zeros(1, dtype=np.int32)
-    _dgetrf(n.ctypes, n.ctypes, J.ctypes, n.ctypes, piv.ctypes, info.ctypes)
+    dgetrf(n.ctypes, n.ctypes, J.ctypes, n.ctypes, piv.ctypes, info.ctypes)
     return J, piv, info[0]
 
 
@@ -189,7 +181,7 @@ def newton_1d(z, n1, nu, tables, faults, pairs, Zc, Qlin, factor, scale_lin, opt
     have_lu, fresh = False, False
     keep2 = reuse_ratio**2
     steps = np.empty((max_iter + 1, z.shape[0]))  # steps since the factorisation
-    ns = 0
+    ns = np.int64(0)  # not the literal 0: one signature of _broyden_direction
     for it in range(1, max_iter + 1):
         if have_lu and not fresh:  # try the kept Jacobian
             dz = -lu_solve(lu, piv, r)
@@ -270,4 +262,4 @@ class CompiledNewton:
 # kernels, AFT pieces, FFT and the norms are compiled into this module
 drop_stale(__file__, newton_1d, [_kernels_module.__file__, _aft_module.__file__,
                                  _aft_compiled_module.__file__, _fft_module.__file__,
-                                 _solve_module.__file__])
+                                 _solve_module.__file__, _lapack_module.__file__])
