@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 import scipy.linalg as sla
 from numba import njit
 
+from rotor_twin.errors import HarmonicBalanceConvergenceError
+from rotor_twin.reduction.craig_bampton import ReducedModel
 from rotor_twin.solvers.harmonic_balance.aft import (
     AFT,
     FaultLayout,
@@ -36,7 +39,7 @@ def _lu_factor(J: np.ndarray, speed: float, res: float, it: int):
     """LU factors of the real Jacobian (LAPACK getrf, no Python-level checks)."""
     lu, piv, info = _getrf(J)
     if info != 0:
-        raise ConvergenceError(speed, res, it, "singular Jacobian")
+        raise HarmonicBalanceConvergenceError(speed, res, it, "singular Jacobian")
     return lu, piv
 
 
@@ -59,19 +62,6 @@ def _norms(r):
         elif a != a:
             return np.nan, np.nan
     return ss, mx
-
-
-@njit(cache=True)
-def _linear_force_max(Zc, Q):
-    """max_{h,i} |Σ_j Zc[h, i, j] Q[h, j]|: the largest linear force on the fault DOFs."""
-    mx = 0.0
-    for h in range(Zc.shape[0]):
-        for i in range(Zc.shape[1]):
-            acc = 0j
-            for j in range(Zc.shape[2]):
-                acc += Zc[h, i, j] * Q[h, j]
-            mx = max(mx, abs(acc))
-    return mx
 
 
 @njit(cache=True)
@@ -117,16 +107,6 @@ def _broyden_direction(d0, steps, ns):
     return d0
 
 
-class ConvergenceError(RuntimeError):
-    """Newton did not converge; carries the speed and the last residual."""
-
-    def __init__(self, speed: float, residual: float, iterations: int, reason: str = ""):
-        self.speed, self.residual, self.iterations = float(speed), float(residual), iterations
-        super().__init__(f"harmonic balance did not converge at {speed:.6g} rad/s after "
-                         f"{iterations} iterations (relative residual {residual:.3e})"
-                         + (f": {reason}" if reason else ""))
-
-
 @dataclass
 class NewtonOptions:
     tol: float = 1e-9  # relative residual (to the force scale)
@@ -157,6 +137,17 @@ class HarmonicBalanceProblem:
         # Newton in one compiled call where it applies (:mod:`newton_compiled`);
         # False: the Python loop everywhere (the reference)
         self.compiled_newton = True
+        # the compiled residual for the faults' on/off key, and the compiled Newton on it
+        self._compiled, self._compiled_key = None, None
+        self._newton_for: tuple | None = None
+
+    @cached_property
+    def reduced_model(self) -> ReducedModel:
+        """The Craig–Bampton model Floquet stability steps (built once; see
+        :func:`~rotor_twin.solvers.harmonic_balance.stability.floquet_model`)."""
+        from rotor_twin.solvers.harmonic_balance.stability import floquet_model
+
+        return floquet_model(self.structure, self.layout.nl_dofs)
 
     # --- packing ------------------------------------------------------------
     def pack(self, Q: np.ndarray) -> np.ndarray:
@@ -243,7 +234,7 @@ class HarmonicBalanceProblem:
         if not self.aft.real_fft:
             return None
         key = tuple(bool(getattr(f, "active", True)) for f in self.layout.faults)
-        if getattr(self, "_compiled_key", None) != key:
+        if self._compiled_key != key:
             from rotor_twin.solvers.harmonic_balance.aft_compiled import CompiledResidual
 
             self._compiled = (CompiledResidual(self) if CompiledResidual.applicable(self)
@@ -260,7 +251,7 @@ class HarmonicBalanceProblem:
         compiled = self._compiled_residual()
         if compiled is None:
             return None
-        hit = getattr(self, "_newton_for", None)
+        hit = self._newton_for
         if hit is None or hit[0] is not compiled:
             from rotor_twin.solvers.harmonic_balance.newton_compiled import CompiledNewton
 
@@ -285,9 +276,7 @@ class HarmonicBalanceProblem:
     def force_scale(self, lin: CondensedLinearPart, F: np.ndarray | None = None) -> float:
         """Force scale of the relative residual: the largest linear (unbalance)
         force on the fault DOFs, or the largest fault force."""
-        s = lin.__dict__.get("_force_scale")
-        if s is None:
-            s = lin.__dict__["_force_scale"] = float(_linear_force_max(lin.Zc, lin.Q_lin_nl))
+        s = lin.linear_force_max
         if F is not None:
             s = max(s, np.abs(F).max())
         return float(s) if s > 0 else 1.0
@@ -297,7 +286,8 @@ class HarmonicBalanceProblem:
               options: NewtonOptions | None = None, stability: bool = True,
               robust: bool = True) -> PeriodicSolution:
         """Periodic (or quasi-periodic) steady state at ``speed``; raises
-        :class:`ConvergenceError` with the speed and residual if Newton fails.
+        :class:`~rotor_twin.errors.HarmonicBalanceConvergenceError` with the speed and
+        residual if Newton fails.
         ``robust=False``: Newton from ``z0`` (or the linear response) only, no
         scaled restarts or force homotopy (cheap probes, e.g. past a gap)."""
         opt = options or NewtonOptions()
@@ -319,11 +309,11 @@ class HarmonicBalanceProblem:
         """Newton from the linear response; if that fails (contact kinks can trap
         it), from scaled linear guesses, then by homotopy on the fault forces."""
         zl = self.pack(lin.Q_lin_nl)
-        err: ConvergenceError | None = None
+        err: HarmonicBalanceConvergenceError | None = None
         for s in (1.0, 0.85, 0.6):
             try:
                 return self.newton(s * zl, speed, lin, opt)
-            except ConvergenceError as exc:
+            except HarmonicBalanceConvergenceError as exc:
                 err = exc
         z, total = zl, 0
         try:
@@ -331,9 +321,9 @@ class HarmonicBalanceProblem:
                 self.force_factor = float(eps)
                 z, it, res, F = self.newton(z, speed, lin, opt)
                 total += it
-        except ConvergenceError as exc:
-            raise ConvergenceError(speed, err.residual, err.iterations + total,
-                                   "also failed by force homotopy") from exc
+        except HarmonicBalanceConvergenceError as exc:
+            raise HarmonicBalanceConvergenceError(speed, err.residual, err.iterations + total,
+                                                  "also failed by force homotopy") from exc
         finally:
             self.force_factor = 1.0
         return z, total, res, F
@@ -402,7 +392,7 @@ class HarmonicBalanceProblem:
             steps[0] = dz
             ns = 1
             if not np.isfinite(float(dz @ dz)):
-                raise ConvergenceError(speed, res, it, "non-finite Newton step")
+                raise HarmonicBalanceConvergenceError(speed, res, it, "non-finite Newton step")
             lam = 1.0
             while True:
                 zn = z + lam * dz if lam != 1.0 else z + dz
@@ -412,7 +402,7 @@ class HarmonicBalanceProblem:
                     break
                 lam *= 0.5
             if not np.isfinite(nn):
-                raise ConvergenceError(speed, res, it, "fault forces not finite")
+                raise HarmonicBalanceConvergenceError(speed, res, it, "fault forces not finite")
             fresh = not (lam == 1.0 and opt.reuse_ratio > 0 and nn <= keep2 * n0)
             z, r, F, jac_here, n0 = zn, rn, Fn, jac_n, nn
             res = rmax / scale
@@ -421,7 +411,7 @@ class HarmonicBalanceProblem:
                 return z, it, res, F  # converged: the Jacobian at z is not needed
             if fresh:  # the kept factors are of the previous point: refresh next step
                 lu = None
-        raise ConvergenceError(speed, res, opt.max_iter)
+        raise HarmonicBalanceConvergenceError(speed, res, opt.max_iter)
 
     def make_solution(self, z, speed, lin, F, iterations, residual, solve_time
                       ) -> PeriodicSolution:
