@@ -64,7 +64,6 @@ def warm_up_model(model, n_modes: int | None = 20, *, dt: float | None = None,
     from rotor_twin.errors import SolverError
     from rotor_twin.faults import build_faults
     from rotor_twin.reduction.craig_bampton import craig_bampton, full_order
-    from rotor_twin.solvers.errors import ConvergenceError
     from rotor_twin.solvers.stepper import NewmarkIntegrator
 
     dt = _default_dt(model, dt)
@@ -90,7 +89,7 @@ def warm_up_model(model, n_modes: int | None = 20, *, dt: float | None = None,
                 ig = NewmarkIntegrator(rm, dt, speed=speed, faults=faults,
                                        output_matrix=m.probe_matrix() if m.probes else None)
                 ig.step_block(int(steps))
-            except (ConvergenceError, SolverError, FloatingPointError,
+            except (SolverError, FloatingPointError,
                     np.linalg.LinAlgError) as exc:
                 note = f"{type(exc).__name__}: {exc}"
         done.append(WarmUpStep(label, time.perf_counter() - t0, note))
