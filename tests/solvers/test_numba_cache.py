@@ -2,6 +2,7 @@
 dependency's source changes, kept while it does not."""
 
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -59,12 +60,26 @@ def test_one_cache_directory_for_every_process(monkeypatch, tmp_path):
 
 def test_a_process_started_outside_twin_uses_the_venv_cache():
     """A console script or ``ros2 run`` with the venv's Python and no NUMBA_CACHE_DIR
-    keeps the kernels in ``<venv>/numba_cache``, where ``./twin setup`` put them."""
+    keeps every kernel of every compiled module (each ``@njit`` source of the package)
+    in ``<venv>/numba_cache``, where ``./twin setup`` put them."""
     if sys.prefix == sys.base_prefix:
         pytest.skip("not running in a virtual environment")
+    import rotor_twin
+
+    pkg = Path(rotor_twin.__file__).parent
+    modules = sorted("rotor_twin." + ".".join(f.relative_to(pkg).with_suffix("").parts)
+                     for f in pkg.rglob("*.py") if re.search(r"^@njit", f.read_text(), re.M))
+    assert "rotor_twin.solvers.kernel" in modules
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
-    code = ("from rotor_twin.solvers import kernel; "
-            "print(kernel.run_block._cache._cache_path)")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, check=True).stdout.strip()
-    assert Path(out).is_relative_to(Path(sys.prefix) / "numba_cache"), out
+    code = ("import importlib, sys; from numba.core.registry import CPUDispatcher\n"
+            "for name in sys.argv[1:]:\n"
+            "    mod = importlib.import_module(name)\n"
+            "    for k, d in vars(mod).items():\n"
+            "        if isinstance(d, CPUDispatcher) and d.__module__ == name:\n"
+            "            print(name, k, d._cache._cache_path)\n")
+    out = subprocess.run([sys.executable, "-c", code, *modules], env=env, capture_output=True,
+                         text=True, check=True).stdout.splitlines()
+    assert {line.split()[0] for line in out} == set(modules)
+    for line in out:
+        name, fn, path = line.split(" ", 2)
+        assert Path(path).is_relative_to(Path(sys.prefix) / "numba_cache"), (name, fn, path)

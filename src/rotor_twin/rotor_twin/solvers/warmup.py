@@ -8,8 +8,8 @@ those calls and later processes load them from the cache:
 
     python -m rotor_twin.solvers.warmup [--groups a,b] [--list]
 
-prints one line per group to stderr with its time (``./twin setup`` runs it when
-a compiled source changed or the cache is empty). A node calls
+prints a line to stderr when a group starts and one with its time when it ends
+(``./twin setup`` runs it when a compiled source changed or the cache is empty). A node calls
 :func:`warm_up_model` at start: every fault kind its rotor file names is then
 loaded and run once before the node reports ready.
 """
@@ -179,12 +179,14 @@ def warm_up(groups: list[str] | None = None, out=sys.stderr) -> float:
     print(f"warm-up: numba kernels, cache {cache or 'numba default (__pycache__)'}",
           file=out, flush=True)
     total = 0.0
-    for name in names:
+    for i, name in enumerate(names, 1):
+        step = f"[{i}/{len(names)}] {name:<24s}"
+        print(f"  {step} ...", file=out, flush=True)
         t0, c0 = time.perf_counter(), time.process_time()
         what = GROUPS[name]()
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
         total += wall
-        print(f"  {name:<24s} {wall:6.1f} s ({cpu:5.1f} s CPU)  {what}", file=out, flush=True)
+        print(f"  {step} {wall:6.1f} s ({cpu:5.1f} s CPU)  {what}", file=out, flush=True)
     return total
 
 
