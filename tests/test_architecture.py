@@ -27,6 +27,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "rotor_twin" / "rotor_tw
 LAYERS: dict[str, int] = {
     # foundation: no rotor_twin imports but each other
     "__init__": 0, "errors": 0, "records": 0, "paths": 0, "numba_cache": 0,
+    "dense_solve": 0,
     # the linear model and signal processing
     "model": 1, "signals": 1,
     # faults on the model, reduced models of it, files and bags to and from plain data

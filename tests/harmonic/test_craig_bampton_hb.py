@@ -3,6 +3,7 @@ model Newmark CMS-k integrates, recovered in physical DOFs."""
 
 import numpy as np
 import pytest
+from rotor_twin.dense_solve import solve_dynamic
 from rotor_twin.solvers.harmonic_balance.api import (
     linear_structure,
     problem_for,
@@ -15,7 +16,6 @@ from rotor_twin.solvers.harmonic_balance.harmonics import (
     collapse_to_one_frequency,
     single_frequency,
 )
-from rotor_twin.solvers.harmonic_balance.small_solve import solve_dynamic
 from rotor_twin.solvers.time_response import reduce_model, simulate
 
 
@@ -185,7 +185,7 @@ def test_compiled_small_solve_matches_lapack():
 def test_compiled_small_inverse_matches_lapack():
     """Batched small inverses (the condensed dynamic stiffness Z_c = H_NN⁻¹)
     against numpy, with a block that needs pivoting; a singular block is refused."""
-    from rotor_twin.solvers.harmonic_balance.small_solve import inverse_small
+    from rotor_twin.dense_solve import inverse_small
 
     rng = np.random.default_rng(4)
     A = rng.normal(size=(5, 3, 3)) + 1j * rng.normal(size=(5, 3, 3))

@@ -7,6 +7,7 @@ import dataclasses
 
 import numpy as np
 import pytest
+from rotor_twin.dense_solve import lu_factor, lu_solve
 from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.solvers.harmonic_balance.api import linear_structure, resolve_faults
 from rotor_twin.solvers.harmonic_balance.fft_compiled import (
@@ -20,7 +21,6 @@ from rotor_twin.solvers.harmonic_balance.harmonics import (
     box,
     collapse_to_one_frequency,
 )
-from rotor_twin.solvers.harmonic_balance.newton_compiled import lu_factor, lu_solve
 from rotor_twin.solvers.harmonic_balance.solve import (
     HarmonicBalanceProblem,
     NewtonOptions,

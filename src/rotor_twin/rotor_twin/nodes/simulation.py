@@ -212,27 +212,15 @@ class CraigBamptonStepper:
             self._reduce(dofs, replaced)
         self.integ = self._integrator(self.projector @ q, self.projector @ qd)
 
-    #: The kernel's in-place state besides q, qd, qdd: the step matrices prepared at
-    #: ``_prep_omega`` (re-prepared when the speed moves beyond a tolerance) and the
-    #: last fault force. Saved with the state, so a rewind steps on bitwise as before.
-    _KERNEL_STATE = ("_prep_omega", "_Sinv", "_SinvM", "_SinvC", "_H", "_W", "_Y", "_SinvA",
-                     "_SinvB", "_T2", "_HT", "_YT", "_Fprev")
-
     def save_state(self) -> tuple:
         """The integrator's state (to rewind: a multi-block call after a failure, blocks
-        stepped ahead of a command)."""
-        g = self.integ
-        arrays = {k: getattr(g, k).copy() for k in self._KERNEL_STATE if hasattr(g, k)}
-        return (g, g.t, g.omega, g.theta, g.q.copy(), g.qd.copy(), g.qdd.copy(), arrays,
-                self.speed, self.theta)
+        stepped ahead of a command); stepping on from it repeats the same steps bitwise
+        (:meth:`NewmarkIntegrator.snapshot`)."""
+        return self.integ, self.integ.snapshot(), self.speed, self.theta
 
     def restore_state(self, saved: tuple) -> None:
-        g, t, omega, theta, q, qd, qdd, arrays, self.speed, self.theta = saved
-        self.integ = g
-        g.t, g.omega, g.theta = t, omega, theta
-        g.q[:], g.qd[:], g.qdd[:] = q, qd, qdd
-        for k, v in arrays.items():
-            getattr(g, k)[...] = v
+        self.integ, snapshot, self.speed, self.theta = saved
+        self.integ.restore(snapshot)
 
     def advance(self, w: np.ndarray, theta0: float, speed0: float):
         """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact)."""

@@ -37,11 +37,11 @@ import math
 import numpy as np
 from numba import njit
 
+from rotor_twin import dense_solve as _dense
+from rotor_twin.dense_solve import lu_solve_columns, solve_small
 from rotor_twin.faults import kernels as _fk
 from rotor_twin.faults.kernels import fault_eval
 from rotor_twin.numba_cache import drop_stale
-from rotor_twin.solvers import lapack as _lapack
-from rotor_twin.solvers.lapack import lu_solve_columns
 
 STATUS_OK = 0
 STATUS_NEWTON = 1
@@ -63,8 +63,9 @@ def prepare(M, C, Gs, K, omega, a0, a1, pos, A, B, T2, HT, W, YT, SinvA, SinvB):
     stored transposed so that every mat-vec of the step is contiguous axpy
     updates: ``T2 = [(S⁻¹M)ᵀ; (S⁻¹C_f)ᵀ]`` (2n × n), ``HT = (S⁻¹G_s)ᵀ``,
     ``W = P S⁻¹ Pᵀ``, ``YT = (S⁻¹Pᵀ)ᵀ`` (m × n), ``SinvA = (S⁻¹ A_j)_j``, ``SinvB``:
-    one LU factorisation and one solve with all these right-hand sides (LAPACK,
-    whose Fortran order holds exactly these transposes). Raises LinAlgError if S
+    one LU factorisation and one solve with all these right-hand sides
+    (:func:`rotor_twin.dense_solve.lu_solve_columns`: LAPACK, whose Fortran order holds
+    exactly these transposes). Raises LinAlgError if S
     is singular or not finite."""
     n = M.shape[0]
     m = pos.size
@@ -103,36 +104,6 @@ def prepare(M, C, Gs, K, omega, a0, a1, pos, A, B, T2, HT, W, YT, SinvA, SinvB):
         for i in range(n):
             SinvA[j, i] = X[3 * n + m + j, i]
             SinvB[j, i] = X[3 * n + m + nr + j, i]
-
-
-@njit(cache=True)
-def _solve_small(A, b, m):
-    """Solve A x = b (m × m, Gaussian elimination with partial pivoting), in place
-    in b; returns False if singular."""
-    for k in range(m):
-        p = k
-        amax = abs(A[k, k])
-        for i in range(k + 1, m):
-            if abs(A[i, k]) > amax:
-                amax = abs(A[i, k])
-                p = i
-        if amax == 0.0:
-            return False
-        if p != k:
-            for j in range(m):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-            b[k], b[p] = b[p], b[k]
-        for i in range(k + 1, m):
-            fac = A[i, k] / A[k, k]
-            for j in range(k, m):
-                A[i, j] -= fac * A[k, j]
-            b[i] -= fac * b[k]
-    for k in range(m - 1, -1, -1):
-        s = b[k]
-        for j in range(k + 1, m):
-            s -= A[k, j] * b[j]
-        b[k] = s / A[k, k]
-    return True
 
 
 @njit(cache=True)
@@ -347,7 +318,7 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
                                 if gmax <= rtol * zmax + 1e-300:
                                     converged = True
                                     break
-                                if not _solve_small(Jg, g, m):
+                                if not solve_small(Jg, g, m):
                                     break
                                 for i in range(m):
                                     z[i] += g[i]
@@ -423,4 +394,4 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
 
 # numba's on-disk cache keys on this file only; the fault kernels and the LU
 # solve are compiled into it: drop the cache when those files change
-drop_stale(__file__, run_block, [_fk.__file__, _lapack.__file__])
+drop_stale(__file__, run_block, [_fk.__file__, _dense.__file__])

@@ -1,31 +1,23 @@
-"""Precompile the numba kernels, or load them from the cache, before anyone waits.
+"""Time-stepping kernels compiled, or loaded from the cache, before anyone waits.
 
 numba compiles a kernel on its first call and keeps the machine code on disk
-(:mod:`rotor_twin.numba_cache`: one directory per installation). Each group
-below runs the library functions the nodes and the CLI run, on the built-in
-rotor files, so the kernels are compiled with exactly the argument types of
-those calls and later processes load them from the cache:
-
-    python -m rotor_twin.solvers.warmup [--groups a,b] [--list]
-
-prints a line to stderr when a group starts and one with its time when it ends
-(``./twin setup`` runs it when a compiled source changed or the cache is empty). A node calls
-:func:`warm_up_model` at start: every fault kind its rotor file names is then
-loaded and run once before the node reports ready.
+(:mod:`rotor_twin.numba_cache`: one directory per installation).
+:func:`warm_up_model` runs the Newmark kernel of a twin of one model healthy and with
+each fault its rotor file names: a node calls it at start, so every fault kind is
+loaded and run once before the node reports ready. :func:`time_stepping` is the
+time-domain group of ``python -m rotor_twin.cli.warmup`` (what ``./twin setup``
+precompiles, with the harmonic balance's groups of
+:mod:`rotor_twin.solvers.harmonic_balance.warmup`).
 """
 
 from __future__ import annotations
 
-import argparse
-import sys
 import time
 import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-
-from rotor_twin.numba_cache import shared_cache_dir
 
 WARM_UP_STEPS = 20
 
@@ -96,7 +88,7 @@ def warm_up_model(model, n_modes: int | None = 20, *, dt: float | None = None,
     return done
 
 
-# ---------------------------------------------------------------- groups of `python -m`
+# ---------------------------------------------------------------- the setup group
 def _model(name: str):
     from rotor_twin.io.rotor_file import load_model
     from rotor_twin.paths import default_case
@@ -104,8 +96,9 @@ def _model(name: str):
     return load_model(default_case(name))
 
 
-def _time_stepping() -> str:
-    """The integrator node's stepper and ``simulate``: healthy and every fault kind."""
+def time_stepping() -> str:
+    """The integrator node's stepper and ``simulate``: healthy and every fault kind
+    (the built-in rotor files name them all); returns what ran."""
     from rotor_twin.solvers.time_response import simulate
 
     kinds = []
@@ -118,95 +111,3 @@ def _time_stepping() -> str:
         warnings.simplefilter("ignore")
         simulate(m, 450.0, 0.002, faults=["rub"], n_modes=None, nodes=[m.node_labels[-1]])
     return "healthy, " + ", ".join(sorted(set(kinds)))
-
-
-def _hb_1d() -> str:
-    """Harmonic balance on one base frequency (the compiled Newton loop)."""
-    from rotor_twin.solvers.harmonic_balance.api import steady_state
-
-    steady_state(_model("two_span.yaml"), 450.0, faults=["rub"], stability=False,
-                 use_cache=False)
-    steady_state(_model("dual_rotor.yaml"), 100.0, faults=["partial_rub"], stability=False,
-                 use_cache=False, n_modes=10)
-    return "two-span rub, dual-rotor partial rub"
-
-
-def _hb_torus() -> str:
-    """Harmonic balance on a torus (several base frequencies: generic AFT)."""
-    from rotor_twin.solvers.harmonic_balance.api import steady_state
-
-    steady_state(_model("dual_rotor.yaml"), 100.0, faults=["partial_rub"], torus=True,
-                 stability=False, use_cache=False, n_modes=10)
-    return "dual-rotor partial rub"
-
-
-def _floquet() -> str:
-    """Floquet multipliers of a periodic solution (``rotor-twin steady``)."""
-    from rotor_twin.solvers.harmonic_balance.api import steady_state
-
-    steady_state(_model("two_span.yaml"), 450.0, faults=["rub"], stability=True,
-                 use_cache=False)
-    return "two-span rub"
-
-
-def _continuation() -> str:
-    """Arclength continuation (``rotor-twin sweep``), its speed derivative."""
-    from rotor_twin.solvers.harmonic_balance.api import sweep
-    from rotor_twin.solvers.harmonic_balance.continuation import ContinuationOptions
-
-    sweep(_model("two_span.yaml"), 445.0, 450.0, faults=["rub"],
-          options=ContinuationOptions(max_points=3))
-    return "two-span rub, 3 points"
-
-
-GROUPS: dict[str, Callable[[], str]] = {
-    "time stepping": _time_stepping,
-    "harmonic balance 1-D": _hb_1d,
-    "harmonic balance torus": _hb_torus,
-    "Floquet": _floquet,
-    "continuation": _continuation,
-}
-
-
-def warm_up(groups: list[str] | None = None, out=sys.stderr) -> float:
-    """Run the warm-up groups (default: all), one line per group on ``out``;
-    returns the total time (s)."""
-    names = list(GROUPS) if groups is None else groups
-    unknown = [g for g in names if g not in GROUPS]
-    if unknown:
-        raise ValueError(f"unknown warm-up group(s) {unknown} (groups: {', '.join(GROUPS)})")
-    cache = shared_cache_dir()
-    print(f"warm-up: numba kernels, cache {cache or 'numba default (__pycache__)'}",
-          file=out, flush=True)
-    total = 0.0
-    for i, name in enumerate(names, 1):
-        step = f"[{i}/{len(names)}] {name:<24s}"
-        print(f"  {step} ...", file=out, flush=True)
-        t0, c0 = time.perf_counter(), time.process_time()
-        what = GROUPS[name]()
-        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-        total += wall
-        print(f"  {step} {wall:6.1f} s ({cpu:5.1f} s CPU)  {what}", file=out, flush=True)
-    return total
-
-
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m rotor_twin.solvers.warmup",
-                                 description="Compile the numba kernels into the cache.")
-    ap.add_argument("--groups", help="comma-separated groups (default: all)")
-    ap.add_argument("--list", action="store_true", help="list the groups and exit")
-    args = ap.parse_args(argv)
-    if args.list:
-        for name, fn in GROUPS.items():
-            print(f"{name}: {(fn.__doc__ or '').strip()}")
-        return 0
-    try:
-        total = warm_up(args.groups.split(",") if args.groups else None)
-    except ValueError as exc:
-        ap.error(str(exc))
-    print(f"warm-up done in {total:.1f} s", file=sys.stderr)
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

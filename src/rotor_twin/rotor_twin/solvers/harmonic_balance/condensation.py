@@ -32,9 +32,9 @@ import scipy.sparse as sp
 from numba import njit
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
+from rotor_twin.dense_solve import inverse_small, solve_dynamic
 from rotor_twin.reduction.craig_bampton import ReducedModel
 from rotor_twin.solvers.harmonic_balance.harmonics import HarmonicSet
-from rotor_twin.solvers.harmonic_balance.small_solve import inverse_small, solve_dynamic
 
 
 @dataclass(frozen=True)

@@ -8,9 +8,9 @@ steps, Armijo backtracking), on the same compiled pieces as
 real Jacobian from the fields' spectrum), with the numpy FFTs replaced by
 :mod:`fft_compiled`, the LU by LAPACK ``dgetrf`` (scipy's, the one the Python
 loop calls) reached from compiled code and the triangular solves by compiled
-row dot products. On small problems (the dual rotor: 98 real unknowns, 256
-samples) the Python loop spent about half its time in glue between µs-scale
-kernels; here one call does the solve.
+row dot products (both in :mod:`rotor_twin.dense_solve`). On small problems
+(the dual rotor: 98 real unknowns, 256 samples) the Python loop spent about half
+its time in glue between µs-scale kernels; here one call does the solve.
 """
 
 from __future__ import annotations
@@ -18,10 +18,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from rotor_twin import dense_solve as _dense_module
+from rotor_twin.dense_solve import lu_factor, lu_solve
 from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.faults import kernels as _kernels_module
 from rotor_twin.numba_cache import drop_stale
-from rotor_twin.solvers import lapack as _lapack_module
 from rotor_twin.solvers.harmonic_balance import aft as _aft_module
 from rotor_twin.solvers.harmonic_balance import aft_compiled as _aft_compiled_module
 from rotor_twin.solvers.harmonic_balance import fft_compiled as _fft_module
@@ -39,50 +40,10 @@ from rotor_twin.solvers.harmonic_balance.solve import (
     _norms,
     _step_size,
 )
-from rotor_twin.solvers.lapack import dgetrf
 
 CONVERGED, SINGULAR, NONFINITE_STEP, NONFINITE_FORCES, MAX_ITER = range(5)
 REASONS = {SINGULAR: "singular Jacobian", NONFINITE_STEP: "non-finite Newton step",
            NONFINITE_FORCES: "fault forces not finite", MAX_ITER: ""}
-
-
-@njit(cache=True)
-def lu_factor(J):
-    """LU factors with partial pivoting of the C-ordered real matrix J, in place
-    (LAPACK dgetrf on its memory, i.e. of Jᵀ in Fortran order: no transposed
-    copy), and LAPACK's ``info`` (> 0: exactly singular)."""
-    n = np.array([J.shape[0]], dtype=np.int32)
-    piv = np.empty(J.shape[0], dtype=np.int32)
-    info = np.zeros(1, dtype=np.int32)
-    dgetrf(n.ctypes, n.ctypes, J.ctypes, n.ctypes, piv.ctypes, info.ctypes)
-    return J, piv, info[0]
-
-
-@njit(cache=True, fastmath={"reassoc", "contract"})  # vectorised dot products; NaN kept
-def lu_solve(lu, piv, r):
-    """Solution x of J x = r from :func:`lu_factor`'s factors ``P Jᵀ = L U``:
-    ``Uᵀ y = r``, ``Lᵀ w = y``, ``x = Pᵀ w`` (dgetrs' transposed solve). In the
-    C-ordered array the rows of Uᵀ and Lᵀ are contiguous: row dot products, faster
-    than the LAPACK call for one right-hand side of 98."""
-    n = lu.shape[0]
-    x = r.copy()
-    for i in range(n):  # Uᵀ y = r (U on and above the diagonal of the Fortran factors)
-        row, xs = lu[i, :i], x[:i]
-        s = 0.0
-        for j in range(i):
-            s += row[j] * xs[j]
-        x[i] = (x[i] - s) / lu[i, i]
-    for i in range(n - 1, -1, -1):  # Lᵀ w = y (unit diagonal)
-        row, xs = lu[i, i + 1:], x[i + 1:]
-        s = 0.0
-        for j in range(n - 1 - i):
-            s += row[j] * xs[j]
-        x[i] -= s
-    for k in range(n - 1, -1, -1):  # x = Pᵀ w: the interchanges in reverse
-        p = piv[k] - 1
-        if p != k:
-            x[k], x[p] = x[p], x[k]
-    return x
 
 
 @njit(cache=True)
@@ -262,4 +223,4 @@ class CompiledNewton:
 # kernels, AFT pieces, FFT and the norms are compiled into this module
 drop_stale(__file__, newton_1d, [_kernels_module.__file__, _aft_module.__file__,
                                  _aft_compiled_module.__file__, _fft_module.__file__,
-                                 _solve_module.__file__, _lapack_module.__file__])
+                                 _solve_module.__file__, _dense_module.__file__])
