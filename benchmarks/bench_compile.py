@@ -19,7 +19,8 @@ Then all groups in sequence in one fresh process on an empty cache: each lap is
 what that group adds to those before it, the total is what precompiling the
 whole set costs. ``--tree`` runs the same groups on other checkouts (e.g. a
 worktree at an older commit) with this interpreter, alternately, for a
-before/after in one run; the default is this checkout.
+before/after in one run; the default is this checkout. ``--jobs N`` runs N
+measurements side by side (on a busy machine compare the CPU columns).
 """
 
 from __future__ import annotations
@@ -31,6 +32,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -175,6 +177,9 @@ def main() -> None:
                     help="checkout(s) to measure (default: this one)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     ap.add_argument("--no-sequence", action="store_true", help="skip the all-groups run")
+    ap.add_argument("--jobs", type=int, default=1,
+                    help="measurements run side by side (CPU seconds are compared; wall "
+                         "seconds then include the other jobs' load)")
     args = ap.parse_args()
     if args.child:
         child(args.child.split(","))
@@ -189,11 +194,16 @@ def main() -> None:
     print(f"{'group':<18}{'tree':<16}{'cold wall s':>12}{'cold CPU s':>11}{'warm wall s':>12}"
           f"{'warm CPU s':>11}{'sigs':>6}  functions with > 1 signature", flush=True)
     totals = {t: [0.0, 0.0, 0.0, 0.0] for t in trees}
-    for g in groups:
-        for t in trees:
-            with tempfile.TemporaryDirectory(prefix="numba_cold_") as cache:
-                cold = run(t, [g], cache)
-                warm = run(t, [g], cache)
+
+    def cold_and_warm(g, t):
+        with tempfile.TemporaryDirectory(prefix="numba_cold_") as cache:
+            return run(t, [g], cache), run(t, [g], cache)
+
+    pairs = [(g, t) for g in groups for t in trees]
+    with ThreadPoolExecutor(max_workers=max(args.jobs, 1)) as pool:
+        futures = [pool.submit(cold_and_warm, g, t) for g, t in pairs]
+        for (g, t), fut in zip(pairs, futures, strict=True):
+            cold, warm = fut.result()
             cw, cc = cold["laps"][g]
             ww, wc = warm["laps"][g]
             for i, v in enumerate((cw, cc, ww, wc)):
