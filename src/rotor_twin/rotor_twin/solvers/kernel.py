@@ -170,9 +170,9 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
         theta1 = theta[k]
         pw = prep_omega[0]
         if np.isnan(pw) or abs(w1 - pw) > speed_tol * max(abs(pw), 1.0):
-            prep_omega[0] = w1
             prepare(M, C, Gs, K, w1, 1.0 / (beta * dt * dt), gamma / (beta * dt), pos, A, B,
                     T2, HT, W, YT, SinvA, SinvB)
+            prep_omega[0] = w1  # after: a failed prepare leaves no speed for its matrices
             stats[3] += 1
         st = STATUS_OK
         for level in range(1 + len(SUBSTEPS)):  # the step, then its substep retries

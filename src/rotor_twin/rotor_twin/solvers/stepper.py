@@ -203,12 +203,13 @@ class NewmarkIntegrator:
         self._Fprev[:] = state.fault_force
         w = state.prepared_speed
         if not (w == self._prep_omega[0] or (np.isnan(w) and np.isnan(self._prep_omega[0]))):
-            self._prep_omega[0] = w
+            self._prep_omega[0] = np.nan
             if not np.isnan(w):
                 kn.prepare(self.M, self.C, self.Gs, self.K, w,
                            1.0 / (self.beta * self.dt * self.dt),
                            self.gamma / (self.beta * self.dt),
                            self.pos, self.A, self.B, *self._prepared())
+                self._prep_omega[0] = w
 
     def _prepared(self) -> tuple[np.ndarray, ...]:
         """The step matrices of :func:`kernel.prepare` (T2, HT, W, YT, S⁻¹A, S⁻¹B)."""
