@@ -178,8 +178,13 @@ def reduce_model(model: LinearModel, faults: Sequence, n_modes: int | None,
                  unbalance: np.ndarray | None = None) -> ReducedModel:
     """The model a solver runs with the ``faults``: Craig–Bampton with the fault DOFs as
     interface and ``n_modes`` fixed-interface modes, or the full model (``n_modes``
-    None). Newmark CMS-k, harmonic balance on CMS-k and Floquet all take this one."""
+    None). Newmark CMS-k, harmonic balance on CMS-k and Floquet all take this one.
+    Speed-dependent bearings' DOFs (``model.supports``) join the interface: their
+    coefficients then enter the reduced matrices exactly, in the interface block only."""
     iface = fault_interface(faults)
+    sup = getattr(model, "supports", None)
+    if sup is not None:
+        iface = np.union1d(iface, np.asarray(sup.dofs, dtype=int))
     if n_modes is None:
         return full_order(model, iface, unbalance)
     return craig_bampton(model, iface, int(n_modes), unbalance)

@@ -211,6 +211,14 @@ class NewmarkIntegrator:
                            self.pos, self.A, self.B, *self._prepared())
                 self._prep_omega[0] = w
 
+    def set_matrices(self, K: np.ndarray, C: np.ndarray) -> None:
+        """New reduced stiffness and damping (N/m, N s/m; e.g. speed-dependent bearings
+        taken at another speed), kept as given when contiguous (a saved ``K`` stays
+        its own); the step matrices are prepared again at the next step."""
+        self.K = np.ascontiguousarray(K, dtype=float)
+        self.C = np.ascontiguousarray(C, dtype=float)
+        self._prep_omega[0] = np.nan
+
     def _prepared(self) -> tuple[np.ndarray, ...]:
         """The step matrices of :func:`kernel.prepare` (T2, HT, W, YT, S⁻¹A, S⁻¹B)."""
         return self._T2, self._HT, self._W, self._YT, self._SinvA, self._SinvB
