@@ -12,8 +12,8 @@ from rotor_twin.cli.common import (
     headless_plots,
     load_case,
     parse_range,
-    write_json,
 )
+from rotor_twin.cli.output import VerbOutput, add_json_argument, add_plot_argument
 from rotor_twin.errors import UserError
 
 
@@ -30,8 +30,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="excitation orders (× reference speed); default: each rotor's ratio")
     p.add_argument("--damped", action="store_true",
                    help="include damping C (default: undamped gyroscopic modes)")
-    p.add_argument("--plot", metavar="FILE.png", help="write the Campbell diagram")
-    p.add_argument("--json", metavar="OUT", help="write the results as JSON ('-' for stdout)")
+    add_plot_argument(p, "the Campbell diagram (critical speeds tabled beside it)")
+    add_json_argument(p)
     p.set_defaults(func=run)
 
 
@@ -48,6 +48,8 @@ def parse_orders(text: str | None, model) -> tuple[float, ...]:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = VerbOutput("campbell", args.json)
+    plot = out.file(args.plot, "--plot", kind="figure")
     model = load_case(args.case)
     speeds = parse_range(args.speeds, rpm=args.rpm)
     check_speed(speeds[-1], model)
@@ -58,25 +60,23 @@ def run(args: argparse.Namespace) -> int:
                        orders=parse_orders(args.orders, model), progress=True)
     except ValueError as exc:
         raise UserError(str(exc)) from None
-    if args.plot:
+    out.say(f"Campbell diagram of {model.name}: {len(speeds)} speeds "
+            f"{speeds[0]:g}..{speeds[-1]:g} rad/s, {args.count} modes "
+            f"({'damped' if args.damped else 'undamped'}), orders "
+            + ", ".join(f"{o:g}×" for o in res.orders))
+    out.say(f"natural frequencies at {speeds[0]:g} rad/s (rad/s): "
+            + ", ".join(f"{w:.2f}" for w in res.natural_frequency_rad_s[0]))
+    if res.critical_speeds:
+        out.say("critical speeds:")
+        for c in res.critical_speeds:
+            rpm = c.speed_rad_s * 30 / math.pi
+            out.say(f"  {c.speed_rad_s:10.2f} rad/s ({rpm:8.1f} rpm)  mode {c.mode + 1} "
+                    f"{c.whirl:8s} order {c.order:g}×")
+    else:
+        out.say("no critical speed in the range")
+    if plot:
         headless_plots()
-        res.plot(path=args.plot, title=f"Campbell diagram: {model.name}")
-    if args.json:
-        write_json(res.to_dict(), args.json)
-    if args.json != "-":
-        print(f"Campbell {model.name}: {len(speeds)} speeds {speeds[0]:g}..{speeds[-1]:g} rad/s, "
-              f"{args.count} modes ({'damped' if args.damped else 'undamped'})")
-        print(f"frequencies at {speeds[0]:g} rad/s: "
-              + ", ".join(f"{w:.2f}" for w in res.natural_frequency_rad_s[0]))
-        if res.critical_speeds:
-            print("critical speeds (rad/s):")
-            for c in res.critical_speeds:
-                rpm = c.speed_rad_s * 30 / math.pi
-                print(f"  {c.speed_rad_s:10.2f} rad/s ({rpm:8.1f} rpm)  mode {c.mode + 1} "
-                      f"{c.whirl:8s} order {c.order:g}×")
-        else:
-            print("no critical speed in the range")
-        for f in (args.plot, args.json):
-            if f:
-                print(f"wrote {f}")
-    return 0
+        res.plot(path=str(plot), title=f"Campbell diagram: {model.name}")
+        out.wrote(plot, "Campbell diagram")
+    out.json(res.to_dict())
+    return out.done()

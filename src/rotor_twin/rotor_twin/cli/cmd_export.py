@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
-
 import numpy as np
 
 from rotor_twin.cli.common import add_case_argument, load_case
+from rotor_twin.cli.output import VerbOutput
 from rotor_twin.model.assembly import RotorModel
 
 
@@ -16,7 +15,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="M q'' + (C + Σ_j Ω_j G_j) q' + K q = f with "
                        "Ω_j = speed_ratios[j]·Ω (SI units).")
     add_case_argument(p)
-    p.add_argument("--out", required=True, metavar="FILE.npz", help="output file")
+    p.add_argument("--out", required=True, metavar="FILE.npz",
+                   help="output file (its folder must exist)")
     p.set_defaults(func=run)
 
 
@@ -35,10 +35,14 @@ def export_arrays(model: RotorModel) -> dict[str, np.ndarray]:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = VerbOutput("export")
+    if not args.out.endswith(".npz"):
+        args.out += ".npz"  # what np.savez would do silently: say it in the summary
+    path = out.file(args.out, "--out")
     model = load_case(args.case)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(out, **export_arrays(model))
-    print(f"wrote {out}: {model.n_dof} DOF, {model.n_rotors} rotor(s), "
-          f"{len(model.unbalance)} unbalance(s)")
-    return 0
+    arrays = export_arrays(model)
+    np.savez(path, **arrays)
+    out.say(f"exported {model.name}: {model.n_dof} DOF, {model.n_rotors} rotor(s), "
+            f"{len(model.unbalance)} unbalance(s); arrays " + ", ".join(arrays))
+    out.wrote(path, "matrices (NumPy .npz)")
+    return out.done()

@@ -8,6 +8,7 @@ import argparse
 import math
 from pathlib import Path
 
+from rotor_twin.cli.output import VerbOutput
 from rotor_twin.errors import UserError
 
 
@@ -65,12 +66,14 @@ def run(args: argparse.Namespace) -> int:
 
     from rotor_twin.nodes.launch import LaunchError, launch
 
+    out = VerbOutput(args.command)
+    run_dir = out.folder(args.output, "--output") if args.output else None
     try:
-        result = launch(config, output_dir=Path(args.output) if args.output else None,
+        result = launch(config, output_dir=run_dir,
                         duration_s=args.duration, scenario=scenario, mode=args.mode,
-                        progress=lambda s: print(f"rotor-twin launch: {s}", flush=True))
+                        progress=out.progress)
     except LaunchError as exc:
         raise UserError(str(exc)) from None
-    print(result.summary())
+    out.say(result.summary())
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0

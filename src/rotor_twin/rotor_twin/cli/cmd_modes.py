@@ -12,8 +12,8 @@ from rotor_twin.cli.common import (
     headless_plots,
     load_case,
     speed_from_args,
-    write_json,
 )
+from rotor_twin.cli.output import VerbOutput, add_json_argument, add_plot_argument
 from rotor_twin.errors import UserError
 
 
@@ -26,8 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--count", type=int, default=8, metavar="N", help="modes to list (default 8)")
     p.add_argument("--undamped", action="store_true",
                    help="leave out damping C (gyroscopic modes only)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    p.add_argument("--plot", metavar="FILE.png", help="write the mode-shape plot")
+    add_json_argument(p, "the modes")
+    add_plot_argument(p, "the mode shapes")
     p.set_defaults(func=run)
 
 
@@ -49,16 +49,19 @@ def format_table(res: ModalResults, count: int) -> str:
 def run(args: argparse.Namespace) -> int:
     if args.count < 1:
         raise UserError(f"--count must be >= 1, got {args.count}")
+    out = VerbOutput("modes", args.json)
+    plot = out.file(args.plot, "--plot", kind="figure")
     model = load_case(args.case)
     w = speed_from_args(args, model, default=0.0)
     res = complex_modes(model, w, damped=not args.undamped)
-    if args.plot:
+    out.say(f"{model.name}: {'undamped' if args.undamped else 'damped'} complex modes")
+    out.say(format_table(res, args.count))
+    if plot:
         headless_plots()
-        res.plot_mode_shapes(count=min(args.count, 6), path=args.plot)
-    if args.json:
-        write_json(res.to_dict(args.count), None)
-    else:
-        print(format_table(res, args.count))
-        if args.plot:
-            print(f"wrote {args.plot}")
-    return 0
+        from rotor_twin.plots.linear import plot_mode_shapes
+
+        n = min(args.count, 6)
+        plot_mode_shapes(res, count=n, path=str(plot), title=f"{model.name}: mode shapes")
+        out.wrote(plot, f"mode shapes of the first {n} modes")
+    out.json(res.to_dict(args.count))
+    return out.done()

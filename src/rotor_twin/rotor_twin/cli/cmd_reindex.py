@@ -39,5 +39,15 @@ def run(args: argparse.Namespace) -> int:
                              quiet_s=0.0 if args.force else 5.0)
     except ReindexError as exc:
         raise UserError(str(exc)) from None
-    print(report.describe())
-    return 0
+    from rotor_twin.cli.output import VerbOutput, user_path
+
+    out = VerbOutput("reindex")
+    out.say(f"bag {user_path(report.path)}:")
+    out.say(report.describe())
+    for f in report.repaired:
+        out.wrote(f.path, "repaired (summary and chunk index appended)")
+        if f.original is not None:
+            out.wrote(f.original, "the original as it was")
+    if report.metadata_written:
+        out.wrote(user_path(report.path) / "metadata.yaml", "bag metadata")
+    return out.done()

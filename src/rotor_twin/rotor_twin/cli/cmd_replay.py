@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from rotor_twin.cli.output import VerbOutput, user_path
 from rotor_twin.errors import UserError
 from rotor_twin.io.bag_reader import BagError
 
@@ -34,12 +35,15 @@ def run(args: argparse.Namespace) -> int:
     from rotor_twin.io.reindex import repair_for_tools
     from rotor_twin.nodes.replay import replay
 
-    repair_for_tools(args.bag)  # a bag cut off by a crash: indexed first (rotor-twin reindex)
+    out = VerbOutput("replay")
+    repair_for_tools(args.bag, say=out.say)  # a bag cut off by a crash: indexed first
     try:
         n = replay(args.bag, rate=args.rate, topics=args.topics, loop=args.loop,
                    start_s=args.start, duration_s=args.duration,
                    wait_for_subscribers_s=args.wait_for_subscribers, args=[])
     except (BagError, ValueError) as exc:
         raise UserError(str(exc)) from None
-    print(f"replayed {n} messages from {args.bag}")
-    return 0
+    topics = f" on {', '.join(args.topics)}" if args.topics else ""
+    out.say(f"replayed {n} messages{topics} from {user_path(args.bag)} at {args.rate:g}× "
+            "the recorded rate, with /clock")
+    return out.done()

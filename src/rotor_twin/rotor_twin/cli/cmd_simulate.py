@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
-import warnings
 
 from rotor_twin.cli.common import (
     add_case_argument,
@@ -14,8 +12,8 @@ from rotor_twin.cli.common import (
     load_case,
     parse_nodes,
     speed_from_args,
-    write_json,
 )
+from rotor_twin.cli.output import VerbOutput, add_json_argument, add_plot_argument
 from rotor_twin.errors import UserError
 
 
@@ -50,9 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--steady-revs", type=float, default=None, metavar="N",
                    help="revolutions at the end used for spectrum and max radius "
                    "(default: >= 10, whole base periods)")
-    p.add_argument("--json", default=None, metavar="OUT",
-                   help="write results as JSON ('-': stdout)")
-    p.add_argument("--plot", default=None, metavar="OUT.png", help="orbit, time trace, spectrum")
+    add_json_argument(p)
+    add_plot_argument(p, "orbit, time trace (envelope and last revolutions) and spectrum "
+                      "of the first node")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -61,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
     from rotor_twin.errors import TimeStepWarning
     from rotor_twin.solvers.time_response import simulate
 
+    out = VerbOutput("simulate", args.json)
+    plot = out.file(args.plot, "--plot", kind="figure")
     model = load_case(args.case)
     speed = speed_from_args(args, model)
     if not (math.isfinite(args.duration) and args.duration > 0):
@@ -85,8 +85,7 @@ def run(args: argparse.Namespace) -> int:
     q0 = qd0 = None
     if args.start_from_steady:
         q0, qd0 = _steady_start(model, speed, args.fault, args.harmonics)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", TimeStepWarning)
+    with out.warnings_in_words(TimeStepWarning):
         try:
             r = simulate(model, speed, args.duration, faults=args.fault, n_modes=n_modes,
                          steps_per_rev=args.steps_per_rev, ramp_to=args.ramp_to,
@@ -95,12 +94,11 @@ def run(args: argparse.Namespace) -> int:
                          initial_displacement=q0, initial_velocity=qd0)
         except ValueError as exc:
             raise UserError(str(exc)) from None
-    for w in caught:
-        if issubclass(w.category, TimeStepWarning):
-            print(f"rotor-twin simulate: warning: {w.message}", file=sys.stderr)
 
     ss = r.steady_state(args.steady_revs)
-    out = {
+    steady = ss.at_constant_speed()
+    revs = float((ss.theta[-1, 0] - ss.theta[0, 0]) / (2 * math.pi))
+    res = {
         "speed": float(r.speed[-1]),
         "speed_start": speed,
         "nodes": ss.summary(nodes),
@@ -116,23 +114,36 @@ def run(args: argparse.Namespace) -> int:
         "duration_s": r.duration_s,
         "us_per_step": r.us_per_step,
         "real_time_factor": r.real_time_factor,
-        "steady_state_revolutions": float((ss.theta[-1, 0] - ss.theta[0, 0]) / (2 * math.pi)),
+        "steady_state_revolutions": revs,
+        "steady_state": steady,
         "contact_fraction": {n: float(ss.contact[:, i].mean())
                              for i, n in enumerate(r.fault_names)},
     }
-    if args.json:
-        write_json(out, args.json)
-    else:
-        for nd, v in out["nodes"].items():
-            lines = ", ".join(f"{ln['frequency_rad_s']:.1f} rad/s: x {1e6 * ln['x_amplitude']:.2f}"
-                              f" / y {1e6 * ln['y_amplitude']:.2f} µm"
-                              for ln in v["spectrum"][:4])
-            print(f"node {nd}: max radius {1e6 * v['max_radius']:.2f} µm; lines {lines}")
-        print(f"{r.method}: {r.n_steps} steps in {r.wall_time_s:.3f} s "
-              f"({r.us_per_step:.2f} µs/step, real-time factor {r.real_time_factor:.1f})")
-    if args.plot:
-        r.plot(nodes[0], path=args.plot)
-    return 0
+    method = ("full model" if n_modes is None else f"Craig–Bampton, {n_modes} modes")
+    what = (f"{speed:g} rad/s" if args.ramp_to is None else
+            f"ramp {speed:g} -> {float(r.speed[-1]):.4g} rad/s at {args.ramp_rate:g} rad/s²")
+    out.say(f"Newmark time response of {model.name} ({method}), {what}, "
+            f"faults: {', '.join(args.fault) or 'none'}, from "
+            f"{'the harmonic-balance steady state' if args.start_from_steady else 'rest'}")
+    tail = "steady state" if steady else "not steady (speed still changing)"
+    out.say(f"last {revs:.0f} revolutions at {float(ss.speed.mean()):.4g} rad/s ({tail}):")
+    for nd, v in res["nodes"].items():
+        lines = ", ".join(f"{ln['frequency_rad_s']:.1f} rad/s: x {1e6 * ln['x_amplitude']:.2f}"
+                          f" / y {1e6 * ln['y_amplitude']:.2f} µm"
+                          for ln in v["spectrum"][:4])
+        out.say(f"  node {nd}: max radius {1e6 * v['max_radius']:.2f} µm; lines {lines}")
+    for name, frac in res["contact_fraction"].items():
+        out.say(f"  fault {name}: force on {100 * frac:.0f} % of the time")
+    out.say(f"{r.n_steps} steps of {r.dt * 1e6:.1f} µs = {r.duration_s:.3g} s simulated in "
+            f"{r.wall_time_s:.3f} s wall ({r.us_per_step:.2f} µs/step, "
+            f"{r.real_time_factor:.1f}× real time)")
+    if plot:
+        fault = f", {'+'.join(args.fault)}" if args.fault else ", healthy"
+        r.plot(nodes[0], path=str(plot),
+               title=f"{model.name}: node {nodes[0]}{fault}, {what} ({method})")
+        out.wrote(plot, f"orbit, time trace and spectrum at node {nodes[0]}")
+    out.json(res)
+    return out.done()
 
 
 def _steady_start(model, speed: float, faults: list[str], harmonics: int):

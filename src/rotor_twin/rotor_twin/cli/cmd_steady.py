@@ -13,8 +13,8 @@ from rotor_twin.cli.common import (
     load_case,
     parse_nodes,
     speed_from_args,
-    write_json,
 )
+from rotor_twin.cli.output import VerbOutput, add_json_argument
 from rotor_twin.errors import UserError
 
 
@@ -53,15 +53,19 @@ def harmonic_set_from_args(args, model):
         raise UserError(str(exc)) from None
 
 
-def fault_names_from_args(args, model) -> list[str]:
+def fault_names_from_args(args, model, out: VerbOutput | None = None) -> list[str]:
     known = [s.name for s in model.fault_specs]
     names = args.fault or [s.name for s in model.fault_specs if s.active]
     if not names and known:
         # No fault switched on in the file: take the first declared one (the paper's
         # cases declare their rub first) and say so.
         names = known[:1]
-        print(f"note: using fault {names[0]!r} (the first declared in {model.source}; "
-              "choose with --fault)", file=sys.stderr)
+        text = (f"using fault {names[0]!r} (the first declared in {model.source}; "
+                "choose with --fault)")
+        if out is not None:
+            out.note(text)
+        else:
+            print(f"note: {text}", file=sys.stderr)
     for n in names:
         if n not in known:
             raise UserError(f"no fault named {n!r} in {model.source} "
@@ -109,8 +113,7 @@ def register(subparsers) -> None:
     add_modes_argument(p)
     p.add_argument("--nodes", default=None, help="comma-separated nodes to report "
                    "(default: the probe nodes)")
-    p.add_argument("--json", default=None, metavar="OUT", help="write JSON here "
-                   "(default: stdout)")
+    add_json_argument(p, "the harmonics at each node")
     p.set_defaults(func=run)
 
 
@@ -118,27 +121,45 @@ def run(args) -> int:
     from rotor_twin.errors import HarmonicBalanceConvergenceError
     from rotor_twin.solvers.harmonic_balance.api import steady_state
 
+    out = VerbOutput("steady", args.json)
     model = load_case(args.case)
     speed = speed_from_args(args, model)
     hset = harmonic_set_from_args(args, model)
-    names = fault_names_from_args(args, model)
+    names = fault_names_from_args(args, model, out)
     nodes = parse_nodes(args.nodes, model)
     n_modes = modes_from_args(args, model, names)
+    cond = ("exact condensation" if n_modes is None
+            else f"Craig–Bampton condensation, {n_modes} modes")
+    head = (f"harmonic-balance steady state of {model.name} at {speed:g} rad/s, "
+            f"faults: {', '.join(names)} ({hset.n_harmonics} terms, {cond})")
     try:
         sol = steady_state(model, speed, names, hset=hset, n_modes=n_modes)
     except HarmonicBalanceConvergenceError as exc:
-        print(f"rotor-twin steady: {exc}", file=sys.stderr)
-        write_json({"speed": speed, "converged": False, "residual": exc.residual,
-                    "iterations": exc.iterations,
-                    "condensation": condensation_label(n_modes)}, args.json)
-        return 1
-    out = sol.to_dict(sol.extra.get("model", model), nodes)
-    out["faults"] = names
-    write_json(out, args.json)
-    if args.json not in (None, "-"):
-        st = "stable" if sol.stable else ("unstable" if sol.stable is False else "unknown")
-        print(f"steady state at {speed:g} rad/s: {sol.iterations} Newton iterations, "
-              f"{sol.solve_time_s * 1e3:.1f} ms, {st}; " + ", ".join(
-                  f"node {n}: max radius {out['nodes'][n]['max_radius'] * 1e6:.2f} µm"
-                  for n in nodes), file=sys.stderr)
-    return 0
+        out.say(head)
+        out.say(f"NOT converged: {exc}")
+        out.json({"speed": speed, "converged": False, "residual": exc.residual,
+                  "iterations": exc.iterations, "condensation": condensation_label(n_modes)})
+        return out.done(1)
+    m = sol.extra.get("model", model)
+    res = sol.to_dict(m, nodes)
+    res["faults"] = names
+    st = ("stable" if sol.stable else "unstable" if sol.stable is False else
+          "stability unknown")
+    if sol.stability is not None and sol.stable is not None:
+        st += f" (Floquet max |multiplier| {sol.stability.max_modulus:.3f})"
+    out.say(head)
+    out.say(f"converged in {sol.iterations} Newton iterations, {sol.solve_time_s * 1e3:.1f} ms, "
+            f"relative residual {sol.residual:.1e}; {st}")
+    terms = sol.hset.term_names()
+    freqs = sol.frequencies
+    for n in nodes:
+        i = m.node_index(n)
+        X, Y = sol.node_harmonics(i)
+        major = 0.5 * (np.abs(X + 1j * Y) + np.abs(X - 1j * Y))
+        top = [h for h in np.argsort(-major) if major[h] > 0.01 * major.max()][:4]
+        lines = ", ".join(f"{terms[h]} ({freqs[h]:.1f} rad/s) {major[h] * 1e6:.2f} µm"
+                          for h in top)
+        out.say(f"  node {n}: max radius {res['nodes'][n]['max_radius'] * 1e6:.2f} µm; "
+                f"largest terms (major semi-axis): {lines}")
+    out.json(res)
+    return out.done()

@@ -9,7 +9,6 @@ plotted, and curves are not drawn across them.
 
 from __future__ import annotations
 
-import sys
 import time
 
 import numpy as np
@@ -22,7 +21,8 @@ from rotor_twin.cli.cmd_steady import (
     harmonic_set_from_args,
     modes_from_args,
 )
-from rotor_twin.cli.common import add_case_argument, check_speed, load_case, parse_nodes, write_json
+from rotor_twin.cli.common import add_case_argument, check_speed, load_case, parse_nodes
+from rotor_twin.cli.output import VerbOutput, add_json_argument, add_plot_argument
 from rotor_twin.errors import UserError
 
 RUN_UP_STEP_RAD_S = 1.5  # default grid step of the run-up (201 speeds over 50-350 rad/s)
@@ -54,10 +54,10 @@ def register(subparsers) -> None:
                    "default: the fault node)")
     add_hb_arguments(p)
     add_modes_argument(p)
-    p.add_argument("--json", default=None, metavar="OUT", help="write JSON here")
-    p.add_argument("--plot", default=None, metavar="OUT.png", help="amplitude-speed plot")
-    p.add_argument("--waterfall", default=None, metavar="OUT.png",
-                   help="three-dimensional spectrum over the sweep")
+    add_json_argument(p, "the branches (every point's harmonics)")
+    add_plot_argument(p, "the amplitude-speed curve")
+    add_plot_argument(p, "the three-dimensional spectrum over the sweep (cascade)",
+                      flag="--waterfall")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
 
@@ -114,13 +114,16 @@ def run(args) -> int:
     from rotor_twin.solvers.harmonic_balance.api import run_up, sweep
     from rotor_twin.solvers.harmonic_balance.results import harmonics_json
 
+    out = VerbOutput("sweep", args.json)
+    plot = out.file(args.plot, "--plot", kind="figure")
+    wf_path = out.file(args.waterfall, "--waterfall", kind="figure")
     model = load_case(args.case)
     for w in (args.speed_from, args.speed_to):
         check_speed(w, model)
     if args.speed_from == args.speed_to:
         raise UserError("--from and --to must differ")
     hset = harmonic_set_from_args(args, model)
-    names = fault_names_from_args(args, model)
+    names = fault_names_from_args(args, model, out)
     node = parse_nodes(args.nodes, model)[0] if args.nodes else None
     method = _choose_method(args, hset)
     n_modes = modes_from_args(args, model, names)
@@ -150,13 +153,18 @@ def run(args) -> int:
                        n_modes=n_modes)
         br.contact_stiffness = kc
         branches.append(br)
-        _report(br, method, kc, len(speeds) if speeds is not None else None)
     wall = time.perf_counter() - t0
+    what = "run-up at fixed speeds" if method == "run-up" else "arc-length continuation"
+    out.say(f"amplitude-speed curve{'s' if len(branches) > 1 else ''} of {model.name} by "
+            f"harmonic balance ({what}), {args.speed_from:g} -> {args.speed_to:g} rad/s, "
+            f"faults: {', '.join(names)}, node {branches[0].node_label}; {wall:.1f} s")
+    for br in branches:
+        _report(out, br, method, br.contact_stiffness,
+                len(speeds) if speeds is not None else None)
     if method == "run-up" and not stability:
-        print("rotor-twin sweep: stability not computed"
-              + ("" if periodic else " (incommensurate rotor speeds: quasi-periodic)"),
-              file=sys.stderr)
-    out = {"case": model.name, "faults": names, "from": args.speed_from, "to": args.speed_to,
+        out.say("stability not computed"
+                + ("" if periodic else " (incommensurate rotor speeds: quasi-periodic)"))
+    res = {"case": model.name, "faults": names, "from": args.speed_from, "to": args.speed_to,
            "method": method, "amplitude": "max orbit radius over a period (m, 0-peak)",
            "condensation": condensation_label(n_modes),
            "stability_computed": stability, "wall_time_s": wall,
@@ -164,10 +172,8 @@ def run(args) -> int:
            "harmonic_set": hset.label,
            "harmonics": harmonics_json(hset),
            "branches": [_branch_dict(b, method) for b in branches]}
-    if args.json or not (args.plot or args.waterfall):
-        write_json(out, args.json)
     speed_label = "ω1 (reference rotor speed)" if len(model.speed_ratios) > 1 else "speed Ω"
-    if args.plot:
+    if plot:
         from rotor_twin.plots.frequency import plot_branches
 
         out_node = branches[0].node_label  # the clearance line only at the fault's node
@@ -176,24 +182,26 @@ def run(args) -> int:
                     and str(s.params.get("node", out_node)) == str(out_node)), None)
         bands = ([[(d["from"], d["to"]) for d in failure_bands(b)] for b in branches]
                  if method == "run-up" else None)
-        what = "run-up at fixed speeds" if method == "run-up" else "arc-length continuation"
-        plot_branches(branches, args.plot, clearance_m=clr, speed_label=speed_label,
+        plot_branches(branches, plot, clearance_m=clr, speed_label=speed_label,
                       failure_bands=bands, markers=method == "run-up",
                       title=f"{model.name}: amplitude–speed curve at node "
                             f"{branches[0].node_label} (HB, {what}, "
                             f"{', '.join(names)})")
-    if args.waterfall:
+        out.wrote(plot, "amplitude-speed curve")
+    if wf_path:
         from rotor_twin.plots.frequency import plot_waterfall
 
         br = branches[0]
         multi = len(model.speed_ratios) > 1
         rotors = [f"{n} rotor ({f'ω{j + 1}' if multi else 'Ω'})"
                   for j, n in enumerate(model.rotor_names)]
-        plot_waterfall(br, model.node_index(br.node_label), args.waterfall,
+        plot_waterfall(br, model.node_index(br.node_label), wf_path,
                        speed_label=speed_label, rotor_names=rotors,
-                       title=f"{model.name}: 3-D spectrum at node {br.node_label} "
-                             f"(major semi-axis per harmonic term l·ω)")
-    return 0
+                       title=f"{model.name}: spectrum over the sweep at node {br.node_label}, "
+                             f"{', '.join(names)} (major semi-axis per harmonic term)")
+        out.wrote(wf_path, "cascade (3-D spectrum over the sweep)")
+    out.json(res)
+    return out.done()
 
 
 def _commensurate(hset) -> bool:
@@ -206,24 +214,27 @@ def _commensurate(hset) -> bool:
     return True
 
 
-def _report(br, method: str, kc, n_speeds: int | None) -> None:
-    """stderr summary: failures (bands for a run-up) and folds."""
-    tag = f" [kc = {kc:.3g} N/m]" if kc else ""
+def _report(out: VerbOutput, br, method: str, kc, n_speeds: int | None) -> None:
+    """Summary lines of one branch: points, failures (bands for a run-up), folds."""
+    tag = f"kc = {kc:.3g} N/m: " if kc else ""
+    n_ok = sum(p.converged for p in br.points)
+    amax = max((p.amplitude for p in br.points if p.converged), default=float("nan"))
+    wmax = next((p.speed for p in br.points if p.converged and p.amplitude == amax), None)
+    peak = (f"; largest {amax * 1e6:.2f} µm at {wmax:.2f} rad/s" if wmax is not None else "")
     if method == "run-up":
-        n_ok = sum(p.converged for p in br.points)
         bands = failure_bands(br)
         txt = ", ".join((f"{b['from']:.5g}–{b['to']:.5g}" if b["count"] > 1
                          else f"{b['from']:.5g}") + f" rad/s ({b['count']})" for b in bands)
-        print(f"rotor-twin sweep: {n_ok} of {n_speeds} speeds converged in {br.time_s:.1f} s"
-              + tag + (f"; unconverged (not plotted): {txt}" if bands else ""),
-              file=sys.stderr)
+        out.say(f"  {tag}{n_ok} of {n_speeds} speeds converged in {br.time_s:.1f} s{peak}"
+                + (f"; unconverged (not plotted): {txt}" if bands else ""))
     else:
+        out.say(f"  {tag}{n_ok} points in {br.time_s:.1f} s{peak}")
         for f in br.failures:
-            print(f"rotor-twin sweep: unconverged at {f['speed']:.4g} rad/s "
-                  f"(residual {f['residual']:.2e}); curve ends there" + tag, file=sys.stderr)
+            out.say(f"  {tag}unconverged at {f['speed']:.4g} rad/s "
+                    f"(residual {f['residual']:.2e}); curve ends there")
     for f in br.folds:
-        print(f"fold ({f['kind'].replace('_', '-')}) at {f['speed']:.2f} rad/s, "
-              f"amplitude {f['amplitude'] * 1e6:.2f} µm" + tag, file=sys.stderr)
+        out.say(f"  {tag}fold ({f['kind'].replace('_', '-')}) at {f['speed']:.2f} rad/s, "
+                f"amplitude {f['amplitude'] * 1e6:.2f} µm")
 
 
 def _branch_dict(br, method: str) -> dict:

@@ -12,8 +12,8 @@ from rotor_twin.cli.common import (
     load_case,
     parse_nodes,
     parse_range,
-    write_json,
 )
+from rotor_twin.cli.output import VerbOutput, add_json_argument, add_plot_argument
 from rotor_twin.errors import UserError
 
 
@@ -28,8 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--nodes", metavar="N1,N2", help="user node numbers (default: probe nodes)")
     p.add_argument("--method", choices=("auto", "modal", "direct"), default="auto",
                    help="solver (default auto: modal pencil, checked against direct solves)")
-    p.add_argument("--json", action="store_true", help="print JSON instead of a summary")
-    p.add_argument("--plot", metavar="FILE.png", help="write the Bode plot")
+    add_json_argument(p)
+    add_plot_argument(p, "the Bode plot (amplitude and phase per node)")
     p.set_defaults(func=run)
 
 
@@ -51,6 +51,8 @@ def summary(res: UnbalanceResults, nodes: list[str]) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = VerbOutput("unbalance", args.json)
+    plot = out.file(args.plot, "--plot", kind="figure")
     model = load_case(args.case)
     speeds = parse_range(args.speeds, rpm=args.rpm)
     check_speed(speeds[-1], model)
@@ -58,15 +60,15 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"{model.source}: unbalances: the rotor file declares no unbalance")
     nodes = parse_nodes(args.nodes, model)
     res = unbalance_response(model, speeds, method=args.method)
-    if args.plot:
+    out.say(f"unbalance response of {model.name}: {len(speeds)} speeds "
+            f"{speeds[0]:g}..{speeds[-1]:g} rad/s ({res.method} solve), "
+            f"node{'s' if len(nodes) > 1 else ''} {', '.join(nodes)}")
+    out.say(summary(res, nodes))
+    if plot:
         headless_plots()
-        res.plot_bode(nodes, path=args.plot, title=f"Unbalance response: {model.name}")
-    if args.json:
-        write_json(res.to_dict(nodes), None)
-    else:
-        print(f"unbalance response {model.name}: {len(speeds)} speeds "
-              f"{speeds[0]:g}..{speeds[-1]:g} rad/s ({res.method} solve)")
-        print(summary(res, nodes))
-        if args.plot:
-            print(f"wrote {args.plot}")
-    return 0
+        res.plot_bode(nodes, path=str(plot),
+                      title=f"Unbalance response: {model.name}, node{'s' if len(nodes) > 1 else ''} "
+                            + ", ".join(nodes))
+        out.wrote(plot, "Bode plot")
+    out.json(res.to_dict(nodes))
+    return out.done()

@@ -33,19 +33,49 @@ def build_parser() -> argparse.ArgumentParser:
         prog="rotor-twin",
         description="Digital twin of rotating machinery with malfunctions "
         "(speeds in rad/s, lengths in m unless an option says otherwise).",
+        epilog="'rotor-twin COMMAND --help' shows a command's options. Every command prints "
+        "a short summary on stdout with the full paths of the files it wrote; --json gives "
+        "machine output; relative paths are relative to the current folder.",
     )
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", title="commands")
     for name in _command_modules():
         importlib.import_module(f"rotor_twin.cli.{name}").register(sub)
     return parser
 
 
+def _verb_parser(parser: argparse.ArgumentParser, command: str) -> argparse.ArgumentParser:
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction) and command in action.choices:
+            return action.choices[command]
+    return parser
+
+
+def _unrecognised(verb: argparse.ArgumentParser, extra: list[str]) -> str:
+    """'unrecognized arguments: --sped 450 (did you mean --speed?)'."""
+    import difflib
+
+    options = [o for a in verb._actions for o in a.option_strings if o.startswith("--")]
+    hints = []
+    for tok in extra:
+        if tok.startswith("--"):
+            close = difflib.get_close_matches(tok.split("=", 1)[0], options, n=1, cutoff=0.6)
+            if close:
+                hints.append(f"{tok.split('=', 1)[0]} -> {close[0]}?")
+    return ("unrecognized arguments: " + " ".join(extra)
+            + (f" (did you mean: {', '.join(hints)})" if hints else ""))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    args, extra = parser.parse_known_args(argv)
     if not getattr(args, "func", None):
-        parser.print_help()
+        if extra:
+            parser.error(_unrecognised(parser, extra))
+        parser.print_help(sys.stderr)
         return 2
+    if extra:  # the verb's own usage, not the top-level one
+        verb = _verb_parser(parser, args.command)
+        verb.error(_unrecognised(verb, extra))
     if argv is None:  # run as a program (console script, -m): this process's DDS on loopback
         try:
             apply_loopback_profile()

@@ -95,6 +95,12 @@ class TimeResponse:
             n_revs *= int(np.ceil(10 / n_revs))
         return self.last_revolutions(n_revs)
 
+    def at_constant_speed(self, rel: float = 0.01) -> bool:
+        """Whether the speed stays within ``rel`` of its mean over this record (call it
+        on :meth:`steady_state`): only then are its lines a steady state, not a ramp's."""
+        s = self.speed
+        return bool(s.size and float(np.ptp(s)) <= rel * max(float(np.mean(s)), 1e-12))
+
     def _slice(self, keep: np.ndarray) -> TimeResponse:
         return replace(self, t=self.t[keep], speed=self.speed[keep], theta=self.theta[keep],
                        outputs=self.outputs[keep], contact=self.contact[keep])
