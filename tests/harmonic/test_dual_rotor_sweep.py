@@ -54,7 +54,7 @@ def test_waterfall_reads_rotor_lines_by_label_in_both_sets(dual_rotor):
                              rotor_names=["inner (ω1)", "outer (ω2)"])
         ax = fig.axes[0]
         legend = [t.get_text() for t in ax.get_legend().get_texts()]
-        names = [t.get_text() for t in ax.texts]
+        names = [t.get_text() for t in ax.texts if not t.get_text().startswith("1×")]
         plt.close(fig)
         assert "1× inner (ω1)" in legend and "1× outer (ω2)" in legend
         terms = set(br.points[0].solution.hset.term_names()) - {"0", "ω1", "ω2"}

@@ -25,6 +25,35 @@ DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 
 _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 
+#: What each topic of the twin carries (topic -> (type, role)): the report names every one.
+TWIN_TOPICS: dict[str, tuple[str, str]] = {
+    "/rotor/probes": (PROBE_TYPE, "probe blocks: displacements, speed, shaft angle, "
+                      "keyphasor (integrator)"),
+    "/rotor/prediction": (PREDICTION_TYPE, "steady-state predictions per speed "
+                          "(steady_state node, harmonic balance)"),
+    "/rotor/speed_command": ("std_msgs/msg/Float64", "speed set points, rad/s (integrator)"),
+    "/rotor/fault_reports": (FAULT_TYPE, "faults raised and cleared (comparator)"),
+    "/diagnostics": (DIAGNOSTICS_TYPE, "node health and detector states (all nodes)"),
+    "/clock": ("rosgraph_msgs/msg/Clock", "simulated time (integrator)"),
+    "/rotor/progress": ("rotor_twin_msgs/msg/Progress", "how far each consumer has got "
+                        "(pacing in fast mode)"),
+    "/rotor/hold_until": ("std_msgs/msg/Float64", "simulated time the launcher lets the "
+                          "integrator run to, s"),
+    "/rosout": ("rcl_interfaces/msg/Log", "node log messages"),
+    "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", "parameter changes"),
+}
+SPEED_COMMAND_TOPIC = "/rotor/speed_command"
+
+
+def topic_role(topic: str, type_name: str) -> str | None:
+    """What a recorded topic is, when it is one of the twin's (by name and type)."""
+    known = TWIN_TOPICS.get(topic)
+    if known and known[0] == type_name:
+        return known[1]
+    if type_name in (PROBE_TYPE, PREDICTION_TYPE, FAULT_TYPE, DIAGNOSTICS_TYPE):
+        return next(r for t, r in TWIN_TOPICS.values() if t == type_name)
+    return None
+
 
 @dataclass
 class ProbeSeries:
@@ -80,6 +109,7 @@ class Recording:
     truncated: bool
     truncation_message: str | None
     unknown_topics: list[str]
+    speed_commands: list[tuple[float, float]] = field(default_factory=list)  # (t s, rad/s)
 
 
 def _level(value) -> int:
@@ -107,7 +137,7 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
     summary = bag.topics()
     topics = {k: (v.type_name, v.message_count) for k, v in summary.items()}
     known = {PROBE_TYPE, PREDICTION_TYPE, FAULT_TYPE, DIAGNOSTICS_TYPE}
-    unknown = sorted(k for k, (t, _) in topics.items() if t not in known)
+    unknown = sorted(k for k, (t, _) in topics.items() if topic_role(k, t) is None)
     probe_topics = [k for k, (t, _) in topics.items() if t == PROBE_TYPE]
     if probe_topic is not None and probe_topic not in probe_topics:
         raise BagError(f"{bag.path}: no ProbeBlock topic {probe_topic!r} "
@@ -115,6 +145,9 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
     ptopic = probe_topic or (probe_topics[0] if probe_topics else None)
     wanted = [k for k, (t, _) in topics.items() if t in known and
               (t != PROBE_TYPE or k == ptopic)]
+    if topic_role(SPEED_COMMAND_TOPIC, topics.get(SPEED_COMMAND_TOPIC, ("", 0))[0]):
+        wanted.append(SPEED_COMMAND_TOPIC)
+    commands: list[tuple[float, float]] = []
 
     blocks: list = []
     predictions: list[Prediction] = []
@@ -129,7 +162,9 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
     for rec in it:
         msg = bag.decode(rec)
         tlog = rec.log_time_ns * 1e-9
-        if rec.type_name == PROBE_TYPE:
+        if rec.topic == SPEED_COMMAND_TOPIC:
+            commands.append((tlog, float(msg.data)))
+        elif rec.type_name == PROBE_TYPE:
             blocks.append(msg)
         elif rec.type_name == PREDICTION_TYPE:
             predictions.append(Prediction.from_msg(msg))
@@ -152,6 +187,7 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
         truncated=bag.truncated,
         truncation_message=bag.truncation_message,
         unknown_topics=unknown,
+        speed_commands=commands,
     )
 
 

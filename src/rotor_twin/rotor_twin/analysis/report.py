@@ -11,6 +11,7 @@ code the comparator node uses.
 from __future__ import annotations
 
 import html
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -20,7 +21,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from rotor_twin.analysis.recording import ProbeSeries, Recording  # noqa: E402
+from rotor_twin.analysis.recording import ProbeSeries, Recording, topic_role  # noqa: E402
+from rotor_twin.plots.time import draw_orbit, draw_spectrum, draw_trace, draw_zoom  # noqa: E402
 from rotor_twin.signals.order_tracking import (  # noqa: E402
     order_amplitudes,
     track_orders,
@@ -44,7 +46,8 @@ class Report:
 
 def _save(fig, out: Path, name: str, figures: list[Path]) -> str:
     path = out / name
-    fig.tight_layout()
+    if fig.get_layout_engine() is None:
+        fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
     figures.append(path)
@@ -68,35 +71,27 @@ def _steady_tail(p: ProbeSeries, revs: int = 16) -> slice:
 
 
 def _fig_trace(p: ProbeSeries, label: str, ix: int, iy: int):
-    fig, ax = plt.subplots(figsize=(8, 3.6))
-    step = max(1, p.t.size // 20000)
-    ax.plot(p.t[::step], p.data[ix, ::step] * UM, lw=0.6, label=f"{p.names[ix]} (x)")
-    ax.plot(p.t[::step], p.data[iy, ::step] * UM, lw=0.6, label=f"{p.names[iy]} (y)")
-    ax.set_xlabel("simulated time (s)")
-    ax.set_ylabel("displacement (µm)")
-    ax2 = ax.twinx()
-    ax2.plot(p.t[::step], p.speed_rad_s[::step], color="k", lw=1.0, ls="--", label="speed")
-    ax2.set_ylabel("speed (rad/s)")
-    h1, l1 = ax.get_legend_handles_labels()
-    h2, l2 = ax2.get_legend_handles_labels()
-    ax.legend(h1 + h2, l1 + l2, loc="upper left", fontsize=8)
-    ax.set_title(f"Time trace at {label}")
+    """Whole run (envelope per revolution when long, speed beside it) and a zoom of the
+    last revolutions with the keyphasor marks."""
+    fig = plt.figure(figsize=(11, 3.8))
+    gs = fig.add_gridspec(1, 3)
+    a_tr, a_zm = fig.add_subplot(gs[0, :2]), fig.add_subplot(gs[0, 2])
+    theta = np.unwrap(p.shaft_angle_rad)
+    chans = [(p.data[ix], f"{p.names[ix]} (x)"), (p.data[iy], f"{p.names[iy]} (y)")]
+    draw_trace(a_tr, p.t, chans, theta, p.speed_rad_s)
+    draw_zoom(a_zm, p.t, chans, theta, n_revs=5)
+    fig.suptitle(f"Time trace at {label}: whole run and last 5 revolutions", fontsize=10)
     return fig
 
 
 def _fig_orbit(p: ProbeSeries, label: str, ix: int, iy: int):
     sl = _steady_tail(p, revs=8)
-    fig, ax = plt.subplots(figsize=(4.6, 4.6))
-    x, y = p.data[ix, sl] * UM, p.data[iy, sl] * UM
-    ax.plot(x, y, lw=0.8, label="last 8 revolutions")
-    ax.plot(x[-1:], y[-1:], "o", color="C3", label="last sample")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (µm)")
-    ax.set_ylabel("y (µm)")
-    ax.axhline(0, color="0.7", lw=0.5)
-    ax.axvline(0, color="0.7", lw=0.5)
-    ax.legend(fontsize=8)
-    ax.set_title(f"Orbit at {label}")
+    fig, ax = plt.subplots(figsize=(4.8, 4.8))
+    theta = np.unwrap(p.shaft_angle_rad)[sl]
+    whirl = draw_orbit(ax, p.data[ix, sl], p.data[iy, sl], theta, None,
+                       label="last 8 revolutions")
+    w = float(np.mean(p.speed_rad_s[sl]))
+    ax.set_title(f"Orbit at {label}, {w:.0f} rad/s ({whirl} whirl)", fontsize=10)
     return fig
 
 
@@ -105,21 +100,16 @@ def _fig_spectrum(p: ProbeSeries, label: str, ix: int, iy: int):
     spec = amplitude_spectrum(p.data[[ix, iy], sl], p.sample_rate_hz, window="hann",
                               detrend=True)
     run_hz = float(np.mean(p.speed_rad_s[sl])) / TWO_PI
-    fig, ax = plt.subplots(figsize=(8, 3.6))
+    fig, ax = plt.subplots(figsize=(8, 3.8))
     f = spec.frequency_hz
     fmax = min(f[-1], max(6 * run_hz, 10.0))
     sel = f <= fmax
-    ax.plot(f[sel], spec.amplitude[0, sel] * UM, lw=0.9, label=f"{p.names[ix]} (x)")
-    ax.plot(f[sel], spec.amplitude[1, sel] * UM, lw=0.9, label=f"{p.names[iy]} (y)")
-    for k in (0.5, 1, 2, 3):
-        if k * run_hz < fmax:
-            ax.axvline(k * run_hz, color="0.6", ls=":", lw=0.8)
-            ax.text(k * run_hz, ax.get_ylim()[1] * 0.95, f"{k:g}×", ha="center", fontsize=7)
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_ylabel("amplitude 0-pk (µm)")
-    ax.legend(fontsize=8)
-    ax.set_title(f"Spectrum at {label}, last 32 revolutions "
-                 f"(running speed {run_hz * TWO_PI:.1f} rad/s)")
+    draw_spectrum(ax, f[sel], [(spec.amplitude[0, sel], f"{p.names[ix]} (x)"),
+                               (spec.amplitude[1, sel], f"{p.names[iy]} (y)")],
+                  running=run_hz, unit="Hz")
+    ax.set_title(f"Spectrum at {label}, last 32 revolutions (running speed "
+                 f"{run_hz * TWO_PI:.1f} rad/s = {run_hz:.2f} Hz; labels: Hz and order)",
+                 fontsize=10)
     lines = leading_lines(spec, n_lines=4, channel=0)
     return fig, lines
 
@@ -189,12 +179,18 @@ def _measured_vs_predicted(rec: Recording, out: Path, figures: list[Path]) -> st
     ax.bar(xs + 0.2, [b * UM for _, _, b in pairs], 0.4, label="measured (order tracking)")
     ax.set_xticks(xs, [n for n, _, _ in pairs], rotation=60, ha="right", fontsize=7)
     ax.set_ylabel("amplitude 0-pk (µm)")
-    ax.set_title("Predicted against measured harmonic amplitudes")
+    ax.set_title("Predicted (steady_state node) against measured (order tracking) harmonic "
+                 "amplitudes, per probe, order and speed", fontsize=10)
     ax.legend(fontsize=8)
     name = _save(fig, out, "predicted_vs_measured.png", figures)
+    def diff(a: float, b: float) -> str:
+        if not (np.isfinite(a) and a > 1e-3 * top):
+            return "no prediction at this speed"
+        return f"{(b - a) / a * 100:+.1f} %"
+
     table = "".join(
         f"<tr><td>{w:.1f}</td><td>{html.escape(n)}</td><td>{k:g}×</td><td>{a * UM:.3f}</td>"
-        f"<td>{b * UM:.3f}</td><td>{(b - a) / a * 100 if a else float('nan'):+.1f} %</td></tr>"
+        f"<td>{b * UM:.3f}</td><td>{diff(a, b)}</td></tr>"
         for w, n, k, a, b in rows)
     return (f'<img src="{name}" alt="predicted vs measured">'
             "<table><tr><th>speed (rad/s)</th><th>probe</th><th>order</th>"
@@ -202,82 +198,189 @@ def _measured_vs_predicted(rec: Recording, out: Path, figures: list[Path]) -> st
             f"{table}</table>")
 
 
-def _timeline(rec: Recording, out: Path, figures: list[Path]) -> str:
-    if not rec.diagnostics and not rec.faults:
+def _flag_spans(rec: Recording) -> list[dict]:
+    """Each raised fault: kind, plane, onset, report time, time cleared (None: still
+    raised at the end), largest confidence and the evidence when it was raised."""
+    spans: list[dict] = []
+    open_: dict[tuple[str, str], dict] = {}
+    for f in sorted(rec.faults, key=lambda f: (f.stamp_s if np.isfinite(f.stamp_s)
+                                               else f.onset_s)):
+        key = (f.kind, f.plane)
+        if f.active:
+            if key in open_:
+                open_[key]["confidence"] = max(open_[key]["confidence"], f.confidence)
+                continue
+            d = {"kind": f.kind, "plane": f.plane, "onset_s": f.onset_s,
+                 "reported_s": f.stamp_s, "cleared_s": None, "confidence": f.confidence,
+                 "evidence": dict(f.evidence)}
+            spans.append(d)
+            open_[key] = d
+        elif key in open_:
+            open_.pop(key)["cleared_s"] = f.stamp_s
+    return spans
+
+
+def _verdict(rec: Recording, spans: list[dict]) -> str:
+    """The page's opening: which faults were flagged, when, how sure, and why."""
+    p = rec.probes
+    if p is not None and p.t.size:
+        planes = ", ".join(lab for lab, _, _ in p.pairs())
+        run = (f"{p.t[-1] - p.t[0]:.1f} s of simulated time, speed "
+               f"{np.min(p.speed_rad_s):.0f}–{np.max(p.speed_rad_s):.0f} rad/s, "
+               f"{len(p.pairs())} measurement plane(s) ({planes})")
+    else:
+        run = "no probe data"
+    if not spans:
+        head = ("<p class='verdict ok'><b>Verdict: no fault flagged.</b> "
+                f"{'The comparator reported nothing' if not rec.faults else ''} "
+                f"over {run}.</p>")
+        return head
+    names = ", ".join(f"<b>{html.escape(d['kind'])}</b> at {html.escape(d['plane'] or '?')}"
+                      for d in spans)
+    rows = []
+    for d in spans:
+        end = ("still raised at the end" if d["cleared_s"] is None
+               else f"cleared at {d['cleared_s']:.2f} s")
+        ev = "; ".join(f"{html.escape(k)} = {html.escape(v)}" for k, v in d["evidence"].items()
+                       if k not in ("plane",))
+        rows.append(f"<tr><td>{html.escape(d['kind'])}</td><td>{html.escape(d['plane'])}</td>"
+                    f"<td>{d['onset_s']:.2f} s (reported {d['reported_s']:.2f} s)</td>"
+                    f"<td>{end}</td><td>{d['confidence']:.2f}</td><td class='ev'>{ev}</td></tr>")
+    return (f"<p class='verdict bad'><b>Verdict: {len(spans)} fault flag(s)</b>: {names}; "
+            f"over {run}.</p>"
+            "<table><tr><th>fault</th><th>plane</th><th>from (onset)</th><th>until</th>"
+            "<th>confidence</th><th>evidence when raised</th></tr>" + "".join(rows)
+            + "</table>")
+
+
+def _timeline(rec: Recording, spans: list[dict], out: Path, figures: list[Path]) -> str:
+    """Speed and speed commands over time above the fault flags (one row per fault and
+    plane) and the diagnostics (one row per status name, colour = level)."""
+    p = rec.probes
+    if not rec.diagnostics and not spans and p is None:
         return "<p>No diagnostics or fault reports recorded.</p>"
     names = sorted({d.name for d in rec.diagnostics})
-    fig, ax = plt.subplots(figsize=(9, 0.45 * max(len(names), 2) + 1.8))
+    flags = sorted({(d["kind"], d["plane"]) for d in spans})
+    rows = [f"{k} @ {pl}" for k, pl in flags] + names
+    t_end = max([p.t[-1] if p is not None and p.t.size else 0.0]
+                + [d.time_s for d in rec.diagnostics] + [f.stamp_s for f in rec.faults
+                                                         if np.isfinite(f.stamp_s)])
+    fig, (a_sp, ax) = plt.subplots(2, 1, sharex=True, figsize=(10, 2.2 + 0.32 * len(rows)),
+                                   gridspec_kw={"height_ratios": (1.0, max(1.0, 0.2 * len(rows)))})
+    if p is not None and p.t.size:
+        step = max(1, p.t.size // 5000)
+        a_sp.plot(p.t[::step], p.speed_rad_s[::step], color="k", lw=1.0, label="speed")
+    if rec.speed_commands:
+        tc, wc = zip(*rec.speed_commands, strict=True)
+        a_sp.plot(tc, wc, "v", color="C1", ms=6, label="speed command")
+    a_sp.set_ylabel("speed (rad/s)")
+    a_sp.grid(alpha=0.3)
+    for i, (kind, plane) in enumerate(flags):
+        for d in spans:
+            if (d["kind"], d["plane"]) == (kind, plane):
+                t1 = d["cleared_s"] if d["cleared_s"] is not None else t_end
+                ax.barh(i, t1 - d["onset_s"], left=d["onset_s"], height=0.6, color="tab:red",
+                        alpha=0.3 + 0.6 * d["confidence"])
     colors = {0: "tab:green", 1: "tab:orange", 2: "tab:red", 3: "tab:gray"}
-    for i, n in enumerate(names):
+    for i, n in enumerate(names, start=len(flags)):
         ev = [d for d in rec.diagnostics if d.name == n]
         ax.scatter([d.time_s for d in ev], [i] * len(ev), c=[colors.get(d.level, "k") for d in ev],
-                   s=12, marker="s")
-    for f in rec.faults:
-        t = f.onset_s if f.active else f.stamp_s
-        ax.axvline(t, color="tab:red" if f.active else "tab:blue", ls="--", lw=0.8)
-        ax.text(t, len(names) - 0.4,
-                f"{f.kind} {'raised' if f.active else 'cleared'}", rotation=90, fontsize=7,
-                va="top")
-    ax.set_yticks(range(len(names)), names, fontsize=7)
-    ax.set_xlabel("time (s)")
-    ax.set_title("Diagnostics (green OK, orange WARN, red ERROR) and fault reports")
+                   s=10, marker="s")
+    ax.set_yticks(range(len(rows)), rows, fontsize=7)
+    ax.set_ylim(len(rows) - 0.5, -0.5)
+    ax.set_xlabel("simulated time (s)")
+    handles = [plt.Rectangle((0, 0), 1, 1, color="tab:red", alpha=0.7, label="fault flag raised")]
+    handles += [plt.Line2D([], [], marker="s", ls="", color=c, label=lv)
+                for lv, c in (("OK", "tab:green"), ("WARN", "tab:orange"), ("ERROR", "tab:red"))]
+    h0, _ = a_sp.get_legend_handles_labels()
+    a_sp.legend(handles=h0 + handles, fontsize=7, loc="lower left", bbox_to_anchor=(0.0, 1.0),
+                ncol=6, frameon=False, borderaxespad=0.2)
+    fig.suptitle("Timeline: speed, fault flags (shade = confidence) and diagnostics",
+                 fontsize=10)
     name = _save(fig, out, "timeline.png", figures)
-    frows = "".join(
-        f"<tr><td>{f.stamp_s:.2f}</td><td>{html.escape(f.kind)}</td><td>{f.confidence:.2f}</td>"
-        f"<td>{'raised' if f.active else 'cleared'}</td><td>{f.onset_s:.2f}</td>"
-        f"<td>{html.escape(', '.join(f'{k}={v}' for k, v in f.evidence.items()))}</td></tr>"
-        for f in rec.faults)
-    ftable = ("<table><tr><th>time (s)</th><th>kind</th><th>confidence</th><th>state</th>"
-              f"<th>onset (s)</th><th>evidence</th></tr>{frows}</table>" if frows else "")
-    return f'<img src="{name}" alt="timeline">{ftable}'
+    return f'<img src="{name}" alt="timeline">'
+
+
+def _topics_table(rec: Recording) -> str:
+    rows = []
+    for k, (t, c) in sorted(rec.topics.items()):
+        role = topic_role(k, t) or "not one of the twin's topics (counted, not analysed)"
+        rows.append(f"<tr><td>{html.escape(k)}</td><td>{html.escape(t)}</td><td>{c}</td>"
+                    f"<td>{html.escape(role)}</td></tr>")
+    return ("<table><tr><th>topic</th><th>type</th><th>messages</th><th>what it is</th></tr>"
+            + "".join(rows) + "</table>")
 
 
 def write_report(rec: Recording, out_dir: str | Path, *, progress: bool = False) -> Report:
-    """Write ``index.html`` and its figures for a recording into ``out_dir``."""
+    """Write ``index.html`` and its figures for a recording into ``out_dir`` (created
+    if missing: the caller named it). The page opens with the verdict; Python warnings
+    raised while drawing become notes on the page, not console noise."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     figures: list[Path] = []
     report = Report(out / "index.html", figures)
-    parts = [f"<h1>rotor_twin run report</h1><p>Bag: <code>{html.escape(str(rec.path))}</code>"
-             "</p>"]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        body = _body(rec, out, report, progress)
+    for w in caught:
+        text = f"while drawing: {w.message}"
+        if text not in report.notes:
+            report.notes.append(text)
+    notes = ("<h2>Notes</h2><ul class='notes'>" + "".join(
+        f"<li>{html.escape(n)}</li>" for n in report.notes) + "</ul>") if report.notes else ""
+    head = (f"<h1>rotor_twin run report</h1><p>Bag: <code>{html.escape(str(rec.path))}</code>"
+            "</p>")
+    style = ("<style>body{font-family:sans-serif;max-width:1150px;margin:auto;padding:0 8px}"
+             "img{max-width:100%;margin:4px 0}table{border-collapse:collapse;font-size:13px;"
+             "margin:6px 0}td,th{border:1px solid #bbb;padding:2px 6px;vertical-align:top}"
+             ".notes{color:#a40}.verdict{font-size:17px;padding:8px;border-radius:4px}"
+             ".ok{background:#e6f4e6}.bad{background:#fbe7e4}.ev{font-size:11px}</style>")
+    report.html_path.write_text(
+        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>rotor_twin report</title>"
+        f"{style}</head><body>{head}{body[0]}{notes}{body[1]}</body></html>\n")
+    return report
+
+
+def _body(rec: Recording, out: Path, report: Report, progress: bool) -> tuple[str, str]:
+    """(verdict, the rest of the page); notes collected into ``report.notes``."""
+    figures = report.figures
     if rec.truncated:
         report.notes.append(f"bag was cut off: {rec.truncation_message}")
     if rec.unknown_topics:
-        report.notes.append("topics not analysed (types this report does not know): "
-                            + ", ".join(rec.unknown_topics))
+        report.notes.append("topics not analysed (not the twin's; counted in the topics "
+                            "table): " + ", ".join(rec.unknown_topics))
     p = rec.probes
     if p is not None and p.missing_blocks:
         report.notes.append(f"{len(p.missing_blocks)} gap(s) in the probe-block sequence: "
                             + ", ".join(f"{a}→{b}" for a, b in p.missing_blocks[:10]))
-    if report.notes:
-        parts.append("<ul class='notes'>" + "".join(f"<li>{html.escape(n)}</li>"
-                                                   for n in report.notes) + "</ul>")
-    trows = "".join(f"<tr><td>{html.escape(k)}</td><td>{html.escape(t)}</td><td>{c}</td></tr>"
-                    for k, (t, c) in sorted(rec.topics.items()))
-    parts.append("<h2>Topics</h2><table><tr><th>topic</th><th>type</th><th>messages</th></tr>"
-                 f"{trows}</table>")
-
+    spans = _flag_spans(rec)
+    verdict = _verdict(rec, spans)
+    parts = ["<h2>Timeline</h2>", _timeline(rec, spans, out, figures)]
     if p is None:
         parts.append("<p>No probe blocks in this recording.</p>")
     else:
         pairs = p.pairs()
-        steps = [(lab, ix, iy) for lab, ix, iy in pairs]
-        it = steps
+        it = pairs
         if progress:
             from tqdm import tqdm
 
-            it = tqdm(steps, desc="report", unit="probe pair", leave=False)
+            it = tqdm(pairs, desc="report", unit="plane", leave=False)
         run_up = is_run_up(p.speed_rad_s)
         for label, nx, ny in it:
             ix, iy = p.names.index(nx), p.names.index(ny)
-            parts.append(f"<h2>Probes at {html.escape(label)}</h2>")
+            flagged = [d["kind"] for d in spans if d["plane"].replace(" ", "") in
+                       (label, label.lstrip("n"), f"node{label.lstrip('n')}")]
+            parts.append(f"<h2>Plane {html.escape(label)}"
+                         + (f" — flagged: {html.escape(', '.join(flagged))}" if flagged else "")
+                         + "</h2>")
             tag = label.replace("/", "_")
             n1 = _save(_fig_trace(p, label, ix, iy), out, f"trace_{tag}.png", figures)
             n2 = _save(_fig_orbit(p, label, ix, iy), out, f"orbit_{tag}.png", figures)
             fig, lines = _fig_spectrum(p, label, ix, iy)
             n3 = _save(fig, out, f"spectrum_{tag}.png", figures)
-            parts.append(f'<img src="{n1}" alt="trace"><img src="{n2}" alt="orbit">'
-                         f'<img src="{n3}" alt="spectrum">')
+            parts.append(f'<img src="{n1}" alt="time trace at {label}">'
+                         f'<img src="{n2}" alt="orbit at {label}" style="max-width:42%">'
+                         f'<img src="{n3}" alt="spectrum at {label}" style="max-width:57%">')
             if lines:
                 parts.append("<p>Leading lines (x): " + ", ".join(
                     f"{ln.frequency_hz:.2f} Hz ({ln.frequency_rad_s:.1f} rad/s): "
@@ -292,25 +395,25 @@ def write_report(rec: Recording, out_dir: str | Path, *, progress: bool = False)
                     report.notes.append(f"{label}: no order tracking ({exc})")
                     continue
                 if wf.speed_rad_s.size >= 3:
-                    n4 = _save(wf.plot_waterfall(channel=0), out, f"waterfall_{tag}.png", figures)
-                    n5 = _save(wf.plot_bode(orders=(1.0, 2.0), channel=0), out,
-                               f"bode_{tag}.png", figures)
+                    n4 = _save(wf.plot_waterfall(
+                        channel=0, title=f"Order waterfall at {label} ({nx})"),
+                        out, f"waterfall_{tag}.png", figures)
+                    n5 = _save(wf.plot_bode(
+                        orders=(1.0, 2.0), channel=0,
+                        title=f"Bode by order tracking at {label} ({nx}), per sweep direction"),
+                        out, f"bode_{tag}.png", figures)
                     peaks = bode_peak_speeds(wf, channel=0)
                     report.bode_peaks[label] = peaks
-                    parts.append(f'<img src="{n4}" alt="waterfall"><img src="{n5}" alt="bode">'
-                                 "<p>1× peaks (x) at " + ", ".join(f"{s:.1f}" for s in peaks)
-                                 + " rad/s</p>")
+                    parts.append(f'<img src="{n4}" alt="waterfall at {label}" '
+                                 f'style="max-width:49%"><img src="{n5}" alt="Bode at {label}" '
+                                 'style="max-width:49%">'
+                                 + ("<p>1× peaks (x) at " + ", ".join(f"{s:.1f}" for s in peaks)
+                                    + " rad/s</p>" if peaks else ""))
         if not pairs:
             report.notes.append("no x/y probe pairs (names <label>_x/<label>_y) to analyse")
 
     parts.append("<h2>Predicted against measured</h2>")
     parts.append(_measured_vs_predicted(rec, out, figures))
-    parts.append("<h2>Diagnostics and fault reports</h2>")
-    parts.append(_timeline(rec, out, figures))
-    style = ("<style>body{font-family:sans-serif;max-width:1100px;margin:auto}"
-             "img{max-width:100%;margin:4px}table{border-collapse:collapse;font-size:13px}"
-             "td,th{border:1px solid #bbb;padding:2px 6px}.notes{color:#a40}</style>")
-    report.html_path.write_text(
-        "<!DOCTYPE html><html><head><meta charset='utf-8'><title>rotor_twin report</title>"
-        f"{style}</head><body>{''.join(parts)}</body></html>\n")
-    return report
+    parts.append("<h2>Topics</h2>")
+    parts.append(_topics_table(rec))
+    return verdict, "".join(parts)

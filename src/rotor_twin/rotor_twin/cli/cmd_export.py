@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+
 import numpy as np
 
 from rotor_twin.cli.common import add_case_argument, load_case

@@ -8,6 +8,7 @@ summary.json into the output folder and prints a short summary.
 from __future__ import annotations
 
 import argparse
+
 import numpy as np
 
 from rotor_twin.cli.common import headless_plots, load_case
@@ -65,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
     ur.plot_bode(nodes, path=str(files["unbalance_bode"]),
                  title=f"Unbalance response: {model.name}, nodes {', '.join(nodes)}")
     plot_mode_shapes(modes_op, count=4, path=str(files["mode_shapes"]),
-                     title=f"{model.name}: mode shapes")
+                     title=model.name)
     summary = {
         "case": case,
         "name": model.name,

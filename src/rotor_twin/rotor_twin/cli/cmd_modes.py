@@ -61,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
         from rotor_twin.plots.linear import plot_mode_shapes
 
         n = min(args.count, 6)
-        plot_mode_shapes(res, count=n, path=str(plot), title=f"{model.name}: mode shapes")
+        plot_mode_shapes(res, count=n, path=str(plot), title=model.name)
         out.wrote(plot, f"mode shapes of the first {n} modes")
     out.json(res.to_dict(args.count))
     return out.done()

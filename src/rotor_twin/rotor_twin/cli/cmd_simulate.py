@@ -9,6 +9,7 @@ from rotor_twin.cli.common import (
     add_case_argument,
     add_speed_arguments,
     check_speed,
+    fault_clearance,
     load_case,
     parse_nodes,
     speed_from_args,
@@ -140,7 +141,8 @@ def run(args: argparse.Namespace) -> int:
     if plot:
         fault = f", {'+'.join(args.fault)}" if args.fault else ", healthy"
         r.plot(nodes[0], path=str(plot),
-               title=f"{model.name}: node {nodes[0]}{fault}, {what} ({method})")
+               title=f"{model.name}: node {nodes[0]}{fault}, {what} ({method})",
+               clearance_m=fault_clearance(model, nodes[0], list(r.fault_names)))
         out.wrote(plot, f"orbit, time trace and spectrum at node {nodes[0]}")
     out.json(res)
     return out.done()

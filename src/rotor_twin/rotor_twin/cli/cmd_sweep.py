@@ -21,7 +21,13 @@ from rotor_twin.cli.cmd_steady import (
     harmonic_set_from_args,
     modes_from_args,
 )
-from rotor_twin.cli.common import add_case_argument, check_speed, load_case, parse_nodes
+from rotor_twin.cli.common import (
+    add_case_argument,
+    check_speed,
+    fault_clearance,
+    load_case,
+    parse_nodes,
+)
 from rotor_twin.cli.output import VerbOutput, add_json_argument, add_plot_argument
 from rotor_twin.errors import UserError
 
@@ -177,9 +183,7 @@ def run(args) -> int:
         from rotor_twin.plots.frequency import plot_branches
 
         out_node = branches[0].node_label  # the clearance line only at the fault's node
-        clr = next((s.params.get("clearance_m") for s in model.fault_specs
-                    if s.name in names and "clearance_m" in s.params
-                    and str(s.params.get("node", out_node)) == str(out_node)), None)
+        clr = fault_clearance(model, out_node, names)
         bands = ([[(d["from"], d["to"]) for d in failure_bands(b)] for b in branches]
                  if method == "run-up" else None)
         plot_branches(branches, plot, clearance_m=clr, speed_label=speed_label,

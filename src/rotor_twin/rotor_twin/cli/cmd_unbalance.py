@@ -66,9 +66,8 @@ def run(args: argparse.Namespace) -> int:
     out.say(summary(res, nodes))
     if plot:
         headless_plots()
-        res.plot_bode(nodes, path=str(plot),
-                      title=f"Unbalance response: {model.name}, node{'s' if len(nodes) > 1 else ''} "
-                            + ", ".join(nodes))
+        where = f"node{'s' if len(nodes) > 1 else ''} {', '.join(nodes)}"
+        res.plot_bode(nodes, path=str(plot), title=f"Unbalance response: {model.name}, {where}")
         out.wrote(plot, "Bode plot")
     out.json(res.to_dict(nodes))
     return out.done()

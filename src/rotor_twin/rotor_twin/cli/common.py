@@ -94,6 +94,14 @@ def parse_nodes(text: str | None, model: RotorModel) -> list[str]:
     return out
 
 
+def fault_clearance(model: RotorModel, node: str, faults: list[str]) -> float | None:
+    """Radial clearance (m) of an active fault (rub, oil film) at ``node``, for the
+    clearance circle and line of the plots; None when none of them sits there."""
+    return next((float(s.params["clearance_m"]) for s in model.fault_specs
+                 if s.name in faults and "clearance_m" in s.params
+                 and str(s.params.get("node", node)) == str(node)), None)
+
+
 def load_case(path: str) -> RotorModel:
     if not Path(path).exists():
         raise UserError(f"rotor file {path!r} does not exist")

@@ -168,8 +168,25 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
             groups[g].append([(w, f[i], 0.0), (w, f[i], A[i])])
             if g == -1 and i > 0 and A[i] > peaks.get(i, (0.0,))[0]:
                 peaks[i] = (float(A[i]), float(w), float(f[i]))
-    for i, (a, w, nu) in sorted(peaks.items(), key=lambda kv: -kv[1][0])[:n_named]:
-        ax.text(w, nu, a * 1.03, term[i], fontsize=8)
+    ws = [r[0] for r in rows]
+    drawn = [seg[0][1] for g in groups.values() for seg in g]
+    fmax = 1.05 * max(drawn) if drawn else max(float(r[1].max()) for r in rows)
+    # Order lines on the floor (ν = l·ω over the sweep), labelled at the high-speed edge
+    # (the labels pushed apart along ν so none sits on another): the rotors' 1× and the
+    # strongest combination terms.
+    first, last = min(rows, key=lambda r: r[0]), max(rows, key=lambda r: r[0])
+    lines = [(i, colors[j % 4], f"1× {names[j]}", 0.9) for j, i in enumerate(ones)]
+    lines += [(i, "0.35", term[i], 0.7)
+              for i, _ in sorted(peaks.items(), key=lambda kv: -kv[1][0])[:n_named]]
+    labels = []
+    for i, color, text, lw in lines:
+        nu0, nu1 = float(first[1][i]), float(last[1][i])
+        ax.plot([first[0], last[0]], [nu0, nu1], [0.0, 0.0], ls="--", color=color, lw=lw)
+        labels.append((nu1, color, text))
+    gap, at = 0.05 * fmax, -np.inf  # spread the labels apart along the frequency axis
+    for nu, color, text in sorted(labels):
+        at = max(nu, at + gap)
+        ax.text(last[0], at, 0.0, text, fontsize=8, color=color, va="center")
     if groups[-1]:
         ax.add_collection3d(Line3DCollection(groups[-1], colors="k", linewidths=1.0,
                                              label=f"combination terms l·ω (> {floor:.1%} of max)"))
@@ -177,9 +194,6 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
         if groups[j]:
             ax.add_collection3d(Line3DCollection(groups[j], colors=colors[j % 4],
                                                  linewidths=1.2, label=f"1× {names[j]}"))
-    ws = [r[0] for r in rows]
-    drawn = [seg[0][1] for g in groups.values() for seg in g]
-    fmax = 1.05 * max(drawn) if drawn else max(float(r[1].max()) for r in rows)
     ax.set_xlim(min(ws), max(ws))
     ax.set_ylim(0, fmax)
     ax.set_zlim(0, amax * 1.05)
@@ -190,8 +204,10 @@ def plot_waterfall(branch, node_index: int, path: str | Path | None = None, *,
     ax.view_init(elev=25, azim=-55)
     what = {"major": "major semi-axis per harmonic", "x": "x", "y": "y"}[component]
     ax.set_title(title or f"Spectrum over the sweep, node {branch.node_label} ({what})")
+    ax.plot([], [], ls="--", color="0.35", label="order lines ν = l·ω (floor)")
     ax.legend(fontsize=8, loc="upper left")
     fig.tight_layout()
     if path:
         fig.savefig(path, dpi=130)
+        plt.close(fig)
     return fig

@@ -19,87 +19,129 @@ def _figure(nrows: int = 1, ncols: int = 1, **kw):
 
 
 def _save(fig, path: str | None):
+    """Save to ``path`` (its folder must exist: nothing is created the user did not ask
+    for) and close the figure; without a path return it open."""
     if path:
-        from pathlib import Path
-
-        Path(path).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path, dpi=120, bbox_inches="tight")
         import matplotlib.pyplot as plt
 
+        fig.savefig(path, dpi=120, bbox_inches="tight")
         plt.close(fig)
     return fig
 
 
 def plot_campbell(cr: CampbellResults, path: str | None = None, title: str | None = None):
-    """Tracked frequencies vs speed (forward solid, backward dashed), order lines, criticals."""
-    fig, ax = _figure(figsize=(8, 5.5))
+    """Tracked frequencies vs speed (forward solid blue, backward dashed red), excitation
+    order lines labelled at their end, critical speeds numbered on the plot and listed in
+    a table beside it (speed in rad/s and rpm, mode, whirl, order); legend outside."""
+    import matplotlib.pyplot as plt
+
+    crit = sorted(cr.critical_speeds, key=lambda c: c.speed_rad_s)
+    fig = plt.figure(figsize=(12, 6))
+    gs = fig.add_gridspec(1, 2, width_ratios=(2.3, 1.0), wspace=0.08)
+    ax = fig.add_subplot(gs[0, 0])
+    tab = fig.add_subplot(gs[0, 1])
     s = cr.speeds_rad_s
     for k in range(cr.n_modes):
         fw = cr.whirl(k) == "forward"
         ax.plot(s, cr.natural_frequency_rad_s[:, k], "-" if fw else "--",
-                color="C0" if fw else "C3", lw=1.5,
-                label=("forward" if fw else "backward") if k < 2 else None)
-    top = np.nanmax(cr.natural_frequency_rad_s)
+                color="C0" if fw else "C3", lw=1.4)
+    top = float(np.nanmax(cr.natural_frequency_rad_s)) * 1.05
     for i, order in enumerate(cr.orders):
-        ax.plot(s, order * s, ":", color="k" if i == 0 else f"C{i + 4}", lw=1,
-                label=f"{order:g}× speed")
-    for i, c in enumerate(cr.critical_speeds):
-        ax.plot(c.speed_rad_s, c.frequency_rad_s, "o", mfc="none", color="k", ms=7)
-        ax.annotate(f"{c.speed_rad_s:.1f} ({c.whirl[0].upper()})",
-                    (c.speed_rad_s, c.frequency_rad_s), textcoords="offset points",
-                    xytext=(6, -13) if i % 2 else (-58, 6), fontsize=8)
-    ax.set_ylim(0, 1.05 * top)
+        color = "k" if i == 0 else f"C{(i + 4) % 10}"
+        ax.plot(s, order * s, ":", color=color, lw=1.1)
+        # label the line where it leaves the plot (top edge or right edge)
+        x_end = min(s[-1], top / order) if order > 0 else s[-1]
+        ax.annotate(f"{order:g}×", (x_end, order * x_end), textcoords="offset points",
+                    xytext=(-14, -12) if x_end < s[-1] else (-18, 3), fontsize=8, color=color)
+    for i, c in enumerate(crit, start=1):
+        ax.plot(c.speed_rad_s, c.frequency_rad_s, "o", mfc="white", mec="k", ms=11, zorder=5)
+        ax.text(c.speed_rad_s, c.frequency_rad_s, str(i), ha="center", va="center",
+                fontsize=7, zorder=6)
+    ax.set_ylim(0, top)
     ax.set_xlim(s[0], s[-1])
     ax.set_xlabel("reference speed Ω (rad/s)")
     ax.set_ylabel("natural frequency (rad/s)")
     ax.set_title(title or ("Campbell diagram (damped)" if cr.damped else
-                           "Campbell diagram (undamped, gyroscopic)"))
+                           "Campbell diagram (undamped, gyroscopic)"), fontsize=10)
     ax.grid(alpha=0.3)
-    ax.plot([], [], "o", mfc="none", color="k", label="critical speed")
-    ax.legend(loc="upper left", fontsize=8)
+    handles = [plt.Line2D([], [], color="C0", lw=1.4, label="forward whirl"),
+               plt.Line2D([], [], color="C3", lw=1.4, ls="--", label="backward whirl"),
+               plt.Line2D([], [], color="k", lw=1.1, ls=":", label="excitation order × Ω"),
+               plt.Line2D([], [], marker="o", mfc="white", mec="k", ls="", ms=9,
+                          label="critical speed (numbered)")]
+    ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=4,
+              fontsize=8, frameon=False)
+    tab.axis("off")
+    if crit:
+        rows = [[str(i), f"{c.speed_rad_s:.1f}", f"{c.speed_rad_s * 30 / np.pi:.0f}",
+                 str(c.mode + 1), c.whirl, f"{c.order:g}×"]
+                for i, c in enumerate(crit[:30], start=1)]
+        t = tab.table(cellText=rows, colLabels=["#", "rad/s", "rpm", "mode", "whirl", "order"],
+                      loc="upper center", cellLoc="center")
+        t.auto_set_font_size(False)
+        t.set_fontsize(8)
+        t.scale(1.0, 1.25)
+        more = f" (first 30 of {len(crit)})" if len(crit) > 30 else ""
+        tab.set_title(f"critical speeds{more}", fontsize=10)
+    else:
+        tab.text(0.5, 0.9, "no critical speed\nin the range", ha="center", va="top",
+                 fontsize=10, transform=tab.transAxes)
     return _save(fig, path)
 
 
 def plot_bode(ur: UnbalanceResults, nodes: list[str], path: str | None = None,
               title: str | None = None):
-    """Amplitude (x, y, major semi-axis) and phase vs speed at each node, per rotor."""
-    fig, axes = _figure(2, 1, figsize=(9, 7), sharex=True)
+    """Per node (one column each): amplitude of x, y and the orbit's major semi-axis
+    (log scale, µm) and phase of x and y (unwrapped, deg) against speed, per rotor.
+
+    x, y and major have their own colour and line style, and major is drawn wider and
+    beneath, so none hides another; peaks of the major semi-axis are marked and labelled."""
+    import matplotlib.pyplot as plt
+
+    ncol = max(1, len(nodes))
+    fig, axes = plt.subplots(2, ncol, figsize=(min(6.5 * ncol, 19), 7), sharex=True,
+                             squeeze=False, gridspec_kw={"height_ratios": (1.6, 1.0)})
     s = ur.speeds_rad_s
-    styles = {"x": "-", "y": "--", "major": "-"}
-    for n_i, node in enumerate(nodes):
+    um = 1e6
+    for c, node in enumerate(nodes):
+        a_ax, p_ax = axes[0, c], axes[1, c]
+        major = ur.amplitude(node, "major")
+        a_ax.semilogy(s, major * um, "-", color="0.55", lw=3.2, alpha=0.6,
+                      label="major semi-axis" + (" (all rotors)" if ur.n_rotors > 1 else ""),
+                      zorder=1)
         for j in range(ur.n_rotors):
-            tag = f"node {node}" + (f", {ur.rotor_names[j]} @ {ur.speed_ratios[j]:g}Ω"
-                                    if ur.n_rotors > 1 else "")
-            color = f"C{(n_i * ur.n_rotors + j) % 10}"
             X, Y = ur.component(node, j)
             if not np.any(X) and not np.any(Y):
                 continue
-            axes[0].semilogy(s, np.abs(X), styles["x"], color=color, lw=1.0, label=f"{tag} x")
-            axes[0].semilogy(s, np.abs(Y), styles["y"], color=color, lw=1.0, alpha=0.7,
-                             label=f"{tag} y")
-            axes[1].plot(s, np.degrees(np.unwrap(np.angle(X))), color=color, lw=1.0,
-                         label=f"{tag} x")
-        if ur.n_rotors > 1:
-            axes[0].semilogy(s, ur.amplitude(node, "major"), "-", color="k", lw=1.6 - 0.3 * n_i,
-                             label=f"node {node} combined major")
-        else:
-            axes[0].semilogy(s, ur.amplitude(node, "major"), ":", color=f"C{n_i}", lw=2,
-                             label=f"node {node} major")
+            tag = (f" ({ur.rotor_names[j]}, {ur.speed_ratios[j]:g}Ω)" if ur.n_rotors > 1
+                   else "")
+            cx, cy = (f"C{2 * j}", f"C{2 * j + 1}")
+            a_ax.semilogy(s, np.abs(X) * um, "-", color=cx, lw=1.1, label=f"x{tag}", zorder=3)
+            a_ax.semilogy(s, np.abs(Y) * um, "--", color=cy, lw=1.1, label=f"y{tag}", zorder=2)
+            p_ax.plot(s, np.degrees(np.unwrap(np.angle(X))), "-", color=cx, lw=1.1,
+                      label=f"x{tag}")
+            p_ax.plot(s, np.degrees(np.unwrap(np.angle(Y))), "--", color=cy, lw=1.1,
+                      label=f"y{tag}")
         for sp, a in ur.peaks(node):
-            axes[0].plot(sp, a, "v", color="k", ms=5)
-    lo, hi = axes[0].get_ylim()
-    axes[0].set_ylim(max(lo, hi * 1e-4), hi)
-    axes[0].set_ylabel("amplitude, 0-peak (m)")
-    axes[0].set_title(title or "Unbalance response (Bode)")
-    axes[0].grid(alpha=0.3, which="both")
-    axes[0].legend(fontsize=7, ncol=2)
-    axes[1].set_ylabel("phase of x (deg)")
-    axes[1].set_xlabel("reference speed Ω (rad/s)")
-    axes[1].grid(alpha=0.3)
+            a_ax.plot(sp, a * um, "v", color="k", ms=6, zorder=4)
+            a_ax.annotate(f"{sp:.0f} rad/s", (sp, a * um), textcoords="offset points",
+                          xytext=(0, 7), ha="center", fontsize=7)
+        lo, hi = a_ax.get_ylim()
+        a_ax.set_ylim(max(lo, hi * 1e-4), hi * 2)
+        a_ax.set_ylabel("amplitude, 0-peak (µm)")
+        a_ax.set_title(f"node {node}", fontsize=10)
+        a_ax.grid(alpha=0.3, which="both")
+        a_ax.legend(fontsize=7, loc="lower right")
+        p_ax.set_ylabel("phase (deg, unwrapped)")
+        p_ax.set_xlabel("reference speed Ω (rad/s)")
+        p_ax.grid(alpha=0.3)
+    fig.suptitle(title or "Unbalance response (Bode)", fontsize=11)
+    fig.tight_layout()
     return _save(fig, path)
 
 
-def plot_mode_shapes(mr: ModalResults, count: int = 4, path: str | None = None):
+def plot_mode_shapes(mr: ModalResults, count: int = 4, path: str | None = None,
+                     title: str | None = None):
     """Deflected shape (x and y at phase 0, and the orbit major semi-axis) along z."""
     count = min(count, mr.n_modes)
     fig, axes = _figure(count, 1, figsize=(8, 2.0 * count + 0.8), sharex=True, squeeze=False)
@@ -123,5 +165,6 @@ def plot_mode_shapes(mr: ModalResults, count: int = 4, path: str | None = None):
         if k == 0:
             ax.legend(fontsize=7, loc="upper right")
     axes[-1, 0].set_xlabel("axial position z (m)")
-    fig.suptitle(f"Mode shapes at {mr.speed_rad_s:g} rad/s", fontsize=10)
+    head = f"mode shapes at {mr.speed_rad_s:g} rad/s"
+    fig.suptitle(f"{title}, {head}" if title else head.capitalize(), fontsize=10)
     return _save(fig, path)

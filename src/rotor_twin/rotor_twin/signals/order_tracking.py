@@ -433,17 +433,19 @@ class Waterfall:
         a = self.amplitudes[:, channel, j]
         return self.speed_rad_s, np.abs(a), np.unwrap(np.angle(a))
 
-    def plot_bode(self, orders: tuple[float, ...] = (1.0, 2.0), channel: int = 0, ax=None):
-        """Bode plot (amplitude and phase vs speed) of the tracked orders."""
+    def plot_bode(self, orders: tuple[float, ...] = (1.0, 2.0), channel: int = 0, ax=None,
+                  title: str | None = None):
+        """Bode plot of the tracked orders, per sweep direction (see ``plots.signals``)."""
         from rotor_twin.plots.signals import plot_order_bode
 
-        return plot_order_bode(self, orders, channel, ax)
+        return plot_order_bode(self, orders, channel, ax, title=title)
 
-    def plot_waterfall(self, channel: int = 0, max_order: float = 4.0, ax=None):
-        """Order spectrum against speed (colour = amplitude, µm)."""
+    def plot_waterfall(self, channel: int = 0, max_order: float = 4.0, ax=None,
+                       title: str | None = None):
+        """Order spectrum against time, speed beside it (see ``plots.signals``)."""
         from rotor_twin.plots.signals import plot_order_waterfall
 
-        return plot_order_waterfall(self, channel, max_order, ax)
+        return plot_order_waterfall(self, channel, max_order, ax, title=title)
 
 
 def waterfall(

@@ -134,11 +134,13 @@ class TimeResponse:
                           "spectrum": self.node_lines(nd, n_lines=n_lines)} for nd in nodes}
 
     # --------------------------------------------------------------- plots
-    def plot(self, node: str | int, path: str | None = None, title: str | None = None):
-        """Orbit, time trace and spectrum of a node (see ``plots.time``)."""
+    def plot(self, node: str | int, path: str | None = None, title: str | None = None,
+             clearance_m: float | None = None):
+        """Trace (envelope and zoom), orbit and spectrum of a node (see ``plots.time``);
+        ``clearance_m`` draws the clearance circle on the orbit."""
         from rotor_twin.plots.time import plot_time_response
 
-        return plot_time_response(self, node, path=path, title=title)
+        return plot_time_response(self, node, path=path, title=title, clearance_m=clearance_m)
 
 
 def _near(s: Spectrum, row: int, f_hz: float, half_width_bins: int = 3) -> Spectrum:
