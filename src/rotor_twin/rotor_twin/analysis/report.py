@@ -42,6 +42,7 @@ class Report:
     figures: list[Path] = field(default_factory=list)
     notes: list[str] = field(default_factory=list)
     bode_peaks: dict[str, list[float]] = field(default_factory=dict)  # pair -> 1× peak speeds
+    verdict: str = ""  # the page's opening line as plain text
 
 
 def _save(fig, out: Path, name: str, figures: list[Path]) -> str:
@@ -235,8 +236,10 @@ def _verdict(rec: Recording, spans: list[dict]) -> str:
                 f"{'The comparator reported nothing' if not rec.faults else ''} "
                 f"over {run}.</p>")
         return head
-    names = ", ".join(f"<b>{html.escape(d['kind'])}</b> at {html.escape(d['plane'] or '?')}"
-                      for d in spans)
+    names = ", ".join(
+        f"<b>{html.escape(d['kind'])}</b> at {html.escape(d['plane'] or '?')} "
+        f"({d['onset_s']:.1f}–" + ("end" if d["cleared_s"] is None else f"{d['cleared_s']:.1f}")
+        + f" s, confidence {d['confidence']:.2f})" for d in spans)
     rows = []
     for d in spans:
         end = ("still raised at the end" if d["cleared_s"] is None
@@ -355,6 +358,13 @@ def _body(rec: Recording, out: Path, report: Report, progress: bool) -> tuple[st
                             + ", ".join(f"{a}→{b}" for a, b in p.missing_blocks[:10]))
     spans = _flag_spans(rec)
     verdict = _verdict(rec, spans)
+    report.verdict = (
+        "no fault flagged" if not spans else
+        f"{len(spans)} fault flag(s): " + "; ".join(
+            f"{d['kind']} at {d['plane'] or '?'} from {d['onset_s']:.2f} s "
+            + ("(still raised at the end)" if d["cleared_s"] is None
+               else f"to {d['cleared_s']:.2f} s") + f", confidence {d['confidence']:.2f}"
+            for d in spans))
     parts = ["<h2>Timeline</h2>", _timeline(rec, spans, out, figures)]
     if p is None:
         parts.append("<p>No probe blocks in this recording.</p>")

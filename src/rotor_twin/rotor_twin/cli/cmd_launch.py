@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from rotor_twin.nodes.scenario import ScenarioError, load_scenario
 
     try:
-        config = resolve_config(args.config, "twin.yaml")
+        config = resolve_config(args.config, "twin.yaml", "params file")
     except FileNotFoundError as exc:
         raise UserError(str(exc)) from None
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario:
         name = "scenario_default.yaml" if args.scenario == "default" else args.scenario
         try:
-            scenario = load_scenario(resolve_config(name, name))
+            scenario = load_scenario(resolve_config(name, name, "scenario file"))
         except (FileNotFoundError, ScenarioError) as exc:
             raise UserError(str(exc)) from None
         if args.duration is not None:
@@ -73,6 +73,21 @@ def run(args: argparse.Namespace) -> int:
                         progress=out.progress)
     except LaunchError as exc:
         raise UserError(str(exc)) from None
-    out.say(result.summary())
+    out.say(_summary(result, args.command))
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0
+
+
+def _summary(result, command: str) -> str:
+    """The launcher's summary headed by the verb (``demo`` is the twin's main job, ``twin
+    run``), the wall time split into start-up and run when the launcher measured both."""
+    text = result.summary()
+    first, _, rest = text.partition("\n")
+    label = "twin run" if command == "demo" else "launch"
+    startup = getattr(result, "startup_s", math.nan)
+    if math.isfinite(startup) and not result.interrupted:
+        first = (f"{label}: {result.sim_time_s:.2f} s simulated in "
+                 f"{result.wall_time_s - startup:.1f} s wall after a {startup:.1f} s start-up")
+    else:
+        first = first.replace("twin run:", f"{label}:", 1)
+    return first + ("\n" + rest if rest else "")

@@ -103,8 +103,17 @@ def fault_clearance(model: RotorModel, node: str, faults: list[str]) -> float | 
 
 
 def load_case(path: str) -> RotorModel:
+    """The rotor model of a file (a relative path is the user's, from where they stand)."""
     if not Path(path).exists():
-        raise UserError(f"rotor file {path!r} does not exist")
+        from rotor_twin.paths import config_dir
+
+        shipped = config_dir()
+        hint = ""
+        if not Path(path).is_absolute():
+            hint = f" in {Path.cwd()}"
+            if (shipped / Path(path).name).is_file():
+                hint += f"; the shipped one is {shipped / Path(path).name}"
+        raise UserError(f"rotor file {path!r} does not exist{hint}")
     return load_model(path)
 
 

@@ -129,9 +129,11 @@ def declare(node: Node, params: Mapping[str, object]) -> dict[str, object]:
 
 
 # ---------------------------------------------------------------- files
-def resolve_config(path: str, default: str) -> Path:
+def resolve_config(path: str, default: str, what: str = "config file") -> Path:
     """A config file path: as given (absolute or relative to the working directory), else
-    in the repository's or the installed ``share/rotor_twin/config``."""
+    in the repository's or the installed ``share/rotor_twin/config``. ``what`` names the
+    file in the error ("scenario file", "params file"), which lists the folders looked in
+    that exist."""
     name = path or default
     p = Path(name).expanduser()
     if p.is_file():
@@ -145,8 +147,9 @@ def resolve_config(path: str, default: str) -> Path:
     for c in candidates:
         if c.is_file():
             return c
-    raise FileNotFoundError(f"config file {name!r} not found (looked in the working directory, "
-                            f"{candidates[0].parent} and share/rotor_twin/config)")
+    looked = [str(Path.cwd())] + list(dict.fromkeys(
+        str(c.parent) for c in candidates if c.parent.is_dir()))
+    raise FileNotFoundError(f"{what} {name!r} not found (looked in: {', '.join(looked)})")
 
 
 # ---------------------------------------------------------------- spinning
