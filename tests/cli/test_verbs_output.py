@@ -242,3 +242,39 @@ def test_twin_runs_commands_where_the_user_stands(outside):
     assert (outside / "here.npz").exists()
     assert str(outside / "here.npz") in p.stdout
     assert not (REPO / "here.npz").exists()
+
+
+def test_launch(capsys, outside):
+    """``launch`` from another folder: the run directory it was told lands there, and the
+    summary is headed ``launch:`` (not the demo's ``twin run:``)."""
+    rc, out, err = run(capsys, "launch", "--duration", "0.2", "--output", "run1")
+    assert rc == 0, err
+    assert out.startswith("launch: ")
+    assert "s start-up" in out.splitlines()[0] or "s wall" in out.splitlines()[0]
+    mcap = [ln.split("MCAP: ", 1)[1].split()[0] for ln in out.splitlines()
+            if ln.startswith("MCAP: ")]
+    assert mcap and all(Path(m).is_relative_to(outside / "run1") for m in mcap), out
+    assert all(Path(m).exists() for m in mcap)
+
+
+def test_demo_summary_is_the_twin_run():
+    """``demo`` (= ``./twin run``) heads its summary ``twin run:``; ``launch`` ``launch:``;
+    with the start-up measured apart, the wall time is the run's alone."""
+    from rotor_twin.cli.cmd_launch import _summary
+    from rotor_twin.nodes.launch import LaunchResult
+
+    r = LaunchResult(bag_dir=Path("/x"), sim_time_s=25.0, wall_time_s=30.0)
+    assert _summary(r, "demo").startswith("twin run: 25.00 s simulated")
+    assert _summary(r, "launch").startswith("launch: 25.00 s simulated")
+    r.startup_s = 12.0
+    assert _summary(r, "demo").splitlines()[0] == (
+        "twin run: 25.00 s simulated in 18.0 s wall after a 12.0 s start-up")
+
+
+def test_missing_scenario_file_is_named_as_such(capsys, outside):
+    rc, out, err = run(capsys, "launch", "--scenario", "no_such_scenario.yaml")
+    assert rc == 2
+    assert "scenario file 'no_such_scenario.yaml' not found" in err
+    for folder in err.split("looked in: ", 1)[1].rstrip(")\n").split(", "):
+        assert Path(folder).is_dir(), folder
+    assert list(outside.iterdir()) == []

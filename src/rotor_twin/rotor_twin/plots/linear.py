@@ -53,10 +53,23 @@ def plot_campbell(cr: CampbellResults, path: str | None = None, title: str | Non
         x_end = min(s[-1], top / order) if order > 0 else s[-1]
         ax.annotate(f"{order:g}×", (x_end, order * x_end), textcoords="offset points",
                     xytext=(-14, -12) if x_end < s[-1] else (-18, 3), fontsize=8, color=color)
-    for i, c in enumerate(crit, start=1):
-        ax.plot(c.speed_rad_s, c.frequency_rad_s, "o", mfc="white", mec="k", ms=11, zorder=5)
-        ax.text(c.speed_rad_s, c.frequency_rad_s, str(i), ha="center", va="center",
-                fontsize=7, zorder=6)
+    # critical speeds closer than 2 % of the axes apart share one marker ("1,2"): the
+    # split forward/backward pairs of a nearly isotropic rotor would overprint otherwise
+    groups: list[list[int]] = []
+    for i, c in enumerate(crit):
+        if groups and all(abs(c.speed_rad_s - crit[j].speed_rad_s) < 0.02 * (s[-1] - s[0])
+                          and abs(c.frequency_rad_s - crit[j].frequency_rad_s) < 0.02 * top
+                          for j in groups[-1]):
+            groups[-1].append(i)
+        else:
+            groups.append([i])
+    for g in groups:
+        x = float(np.mean([crit[j].speed_rad_s for j in g]))
+        y = float(np.mean([crit[j].frequency_rad_s for j in g]))
+        ax.plot(x, y, "o", mfc="white", mec="k", ms=8, zorder=5)
+        ax.annotate(",".join(str(j + 1) for j in g), (x, y), textcoords="offset points",
+                    xytext=(-7, 7), ha="right", fontsize=8, zorder=6,
+                    bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "0.6", "lw": 0.5})
     ax.set_ylim(0, top)
     ax.set_xlim(s[0], s[-1])
     ax.set_xlabel("reference speed Ω (rad/s)")
@@ -68,7 +81,7 @@ def plot_campbell(cr: CampbellResults, path: str | None = None, title: str | Non
                plt.Line2D([], [], color="C3", lw=1.4, ls="--", label="backward whirl"),
                plt.Line2D([], [], color="k", lw=1.1, ls=":", label="excitation order × Ω"),
                plt.Line2D([], [], marker="o", mfc="white", mec="k", ls="", ms=9,
-                          label="critical speed (numbered)")]
+                          label="critical speed (numbered as in the table)")]
     ax.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=4,
               fontsize=8, frameon=False)
     tab.axis("off")
@@ -80,7 +93,8 @@ def plot_campbell(cr: CampbellResults, path: str | None = None, title: str | Non
                       loc="upper center", cellLoc="center")
         t.auto_set_font_size(False)
         t.set_fontsize(8)
-        t.scale(1.0, 1.25)
+        t.auto_set_column_width(list(range(6)))
+        t.scale(1.2, 1.35)
         more = f" (first 30 of {len(crit)})" if len(crit) > 30 else ""
         tab.set_title(f"critical speeds{more}", fontsize=10)
     else:
