@@ -101,7 +101,7 @@ def test_modes(capsys, outside):
     rc, out, err = run(capsys, "modes", TWO_SPAN, "--speed", "450", "--count", "4",
                        "--plot", "modes.png")
     assert rc == 0
-    assert out.splitlines()[0].startswith("two_span") or "mode" in out.splitlines()[0]
+    assert out.startswith("damped complex modes of two_span")
     assert "430.2" in out  # the first forward mode at 450 rad/s (test_cli_linear)
     check_files(out, outside, ["modes.png"])
     no_json(out)

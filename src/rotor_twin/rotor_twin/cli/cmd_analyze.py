@@ -35,7 +35,7 @@ def run(args: argparse.Namespace) -> int:
 
     out = VerbOutput("analyze")
     folder = out.folder(args.out, "--out")
-    repair_for_tools(args.bag, say=out.note)  # a bag cut off by a crash: indexed first
+    repair_for_tools(args.bag, say=out.say)  # a bag cut off by a crash: indexed first
     try:
         rec = load_recording(args.bag, probe_topic=args.probe_topic, progress=True)
     except BagError as exc:

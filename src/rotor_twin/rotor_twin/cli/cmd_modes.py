@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     model = load_case(args.case)
     w = speed_from_args(args, model, default=0.0)
     res = complex_modes(model, w, damped=not args.undamped)
-    out.say(f"{model.name}: {'undamped' if args.undamped else 'damped'} complex modes")
+    out.say(f"{'undamped' if args.undamped else 'damped'} complex modes of {model.name}")
     out.say(format_table(res, args.count))
     if plot:
         headless_plots()

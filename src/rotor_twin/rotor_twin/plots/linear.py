@@ -130,12 +130,17 @@ def plot_bode(ur: UnbalanceResults, nodes: list[str], path: str | None = None,
             tag = (f" ({ur.rotor_names[j]}, {ur.speed_ratios[j]:g}Ω)" if ur.n_rotors > 1
                    else "")
             cx, cy = (f"C{2 * j}", f"C{2 * j + 1}")
-            a_ax.semilogy(s, np.abs(X) * um, "-", color=cx, lw=1.1, label=f"x{tag}", zorder=3)
-            a_ax.semilogy(s, np.abs(Y) * um, "--", color=cy, lw=1.1, label=f"y{tag}", zorder=2)
-            p_ax.plot(s, np.degrees(np.unwrap(np.angle(X))), "-", color=cx, lw=1.1,
-                      label=f"x{tag}")
-            p_ax.plot(s, np.degrees(np.unwrap(np.angle(Y))), "--", color=cy, lw=1.1,
-                      label=f"y{tag}")
+            ax_, ay_ = np.abs(X), np.abs(Y)
+            same = bool(np.allclose(ax_, ay_, rtol=0.01, atol=1e-3 * ay_.max()))
+            a_ax.semilogy(s, ax_ * um, "-", color=cx, lw=1.3, label=f"x{tag}", zorder=2)
+            a_ax.semilogy(s, ay_ * um, (0, (4, 3)), color=cy, lw=1.1, zorder=3,
+                          label=f"y{tag}" + (" (= x: circular orbit)" if same else ""))
+            # phase only where there is a response to have one (not at standstill)
+            for Z, c, ls, n in ((X, cx, "-", "x"), (Y, cy, (0, (4, 3)), "y")):
+                ok = np.abs(Z) > 1e-4 * np.abs(Z).max()
+                ph = np.full(s.shape, np.nan)
+                ph[ok] = np.degrees(np.unwrap(np.angle(Z[ok])))
+                p_ax.plot(s, ph, ls=ls, color=c, lw=1.1, label=f"{n}{tag}")
         for sp, a in ur.peaks(node):
             a_ax.plot(sp, a * um, "v", color="k", ms=6, zorder=4)
             a_ax.annotate(f"{sp:.0f} rad/s", (sp, a * um), textcoords="offset points",
