@@ -225,11 +225,15 @@ def test_reindex(capsys, outside):
 
 
 def test_replay(capsys, outside):
+    from rotor_twin.io.bag_reader import open_bag
+
     _twin_bag(outside)
+    with open_bag(outside / "bag") as bag:
+        n = sum(t.message_count for t in bag.topics().values())
     rc, out, err = run(capsys, "replay", "bag", "--rate", "50",
                        "--wait-for-subscribers", "0")
     assert rc == 0
-    assert out.startswith("replayed 20 messages") and str(outside / "bag") in out
+    assert out.startswith(f"replayed {n} messages") and str(outside / "bag") in out
     assert list(outside.iterdir()) == [outside / "bag"]
 
 

@@ -22,7 +22,6 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from rotor_twin.analysis.recording import ProbeSeries, Recording, topic_role  # noqa: E402
-from rotor_twin.plots.time import draw_orbit, draw_spectrum, draw_trace, draw_zoom  # noqa: E402
 from rotor_twin.signals.order_tracking import (  # noqa: E402
     order_amplitudes,
     track_orders,
@@ -74,6 +73,8 @@ def _steady_tail(p: ProbeSeries, revs: int = 16) -> slice:
 def _fig_trace(p: ProbeSeries, label: str, ix: int, iy: int):
     """Whole run (envelope per revolution when long, speed beside it) and a zoom of the
     last revolutions with the keyphasor marks."""
+    from rotor_twin.plots.time import draw_trace, draw_zoom
+
     fig = plt.figure(figsize=(11, 3.8))
     gs = fig.add_gridspec(1, 3)
     a_tr, a_zm = fig.add_subplot(gs[0, :2]), fig.add_subplot(gs[0, 2])
@@ -86,6 +87,8 @@ def _fig_trace(p: ProbeSeries, label: str, ix: int, iy: int):
 
 
 def _fig_orbit(p: ProbeSeries, label: str, ix: int, iy: int):
+    from rotor_twin.plots.time import draw_orbit
+
     sl = _steady_tail(p, revs=8)
     fig, ax = plt.subplots(figsize=(4.8, 4.8))
     theta = np.unwrap(p.shaft_angle_rad)[sl]
@@ -97,6 +100,8 @@ def _fig_orbit(p: ProbeSeries, label: str, ix: int, iy: int):
 
 
 def _fig_spectrum(p: ProbeSeries, label: str, ix: int, iy: int):
+    from rotor_twin.plots.time import draw_spectrum
+
     sl = _steady_tail(p, revs=32)
     spec = amplitude_spectrum(p.data[[ix, iy], sl], p.sample_rate_hz, window="hann",
                               detrend=True)
@@ -189,8 +194,11 @@ def _measured_vs_predicted(rec: Recording, out: Path, figures: list[Path]) -> st
             return "no prediction at this speed"
         return f"{(b - a) / a * 100:+.1f} %"
 
+    def pred(a: float) -> str:
+        return f"{a * UM:.3f}" if np.isfinite(a) and a > 1e-3 * top else "—"
+
     table = "".join(
-        f"<tr><td>{w:.1f}</td><td>{html.escape(n)}</td><td>{k:g}×</td><td>{a * UM:.3f}</td>"
+        f"<tr><td>{w:.1f}</td><td>{html.escape(n)}</td><td>{k:g}×</td><td>{pred(a)}</td>"
         f"<td>{b * UM:.3f}</td><td>{diff(a, b)}</td></tr>"
         for w, n, k, a, b in rows)
     return (f'<img src="{name}" alt="predicted vs measured">'

@@ -148,7 +148,9 @@ def run(args) -> int:
     if sol.stability is not None and sol.stable is not None:
         st += f" (Floquet max |multiplier| {sol.stability.max_modulus:.3f})"
     out.say(head)
-    out.say(f"converged in {sol.iterations} Newton iterations, {sol.solve_time_s * 1e3:.1f} ms, "
+    took = (f"{sol.solve_time_s * 1e3:.1f} ms" if sol.solve_time_s < 1
+            else f"{sol.solve_time_s:.2f} s")
+    out.say(f"converged in {sol.iterations} Newton iterations, {took}, "
             f"relative residual {sol.residual:.1e}; {st}")
     terms = sol.hset.term_names()
     freqs = sol.frequencies

@@ -65,8 +65,30 @@ def _unrecognised(verb: argparse.ArgumentParser, extra: list[str]) -> str:
             + (f" (did you mean: {', '.join(hints)})" if hints else ""))
 
 
+def _mistyped_options(parser: argparse.ArgumentParser, argv: list[str]) -> None:
+    """A verb's option that does not exist (``--sped``) is named with the verb's usage
+    before argparse would complain about something else (a required option it hides)."""
+    verbs = next((a.choices for a in parser._actions
+                  if isinstance(a, argparse._SubParsersAction)), {})
+    i = next((k for k, tok in enumerate(argv) if tok in verbs), None)
+    if i is None:
+        return
+    verb = verbs[argv[i]]
+    options = [o for a in verb._actions for o in a.option_strings]
+    extra = []
+    for tok in argv[i + 1:]:
+        if tok == "--":
+            break
+        name = tok.split("=", 1)[0]
+        if name.startswith("--") and not any(o.startswith(name) for o in options):
+            extra.append(name)
+    if extra:
+        verb.error(_unrecognised(verb, extra))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    _mistyped_options(parser, sys.argv[1:] if argv is None else list(argv))
     args, extra = parser.parse_known_args(argv)
     if not getattr(args, "func", None):
         if extra:

@@ -133,7 +133,7 @@ def plot_bode(ur: UnbalanceResults, nodes: list[str], path: str | None = None,
             ax_, ay_ = np.abs(X), np.abs(Y)
             same = bool(np.allclose(ax_, ay_, rtol=0.01, atol=1e-3 * ay_.max()))
             a_ax.semilogy(s, ax_ * um, "-", color=cx, lw=1.3, label=f"x{tag}", zorder=2)
-            a_ax.semilogy(s, ay_ * um, (0, (4, 3)), color=cy, lw=1.1, zorder=3,
+            a_ax.semilogy(s, ay_ * um, ls=(0, (4, 3)), color=cy, lw=1.1, zorder=3,
                           label=f"y{tag}" + (" (= x: circular orbit)" if same else ""))
             # phase only where there is a response to have one (not at standstill)
             for Z, c, ls, n in ((X, cx, "-", "x"), (Y, cy, (0, (4, 3)), "y")):
@@ -163,7 +163,8 @@ def plot_mode_shapes(mr: ModalResults, count: int = 4, path: str | None = None,
                      title: str | None = None):
     """Deflected shape (x and y at phase 0, and the orbit major semi-axis) along z."""
     count = min(count, mr.n_modes)
-    fig, axes = _figure(count, 1, figsize=(8, 2.0 * count + 0.8), sharex=True, squeeze=False)
+    fig, axes = _figure(count, 1, figsize=(8, 2.0 * count + 0.8), sharex=True, squeeze=False,
+                        layout="constrained")
     n_nodes = mr.shapes.shape[0] // 4
     z = mr.node_z if mr.node_z is not None else np.arange(n_nodes, dtype=float)
     order = np.argsort(z, kind="stable")
