@@ -109,3 +109,27 @@ def test_report_of_the_default_run_renders_in_chromium(default_scenario_run, tmp
             assert TWIN_TOPICS[topic][1].split(" (")[0] in text
     shot = tmp_path / "report" / "screenshot.png"
     assert shot.exists() and shot.stat().st_size > 50_000
+
+
+def test_report_of_a_synthetic_run_up_renders_in_chromium(tmp_path, capsys, monkeypatch):
+    """The same browser check on a recorded-like run-up that needs no node set (seconds):
+    every figure of the page loads, the page opens with the verdict, no NaN."""
+    browser = chromium()
+    from rotor_twin.cli.main import main
+
+    from .synthetic import probe_blocks, write_bag
+
+    msgs, _ = probe_blocks(duration_s=4.0, speed0=100.0, speed1=300.0)
+    write_bag(tmp_path / "bag", msgs)
+    monkeypatch.chdir(tmp_path)
+    assert main(["analyze", "bag", "--out", "report"]) == 0
+    cap = capsys.readouterr()
+    assert "warning" not in cap.err.lower(), cap.err
+    figures = sorted((tmp_path / "report").glob("*.png"))
+    assert {"waterfall_n1.png", "bode_n1.png", "orbit_n1.png"} <= {f.name for f in figures}
+    found = browse(browser, tmp_path / "report" / "index.html",
+                   tmp_path / "report" / "screenshot.png", tmp_path)
+    assert found["images"] == len(figures)
+    assert found["loaded"] == found["images"] and not found["broken"], found["broken"]
+    assert found["first_heading"].startswith("Verdict: no fault flagged")
+    assert not re.search(r"\bnan\b", found["text"], re.I)
