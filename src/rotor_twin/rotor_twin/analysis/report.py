@@ -298,7 +298,11 @@ def _timeline(rec: Recording, spans: list[dict], out: Path, figures: list[Path])
         ax.scatter([d.time_s for d in ev], [i] * len(ev), c=[colors.get(d.level, "k") for d in ev],
                    s=10, marker="s")
     ax.set_yticks(range(len(rows)), rows, fontsize=7)
-    ax.set_ylim(len(rows) - 0.5, -0.5)
+    if rows:
+        ax.set_ylim(len(rows) - 0.5, -0.5)
+    else:
+        ax.text(0.5, 0.5, "no fault flags or diagnostics recorded", ha="center",
+                va="center", transform=ax.transAxes, fontsize=9)
     ax.set_xlabel("simulated time (s)")
     handles = [plt.Rectangle((0, 0), 1, 1, color="tab:red", alpha=0.7, label="fault flag raised")]
     handles += [plt.Line2D([], [], marker="s", ls="", color=c, label=lv)
