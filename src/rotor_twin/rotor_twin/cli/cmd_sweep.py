@@ -237,8 +237,9 @@ def _report(out: VerbOutput, br, method: str, kc, n_speeds: int | None) -> None:
             out.say(f"  {tag}unconverged at {f['speed']:.4g} rad/s "
                     f"(residual {f['residual']:.2e}); curve ends there")
     for f in br.folds:
+        at = f" (non-smooth: {f['at'].replace('_', ' ')})" if f.get("non_smooth") else ""
         out.say(f"  {tag}fold ({f['kind'].replace('_', '-')}) at {f['speed']:.2f} rad/s, "
-                f"amplitude {f['amplitude'] * 1e6:.2f} µm")
+                f"amplitude {f['amplitude'] * 1e6:.2f} µm{at}")
 
 
 def _branch_dict(br, method: str) -> dict:
