@@ -282,3 +282,20 @@ def test_missing_scenario_file_is_named_as_such(capsys, outside):
     for folder in err.split("looked in: ", 1)[1].rstrip(")\n").split(", "):
         assert Path(folder).is_dir(), folder
     assert list(outside.iterdir()) == []
+
+
+def test_static(capsys, outside):
+    rc, out, err = run(capsys, "static", TWO_SPAN, "--plot")
+    assert rc == 0
+    assert out.startswith("static analysis of two_span") and "weight 39346.5 N" in out
+    check_files(out, outside, ["two_span_static.png"])
+    no_json(out)
+
+
+def test_critical_map(capsys, outside):
+    rc, out, err = run(capsys, "critical-map", TWO_SPAN, "--stiffness", "1e6:1e11:11",
+                       "--count", "2", "--plot", "map.png", "--json", "map.json")
+    assert rc == 0
+    assert out.startswith("critical speed map of two_span: 11 stiffnesses")
+    check_files(out, outside, ["map.png", "map.json"])
+    no_json(out)

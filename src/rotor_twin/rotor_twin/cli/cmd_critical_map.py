@@ -9,7 +9,8 @@ from pathlib import Path
 import numpy as np
 
 from rotor_twin.analysis.critical_map import critical_speed_map
-from rotor_twin.cli.common import add_case_argument, load_case, write_json
+from rotor_twin.cli.common import add_case_argument, load_case
+from rotor_twin.cli.output import VerbOutput, add_json_argument
 from rotor_twin.errors import UserError
 
 
@@ -27,9 +28,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="critical speeds per stiffness (default 4)")
     p.add_argument("--bearings", metavar="A,B", default=None,
                    help="bearings to vary (default: every bearing to ground)")
-    p.add_argument("--json", metavar="OUT", help="write the map as JSON ('-' for stdout)")
+    add_json_argument(p, "the map")
     p.add_argument("--plot", nargs="?", const="", metavar="FILE.png",
-                   help="write the map (default <case>_critical_map.png)")
+                   help="write the map (default <case>_critical_map.png; the folder must "
+                   "exist)")
     p.set_defaults(func=run)
 
 
@@ -50,6 +52,9 @@ def parse_stiffness(text: str | None) -> np.ndarray | None:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = VerbOutput("critical-map", args.json)
+    plot = (out.file(args.plot or f"{Path(args.case).stem}_critical_map.png", "--plot",
+                     kind="figure") if args.plot is not None else None)
     model = load_case(args.case)
     names = None if not args.bearings else [s.strip() for s in args.bearings.split(",")]
     try:
@@ -57,31 +62,26 @@ def run(args: argparse.Namespace) -> int:
                                 bearings=names)
     except KeyError as exc:
         raise UserError(str(exc.args[0])) from None
-    plot = None
-    if args.plot is not None:
+    k = cm.stiffness_n_m
+    out.say(f"critical speed map of {model.name}: {k.size} stiffnesses {k[0]:.3g}..{k[-1]:.3g}"
+            f" N/m on {', '.join(cm.bearings)}")
+    for i in np.unique(np.linspace(0, k.size - 1, 5).astype(int)):
+        w = cm.critical_speeds_rad_s[i]
+        out.say(f"  k = {k[i]:10.3g} N/m: " + ", ".join(f"{v:.1f}" for v in w
+                                                        if np.isfinite(v)) + " rad/s")
+    if cm.crossings:
+        out.say("bearing curves cross the critical-speed lines at (rad/s):")
+        for mode in sorted({x["mode"] for x in cm.crossings}):
+            xs = sorted((x for x in cm.crossings if x["mode"] == mode),
+                        key=lambda c: c["speed_rad_s"])
+            out.say(f"  mode {mode}: " + ", ".join(
+                f"{x['speed_rad_s']:.1f} ({x['bearing']} k{x['direction']}"
+                f" {x['stiffness_n_m']:.3g} N/m)" for x in xs))
+    if plot:
         import matplotlib
 
         matplotlib.use("Agg")
-        plot = args.plot or f"{Path(args.case).stem}_critical_map.png"
-        cm.plot(path=plot)
-    if args.json:
-        write_json(cm.to_dict(), args.json)
-    if args.json != "-":
-        k = cm.stiffness_n_m
-        print(f"critical speed map of {model.name}: {k.size} stiffnesses {k[0]:.3g}..{k[-1]:.3g}"
-              f" N/m on {', '.join(cm.bearings)}")
-        for i in np.unique(np.linspace(0, k.size - 1, 5).astype(int)):
-            w = cm.critical_speeds_rad_s[i]
-            print(f"  k = {k[i]:10.3g} N/m: " + ", ".join(f"{v:.1f}" for v in w
-                                                          if np.isfinite(v)) + " rad/s")
-        if cm.crossings:
-            print("bearing curves cross the critical-speed lines at (rad/s):")
-            for mode in sorted({x["mode"] for x in cm.crossings}):
-                xs = sorted((x for x in cm.crossings if x["mode"] == mode),
-                            key=lambda c: c["speed_rad_s"])
-                print(f"  mode {mode}: " + ", ".join(
-                    f"{x['speed_rad_s']:.1f} ({x['bearing']} k{x['direction']}"
-                    f" {x['stiffness_n_m']:.3g} N/m)" for x in xs))
-        if plot:
-            print(f"wrote {plot}")
-    return 0
+        cm.plot(path=str(plot))
+        out.wrote(plot, "critical speed map")
+    out.json(cm.to_dict())
+    return out.done()

@@ -13,8 +13,8 @@ from rotor_twin.cli.common import (
     add_speed_arguments,
     load_case,
     speed_from_args,
-    write_json,
 )
+from rotor_twin.cli.output import VerbOutput, add_json_argument
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -25,10 +25,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "their coefficients at --speed (default: the file's default speed).")
     add_case_argument(p)
     add_speed_arguments(p)
-    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_json_argument(p)
     p.add_argument("--plot", nargs="?", const="", metavar="FILE.png",
                    help="write the deflection / shear / moment plot (default "
-                   "<case>_static.png)")
+                   "<case>_static.png; the folder must exist)")
     p.set_defaults(func=run)
 
 
@@ -51,20 +51,18 @@ def format_table(st: StaticResults) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    out = VerbOutput("static", args.json)
+    plot = (out.file(args.plot or f"{Path(args.case).stem}_static.png", "--plot",
+                     kind="figure") if args.plot is not None else None)
     model = load_case(args.case)
     w = speed_from_args(args, model)
     st = static_analysis(model, w)
-    plot = None
-    if args.plot is not None:
+    out.say(format_table(st))
+    if plot:
         import matplotlib
 
         matplotlib.use("Agg")
-        plot = args.plot or f"{Path(args.case).stem}_static.png"
-        st.plot(path=plot)
-    if args.json:
-        write_json(st.to_dict(), None)
-    else:
-        print(format_table(st))
-        if plot:
-            print(f"wrote {plot}")
-    return 0
+        st.plot(path=str(plot))
+        out.wrote(plot, "deflection, shear force and bending moment along the shaft")
+    out.json(st.to_dict())
+    return out.done()
