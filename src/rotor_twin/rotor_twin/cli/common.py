@@ -94,9 +94,26 @@ def parse_nodes(text: str | None, model: RotorModel) -> list[str]:
     return out
 
 
+def fault_clearance(model: RotorModel, node: str, faults: list[str]) -> float | None:
+    """Radial clearance (m) of an active fault (rub, oil film) at ``node``, for the
+    clearance circle and line of the plots; None when none of them sits there."""
+    return next((float(s.params["clearance_m"]) for s in model.fault_specs
+                 if s.name in faults and "clearance_m" in s.params
+                 and str(s.params.get("node", node)) == str(node)), None)
+
+
 def load_case(path: str) -> RotorModel:
+    """The rotor model of a file (a relative path is the user's, from where they stand)."""
     if not Path(path).exists():
-        raise UserError(f"rotor file {path!r} does not exist")
+        from rotor_twin.paths import config_dir
+
+        shipped = config_dir()
+        hint = ""
+        if not Path(path).is_absolute():
+            hint = f" in {Path.cwd()}"
+            if (shipped / Path(path).name).is_file():
+                hint += f"; the shipped one is {shipped / Path(path).name}"
+        raise UserError(f"rotor file {path!r} does not exist{hint}")
     return load_model(path)
 
 
