@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from rotor_twin.analysis.modes import ModalResults, complex_modes
+from rotor_twin.analysis.conditioning import checked_modes
+from rotor_twin.analysis.modes import ModalResults
 from rotor_twin.cli.common import (
     add_case_argument,
     add_speed_arguments,
@@ -50,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--count must be >= 1, got {args.count}")
     model = load_case(args.case)
     w = speed_from_args(args, model, default=0.0)
-    res = complex_modes(model, w, damped=not args.undamped)
+    res = checked_modes(model, w, damped=not args.undamped)
     if args.plot:
         import matplotlib
 

@@ -9,11 +9,14 @@ and exit with status 2; no traceback.
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import pkgutil
 import sys
+import warnings
 
-from rotor_twin.errors import UserError
+from rotor_twin.cli.common import check_outputs
+from rotor_twin.errors import RotorTwinError, UserError
 from rotor_twin.nodes.loopback import apply_loopback_profile
 
 __all__ = ["UserError", "build_parser", "main"]
@@ -51,14 +54,55 @@ def main(argv: list[str] | None = None) -> int:
         except ValueError as exc:
             print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
             return 2
+    _one_line_warnings(args.command)
     try:
+        check_outputs(args)  # before the work: a long run never ends on an unwritable path
         return int(args.func(args) or 0)
     except UserError as exc:  # RotorFileError is one
+        print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except RotorTwinError as exc:  # a solver that failed on a valid model: says what to change
         print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"rotor-twin {args.command}: interrupted", file=sys.stderr)
         return 130
+    except OSError as exc:  # the user's environment: a full disk, a read-only folder, ...
+        if exc.errno not in _USER_ERRNOS:
+            raise
+        where = f" {exc.filename}" if exc.filename else ""
+        print(f"rotor-twin {args.command}: error: cannot use{where}: {exc.strerror}",
+              file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"rotor-twin {args.command}: error: out of memory: the model or the request "
+              "is too large for this machine (see the limits in docs/rotor-file.md)",
+              file=sys.stderr)
+        return 2
+
+
+#: OSError numbers that are the user's to fix (space, permissions, paths).
+_USER_ERRNOS = {errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EACCES, errno.EPERM,
+                errno.EROFS, errno.ENOENT, errno.ENOTDIR, errno.EISDIR, errno.ENAMETOOLONG,
+                errno.EEXIST, errno.ENXIO, errno.ELOOP, errno.EINVAL}
+
+
+_SHOW_WARNING = warnings.showwarning
+
+
+def _one_line_warnings(command: str) -> None:
+    """The library's warnings about the user's input as one line each on stderr."""
+    from rotor_twin.model.plausibility import UnusualValueWarning
+
+    default = _SHOW_WARNING
+
+    def show(message, category, filename, lineno, file=None, line=None):  # noqa: ANN001
+        if issubclass(category, UnusualValueWarning):
+            print(f"rotor-twin {command}: warning: {message}", file=file or sys.stderr)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
 
 
 if __name__ == "__main__":

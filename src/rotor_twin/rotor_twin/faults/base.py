@@ -18,6 +18,7 @@ import numpy as np
 
 from rotor_twin.errors import RotorFileError
 from rotor_twin.faults import kernels
+from rotor_twin.model.plausibility import fault_parameter_problem
 
 REQUIRED = object()
 
@@ -113,7 +114,7 @@ class Fault(ABC):
             if v is None and p.default is not REQUIRED:
                 out[key] = None
                 continue
-            problem = p.check(v)
+            problem = p.check(v) or fault_parameter_problem(key, v)[0]  # plausible too
             if problem:
                 self._fail(key, problem)
             out[key] = v

@@ -8,13 +8,22 @@ The schema is documented in ``docs/rotor-file.md``. Every user mistake raises
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import yaml
 
 from rotor_twin.errors import RotorFileError
+from rotor_twin.io.limits import limit, over_limit
+from rotor_twin.io.yaml_reader import (
+    SafeYamlLoader,
+    TextFileError,
+    clip,
+    describe_yaml_error,
+    load_yaml,
+    number_problem,
+    read_text,
+)
 from rotor_twin.model.description import (
     BearingSpec,
     DiskSpec,
@@ -27,33 +36,19 @@ from rotor_twin.model.description import (
     ShaftSpec,
     UnbalanceSpec,
 )
+from rotor_twin.model.plausibility import FAULT_PARAMETERS, check_description
 
 if TYPE_CHECKING:
     from rotor_twin.model.assembly import RotorModel
 
 
-class _Loader(yaml.SafeLoader):
-    """SafeLoader that also reads ``1e9`` and ``2.0e11`` as floats (YAML 1.2 style);
-    plain PyYAML (YAML 1.1) would read them as strings."""
-
-
-_Loader.add_implicit_resolver(
-    "tag:yaml.org,2002:float",
-    re.compile(
-        r"""^(?:[-+]?(?:[0-9][0-9_]*)\.[0-9_]*(?:[eE][-+]?[0-9]+)?
-        |[-+]?(?:[0-9][0-9_]*)(?:[eE][-+]?[0-9]+)
-        |\.[0-9_]+(?:[eE][-+]?[0-9]+)?
-        |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""",
-        re.X,
-    ),
-    list("-+0123456789."),
-)
+# The YAML reader (core schema, duplicate keys refused, bounded): rotor_twin.io.yaml_reader.
+_Loader = SafeYamlLoader
 
 
 def yaml_load(text: str) -> Any:
-    """Load YAML with floats such as ``1e9`` read as numbers."""
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - SafeLoader subclass
+    """Load YAML the way a user writes it (``1e9`` a float, ``0x10`` text), bounded."""
+    return load_yaml(text)
 
 
 _TOP_KEYS = {
@@ -94,11 +89,12 @@ class _Checker:
         return value
 
     def keys(self, d: dict[str, Any], entry: str, allowed: set[str], required: set[str]) -> None:
-        unknown = sorted(set(d) - allowed)
+        unknown = sorted(set(d) - allowed, key=str)
         if unknown:
             self.fail(
                 entry,
-                f"unknown key{'s' if len(unknown) > 1 else ''} {', '.join(map(repr, unknown))}"
+                f"unknown key{'s' if len(unknown) > 1 else ''} "
+                f"{', '.join(repr(clip(str(k))) for k in unknown[:5])}"
                 f" (allowed: {', '.join(sorted(allowed))})",
             )
         missing = sorted(required - set(d))
@@ -122,7 +118,12 @@ class _Checker:
             return float(default)
         v = d[key]
         if isinstance(v, bool) or not isinstance(v, (int, float)):
-            self.fail(f"{entry}.{key}", f"expected a number, got {v!r}")
+            hint = number_problem(v)
+            self.fail(f"{entry}.{key}", f"expected a number, got {clip(repr(v))}"
+                      + (f": {hint}" if hint else ""))
+        if isinstance(v, int) and abs(v) > 1e300:
+            self.fail(f"{entry}.{key}", f"an integer of {len(str(abs(v)))} digits is out of "
+                      "range")
         v = float(v)
         if not math.isfinite(v):
             self.fail(f"{entry}.{key}", f"must be finite, got {v!r}")
@@ -133,16 +134,22 @@ class _Checker:
         return v
 
     def integer(self, d: dict[str, Any], key: str, entry: str, *, default: int | None = None,
-                minimum: int | None = None) -> int:
+                minimum: int | None = None, maximum: str = "node_number") -> int:
+        """An integer >= ``minimum`` and within the limit ``maximum`` (rotor_twin.io.limits)."""
         if key not in d:
             if default is None:
                 self.fail(entry, f"missing required key {key!r}")
             return int(default)
         v = d[key]
         if isinstance(v, bool) or not isinstance(v, int):
-            self.fail(f"{entry}.{key}", f"expected an integer, got {v!r}")
+            hint = number_problem(v)
+            self.fail(f"{entry}.{key}", f"expected an integer, got {clip(repr(v))}"
+                      + (f": {hint}" if hint else ""))
         if minimum is not None and v < minimum:
-            self.fail(f"{entry}.{key}", f"must be >= {minimum}, got {v}")
+            self.fail(f"{entry}.{key}", f"must be >= {minimum}, got {clip(str(v))}")
+        problem = over_limit(maximum, v) if maximum else ""
+        if problem:
+            self.fail(f"{entry}.{key}", problem)
         return int(v)
 
     def string(self, d: dict[str, Any], key: str, entry: str, default: str | None = None) -> str:
@@ -152,7 +159,7 @@ class _Checker:
             return default
         v = d[key]
         if not isinstance(v, str) or not v:
-            self.fail(f"{entry}.{key}", f"expected a non-empty string, got {v!r}")
+            self.fail(f"{entry}.{key}", f"expected a non-empty string, got {clip(repr(v))}")
         return v
 
     def angle(self, d: dict[str, Any], base: str, entry: str, default: float = 0.0) -> float:
@@ -169,30 +176,89 @@ class _Checker:
 
 def load_rotor_file(path: str | Path) -> RotorDescription:
     """Read and validate a rotor YAML file."""
-    path = Path(path)
     source = str(path)
-    if not path.exists():
-        raise RotorFileError(source, "file", "does not exist")
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise RotorFileError(source, "file", f"cannot be read ({exc.strerror})") from None
+        text = read_text(path, what="rotor file")
+    except TextFileError as exc:
+        raise RotorFileError(source, "file", exc.problem) from None
     return parse_rotor_text(text, source)
 
 
 def parse_rotor_text(text: str, source: str = "<string>") -> RotorDescription:
     """Parse rotor YAML text; ``source`` names it in error messages."""
+    size = len(text.encode("utf-8", "surrogatepass"))
+    if size > limit("file_bytes"):
+        raise RotorFileError(source, "file", over_limit("file_bytes", size))
     try:
         data = yaml_load(text)
     except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f"line {mark.line + 1}, column {mark.column + 1}" if mark else "YAML"
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise RotorFileError(source, where, f"not valid YAML: {problem}") from None
+        where, problem = describe_yaml_error(exc)
+        raise RotorFileError(source, where, problem) from None
+    if data is None:
+        raise RotorFileError(source, "file", "holds no YAML document (only comments or "
+                             "blank lines)")
     return parse_rotor_dict(data, source)
 
 
+#: Entries counted before they are parsed: (path in the file, limit).
+_COUNTED = (("materials", "materials"), ("rotors", "rotors"), ("shafts", "shafts"),
+            ("disks", "disks"), ("bearings", "bearings"), ("unbalances", "unbalances"),
+            ("probes", "probes"), ("faults", "faults"))
+
+
+def _check_counts(data: Any, source: str) -> None:
+    """Refuse entry counts above their limits before anything is parsed."""
+    if not isinstance(data, dict):
+        return
+    for key, name in _COUNTED:
+        v = data.get(key)
+        if isinstance(v, (list, dict)) and len(v) > limit(name):
+            raise RotorFileError(source, key, over_limit(name, len(v)))
+    shafts = data.get("shafts")
+    for i, s in enumerate(shafts if isinstance(shafts, list) else []):
+        segs = s.get("segments") if isinstance(s, dict) else None
+        if isinstance(segs, list) and len(segs) > limit("segments"):
+            raise RotorFileError(source, f"shafts[{i}].segments",
+                                 over_limit("segments", len(segs)))
+
+
+def _check_size(desc: RotorDescription) -> None:
+    """The model's size (elements, DOFs) within its limits, before anything is built."""
+    elements = sum(seg.subdivide for s in desc.shafts for seg in s.segments)
+    if elements > limit("elements"):
+        worst = max((seg for s in desc.shafts for seg in s.segments), key=lambda g: g.subdivide)
+        raise RotorFileError(desc.source, "shafts", over_limit("elements", elements)
+                             + f" (largest subdivide: {worst.subdivide} at {worst.entry})")
+    dof = 4 * sum(1 + sum(seg.subdivide for seg in s.segments) for s in desc.shafts)
+    if dof > limit("dof"):
+        raise RotorFileError(desc.source, "shafts", over_limit("dof", dof))
+
+
 def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
+    """Validate a rotor description already loaded from YAML: its entries, the limits on
+    its size (rotor_twin.io.limits) and the plausibility of its values
+    (rotor_twin.model.plausibility: the impossible refused, the unusual warned about)."""
+    _check_counts(data, source)
+    desc = _parse_rotor_dict(data, source)
+    _check_size(desc)
+    _check_fault_numbers(desc)
+    check_description(desc)
+    return desc
+
+
+def _check_fault_numbers(desc: RotorDescription) -> None:
+    """The faults' numeric parameters are numbers (their kinds check the rest when the
+    faults are built; this makes every command refuse ``clearance_m: 0x10``)."""
+    for f in desc.faults:
+        for key, v in f.params.items():
+            if key in FAULT_PARAMETERS and v is not None and (
+                    isinstance(v, bool) or not isinstance(v, (int, float))):
+                hint = number_problem(v)
+                raise RotorFileError(desc.source, f"{f.entry}.{key}", f"expected a number, "
+                                     f"got {clip(repr(v))}" + (f": {hint}" if hint else ""))
+
+
+def _parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
     """Validate a rotor description already loaded from YAML."""
     ck = _Checker(source)
     data = ck.mapping(data, "top level")
@@ -272,10 +338,10 @@ def parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
             mat = seg.get("material", default_mat)
             if mat is None:
                 ck.fail(se, "no material (give it here or on the shaft)")
-            if mat not in materials:
+            if not isinstance(mat, str) or mat not in materials:
                 ck.fail(f"{se}.material", f"unknown material {mat!r} (declared: "
                         f"{', '.join(materials)})")
-            sub = ck.integer(seg, "subdivide", se, default=1, minimum=1)
+            sub = ck.integer(seg, "subdivide", se, default=1, minimum=1, maximum="elements")
             label = str(seg.get("label", f"{sname}:{k + 1}"))
             segs.append(SegmentSpec(label, first + k, first + k + 1, L, od, idm, mat, sub, se))
         for n in range(first, first + len(segs) + 1):
@@ -405,4 +471,11 @@ def load_model(path: str | Path) -> RotorModel:
     """Read a rotor file and assemble its model."""
     from rotor_twin.model.assembly import build_model
 
-    return build_model(load_rotor_file(path))
+    desc = load_rotor_file(path)
+    try:
+        return build_model(desc)
+    except RotorFileError:
+        raise
+    except (ValueError, ArithmeticError) as exc:  # numbers the element formulas cannot take
+        raise RotorFileError(desc.source, "shafts", f"the model cannot be assembled: "
+                             f"{clip(str(exc), 300)}") from None

@@ -56,8 +56,31 @@ def _planar_matrices(
 
     Returns (translational mass, rotary inertia, bending stiffness).
     """
-    L = length
-    E, rho = material.youngs_modulus_pa, material.density_kg_m3
+    check_element_inputs(length, od, id_, material)
+    with np.errstate(all="ignore"):  # in float64: overflow is inf, found below, not raised
+        mt, mr, kb = _planar_terms(np.float64(length), np.float64(od), np.float64(id_),
+                                   material, shear)
+    if not (np.isfinite(mt).all() and np.isfinite(mr).all() and np.isfinite(kb).all()):
+        raise ValueError(f"shaft element of length {length:g} m, diameters {od:g}/{id_:g} m, "
+                         f"E {material.youngs_modulus_pa:g} Pa, density "
+                         f"{material.density_kg_m3:g} kg/m^3: its matrices overflow")
+    return mt, mr, kb
+
+
+def check_element_inputs(length: float, od: float, id_: float, material: Material) -> None:
+    """ValueError unless the element's numbers are finite, positive and 0 <= id < od."""
+    values = (length, od, material.youngs_modulus_pa, material.density_kg_m3)
+    if not all(np.isfinite(v) and v > 0 for v in values) or not (0 <= id_ < od):
+        raise ValueError(f"shaft element needs finite length, diameter, E and density > 0 "
+                         f"and 0 <= id < od; got length {length!r} m, od {od!r} m, id "
+                         f"{id_!r} m, E {material.youngs_modulus_pa!r} Pa, density "
+                         f"{material.density_kg_m3!r} kg/m^3")
+    if not -1.0 < material.poisson < 0.5:
+        raise ValueError(f"Poisson's ratio must lie in (-1, 0.5), got {material.poisson!r}")
+
+
+def _planar_terms(L, od, id_, material: Material, shear: bool):
+    E, rho = np.float64(material.youngs_modulus_pa), np.float64(material.density_kg_m3)
     A, I = section_properties(od, id_)  # noqa: E741 - I is the second moment of area
     if shear:
         kappa = cowper_shear_coefficient(od, id_, material.poisson)

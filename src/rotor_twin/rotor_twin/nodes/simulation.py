@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rotor_twin.faults import registry
+from rotor_twin.io.yaml_reader import clip, parse_parameter
 from rotor_twin.model.assembly import RotorModel
 
 TWO_PI = 2.0 * math.pi
@@ -23,10 +24,18 @@ TWO_PI = 2.0 * math.pi
 
 @dataclass(frozen=True)
 class CommandResult:
-    """Outcome of a speed or fault command: accepted, or refused with a reason."""
+    """Outcome of a speed or fault command: accepted, or refused with a reason (at most
+    :data:`MAX_REASON_CHARS` characters: long inputs are not echoed in full)."""
 
     accepted: bool
     reason: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", clip(" ".join(str(self.reason).split()),
+                                                MAX_REASON_CHARS))
+
+
+MAX_REASON_CHARS = 300
 
 
 @dataclass
@@ -94,16 +103,9 @@ class SpeedRamp:
 
 
 def parse_value(text: str) -> object:
-    """A parameter value given as text: YAML scalar (number, bool, string)."""
-    import yaml
-
-    try:
-        v = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ValueError(f"cannot read parameter value {text!r}: {exc}") from None
-    if isinstance(v, (dict, list)):
-        raise ValueError(f"parameter value {text!r} must be a single number, bool or word")
-    return v
+    """A parameter value given as text, read as a user writes it (``1e9``, ``1.0e-4``,
+    ``true``, a name; hex and other surprises refused): :func:`parse_parameter`."""
+    return parse_parameter(text)
 
 
 def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np.ndarray:
