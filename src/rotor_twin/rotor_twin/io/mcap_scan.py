@@ -43,6 +43,8 @@ from mcap.records import (
 )
 from mcap.stream_reader import breakup_chunk
 
+from rotor_twin.errors import UserError
+
 __all__ = [
     "MAGIC",
     "FileScan",
@@ -61,7 +63,7 @@ _SUMMARY_OPCODES = frozenset({
 })
 
 
-class NotMcapError(ValueError):
+class NotMcapError(UserError, ValueError):
     """The file does not start with the MCAP magic bytes."""
 
 

@@ -3,9 +3,13 @@
 On every ``/rotor/speed_command`` (std_msgs/Float64, transient_local) and on demand
 (``~/predict``, std_srvs/Trigger) it solves the steady state for the commanded speed in a
 worker thread (executor callbacks never wait for a solve) and publishes
-``/rotor/prediction`` (rotor_twin_msgs/SteadyStatePrediction, reliable + transient_local).
-Results are cached per speed. ``/diagnostics`` carries "steady_state: prediction" with the
-latency from the command's arrival to the published prediction.
+``/rotor/prediction`` (rotor_twin_msgs/SteadyStatePrediction, reliable + transient_local),
+one per command, in command order, stamped with the simulated time of publication. A
+solve that fails is published too, as a prediction with no harmonics (``converged``
+false, the error as ``message``), so a consumer waiting for that speed's prediction
+knows it will not come. Results are cached per speed. ``/diagnostics`` carries
+"steady_state: prediction" with the latency from the command's arrival to the published
+prediction.
 """
 
 from __future__ import annotations
@@ -20,8 +24,10 @@ from std_srvs.srv import Trigger
 
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common
-from rotor_twin.nodes.prediction import Prediction, SteadyStatePredictor
-from rotor_twin_msgs.msg import HarmonicAmplitude, SteadyStatePrediction
+from rotor_twin.nodes.messages import prediction_to_msg
+from rotor_twin.nodes.prediction import SteadyStatePredictor
+from rotor_twin.records import Prediction
+from rotor_twin_msgs.msg import SteadyStatePrediction
 
 PARAMETERS = {
     "rotor_file": "two_span.yaml",
@@ -109,8 +115,8 @@ class SteadyState(Node):
                 pred, level = None, "ERROR"
                 message = f"steady state at {speed:g} rad/s failed: {type(exc).__name__}: {exc}"
                 self.get_logger().error(message)
-            if pred is not None:
-                self.pred_pub.publish(self.to_msg(pred))
+            self.pred_pub.publish(self.to_msg(pred) if pred is not None
+                                  else self.failed_msg(speed, message))
             latency = time.monotonic() - t_request
             self.publish_diagnostics(speed, pred, level, message, latency)
             with self.cv:
@@ -118,24 +124,16 @@ class SteadyState(Node):
                 self.cv.notify_all()
 
     def to_msg(self, pred: Prediction) -> SteadyStatePrediction:
+        return prediction_to_msg(pred, self.get_clock().now().to_msg(), self.predictor.model.name)
+
+    def failed_msg(self, speed: float, message: str) -> SteadyStatePrediction:
+        """A prediction that says the solve for ``speed`` failed: no harmonics."""
         msg = SteadyStatePrediction()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self.predictor.model.name
-        msg.speeds_rad_s = common.doubles(pred.speeds_rad_s)
-        msg.harmonic_frequencies_rad_s = common.doubles(pred.harmonic_frequencies_rad_s)
-        idx = pred.harmonic_indices
-        msg.harmonic_indices = [int(v) for v in idx.ravel()]
-        msg.n_base_frequencies = int(idx.shape[1])
-        msg.probes = [
-            HarmonicAmplitude(probe_name=name, real=common.doubles(a.real),
-                              imag=common.doubles(a.imag))
-            for name, a in zip(pred.probe_names, pred.amplitudes, strict=True)
-        ]
-        msg.orbit_x = common.doubles(pred.orbit_x)
-        msg.orbit_y = common.doubles(pred.orbit_y)
-        msg.stable, msg.converged = bool(pred.stable), bool(pred.converged)
-        msg.solve_time_s = float(pred.solve_time_s)
-        msg.message = pred.message
+        msg.speeds_rad_s = common.doubles(self.predictor.model.speeds(speed))
+        msg.stable, msg.converged = False, False
+        msg.message = message
         return msg
 
     def publish_diagnostics(self, speed: float, pred: Prediction | None, level: str,
