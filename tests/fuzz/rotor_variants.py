@@ -257,7 +257,8 @@ def text_variant(rng: random.Random, base: str) -> tuple[str, bytes]:
         return kind, alias_bomb(rng.choice([5, 9, 12]), rng.choice(["description", "name"])
                                 ).encode()
     if kind == "deep":
-        return kind, deep_nesting(rng.choice([40, 1000, 100000]), rng.random() < 0.7).encode()
+        depth = rng.choice([40, 300, 1000, 100000])
+        return kind, deep_nesting(depth, depth > 300 or rng.random() < 0.7).encode()
     if kind == "nul":
         i = rng.randrange(len(base))
         return kind, (base[:i] + "\x00" + base[i:]).encode()

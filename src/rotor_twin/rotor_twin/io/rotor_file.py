@@ -162,6 +162,17 @@ class _Checker:
             self.fail(f"{entry}.{key}", f"expected a non-empty string, got {clip(repr(v))}")
         return v
 
+    def label(self, d: dict[str, Any], key: str, entry: str, default: str) -> str:
+        """A name or a description: text (a number is taken as its text), not a list,
+        a mapping, a boolean or nothing."""
+        if key not in d:
+            return default
+        v = d[key]
+        if isinstance(v, bool) or not isinstance(v, (str, int, float)) or v == "":
+            self.fail(f"{entry}.{key}" if entry != "top level" else key,
+                      f"expected a name (text), got {clip(repr(v))}")
+        return str(v)
+
     def angle(self, d: dict[str, Any], base: str, entry: str, default: float = 0.0) -> float:
         """Angle given as ``<base>_deg`` or ``<base>_rad``; returns radians."""
         has_deg, has_rad = f"{base}_deg" in d, f"{base}_rad" in d
@@ -264,8 +275,9 @@ def _parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
     data = ck.mapping(data, "top level")
     ck.keys(data, "top level", _TOP_KEYS, {"materials", "shafts", "bearings"})
 
-    name = data.get("name", Path(source).stem)
-    description = str(data.get("description", ""))
+    name = ck.label(data, "name", "top level", Path(source).stem)
+    description = ck.label(data, "description", "top level", "") \
+        if data.get("description") != "" else ""
 
     materials: dict[str, MaterialSpec] = {}
     mats = ck.mapping(data["materials"], "materials")
@@ -342,7 +354,7 @@ def _parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
                 ck.fail(f"{se}.material", f"unknown material {mat!r} (declared: "
                         f"{', '.join(materials)})")
             sub = ck.integer(seg, "subdivide", se, default=1, minimum=1, maximum="elements")
-            label = str(seg.get("label", f"{sname}:{k + 1}"))
+            label = ck.label(seg, "label", se, f"{sname}:{k + 1}")
             segs.append(SegmentSpec(label, first + k, first + k + 1, L, od, idm, mat, sub, se))
         for n in range(first, first + len(segs) + 1):
             if n in node_owner:
@@ -388,7 +400,7 @@ def _parse_rotor_dict(data: Any, source: str = "<dict>") -> RotorDescription:
         c = tuple(ck.number(b, key, entry, default=0.0) for key in ("cxx", "cxy", "cyx", "cyy"))
         if k[0] < 0 or k[3] < 0 or c[0] < 0 or c[3] < 0:
             ck.fail(entry, "direct stiffness and damping (kxx, kyy, cxx, cyy) must be >= 0")
-        bname = str(b.get("name", f"bearing{i + 1}"))
+        bname = ck.label(b, "name", entry, f"bearing{i + 1}")
         bearings.append(BearingSpec(bname, n1, n2, k, c, entry))  # type: ignore[arg-type]
     if len({b.name for b in bearings}) != len(bearings):
         ck.fail("bearings", "bearing names must be unique")

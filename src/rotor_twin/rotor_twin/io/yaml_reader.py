@@ -115,10 +115,17 @@ class _StrictConstructor(SafeConstructor):
     def construct_mapping(self, node: Any, deep: bool = False) -> Any:
         if isinstance(node, MappingNode):
             seen: dict[Any, int] = {}
-            for key_node, _ in node.value:
+            for key_node, value_node in node.value:
                 if key_node.tag == _MERGE or not isinstance(key_node, ScalarNode):
                     continue
                 key = self.construct_object(key_node)
+                digits = len(str(value_node.value).strip().lstrip("+-")) if (
+                    isinstance(value_node, ScalarNode)
+                    and value_node.tag == "tag:yaml.org,2002:int") else 0
+                if digits > MAX_INT_DIGITS:  # named by its key: the user finds it
+                    raise _refusal(f"{clip(str(key))}: an integer of {digits} digits is out "
+                                   f"of range (at most {MAX_INT_DIGITS})",
+                                   value_node.start_mark)
                 line = key_node.start_mark.line + 1
                 if key in seen:
                     raise _refusal(f"duplicate key {clip(str(key))!r} at lines {seen[key]} "
