@@ -210,6 +210,10 @@ def main() -> int:
     launch_module.STARTUP_TIMEOUT_S = max(launch_module.STARTUP_TIMEOUT_S, 600.0)
     launch_module.STEP_TIMEOUT_S = max(launch_module.STEP_TIMEOUT_S, 900.0)
 
+    from rotor_twin.nodes.domain import claim_free_domain
+
+    claim = claim_free_domain()  # held for the whole run (released at exit)
+    os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
     out = Path(args.output or ROOT / "runs" / f"soak_{time.strftime('%Y%m%dT%H%M%S')}")
     out.mkdir(parents=True, exist_ok=True)
     text, counts = scenario_text(args.hours, args.step_every, args.seed)

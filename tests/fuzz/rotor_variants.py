@@ -69,8 +69,11 @@ def _leaf_paths(data: Any) -> list[tuple]:
     return [p for p in _paths(data) if p and not isinstance(_get(data, p), (dict, list))]
 
 
+_DUMPER = getattr(yaml, "CSafeDumper", yaml.SafeDumper)  # libyaml: 100x faster on huge counts
+
+
 def _dump(data: Any) -> str:
-    return yaml.safe_dump(data, sort_keys=False, width=10_000)
+    return yaml.dump(data, Dumper=_DUMPER, sort_keys=False, width=10_000)
 
 
 class _Raw(str):
@@ -172,7 +175,7 @@ def m_subdivide(rng: random.Random, data: Any) -> None:
 def m_many(rng: random.Random, data: Any) -> None:
     """Huge counts: segments, bearings, probes, unbalances, disks, faults."""
     what = rng.choice(["segments", "bearings", "probes", "unbalances", "disks", "faults"])
-    n = rng.choice([600, 2000, 20000, 200000])
+    n = rng.choice([600, 2000])  # 20000 and 200000: text_variant "huge_count" (fast)
     if what == "segments":
         data["shafts"][0]["segments"] = [{"length_m": 0.01, "od_m": 0.1}] * n
     elif what == "bearings":
@@ -235,7 +238,8 @@ def deep_nesting(depth: int, flow: bool = True) -> str:
 
 def text_variant(rng: random.Random, base: str) -> tuple[str, bytes]:
     kind = rng.choice(["truncate", "dup_line", "drop_line", "garbage", "non_utf8", "utf16",
-                       "bomb", "deep", "nul", "control", "empty", "tabs", "bom", "huge_line"])
+                       "bomb", "deep", "nul", "control", "empty", "tabs", "bom", "huge_line",
+                       "huge_count"])
     if kind == "truncate":
         return kind, base.encode()[: rng.randrange(1, len(base))]
     lines = base.splitlines(keepends=True)
@@ -270,6 +274,16 @@ def text_variant(rng: random.Random, base: str) -> tuple[str, bytes]:
                                  b"[]\n", b"just text\n"])
     if kind == "tabs":
         return kind, base.replace("  ", "\t", 3).encode()
+    if kind == "huge_count":  # 20000 or 200000 entries, written as text (a dump would take minutes)
+        what = rng.choice(["bearings", "probes", "unbalances", "disks"])
+        entry = {"bearings": "{{name: b{i}, node: 2, kxx: 1.0e6, kyy: 1.0e6}}",
+                 "probes": "{{name: p{i}, node: 2}}", "unbalances": "{{node: 2, mr_kg_m: 1e-6}}",
+                 "disks": "{{node: 2, mass_kg: 1.0}}"}[what]
+        n = rng.choice([20_000, 200_000])
+        body = "\n".join("  - " + entry.format(i=i) for i in range(n))
+        return kind, (base + f"\nx_{what}:\n{body}\n").replace(
+            f"\n{what}:", f"\nx_old_{what}:", 1).replace(f"\nx_{what}:", f"\n{what}:", 1
+                                                          ).encode()
     if kind == "bom":
         return kind, b"\xef\xbb\xbf" + base.encode()
     return kind, base.replace("description: Two-span",

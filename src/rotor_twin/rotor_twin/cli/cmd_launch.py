@@ -51,6 +51,7 @@ def run(args: argparse.Namespace) -> int:
         config = resolve_config(args.config, "twin.yaml")
     except FileNotFoundError as exc:
         raise UserError(str(exc)) from None
+    _check_params_file(config)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
     scenario = None
@@ -74,3 +75,24 @@ def run(args: argparse.Namespace) -> int:
     print(result.summary())
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0
+
+
+def _check_params_file(path: Path) -> None:
+    """The params file is a readable YAML mapping of node names (UserError otherwise):
+    refused here in one line rather than by every node's ROS argument parser."""
+    import yaml
+
+    from rotor_twin.io.yaml_reader import TextFileError, describe_yaml_error, load_yaml, read_text
+
+    try:
+        data = load_yaml(read_text(path, what="params file"))
+    except TextFileError as exc:
+        raise UserError(str(exc)) from None
+    except yaml.YAMLError as exc:
+        where, problem = describe_yaml_error(exc)
+        raise UserError(f"{path}: {where}: {problem}") from None
+    if not isinstance(data, dict) or not all(
+            isinstance(v, dict) and isinstance(v.get("ros__parameters", {}), dict)
+            for v in data.values()):
+        raise UserError(f"{path}: not a ROS 2 params file (node name -> ros__parameters: "
+                        "{name: value})")

@@ -73,6 +73,13 @@ def run(args: argparse.Namespace) -> int:
             raise UserError("--ramp-to needs --ramp-rate R > 0 (rad/s^2)")
     if max(speed, args.ramp_to or 0.0) <= 0:
         raise UserError("give a speed > 0 (or --ramp-to) to set the time step")
+    from rotor_twin.io.limits import over_limit
+
+    steps = args.duration * max(speed, args.ramp_to or 0.0) / (2 * math.pi) * args.steps_per_rev
+    too_many = over_limit("time_steps", math.ceil(steps))
+    if too_many:
+        raise UserError(f"--duration {args.duration:g} s at {args.steps_per_rev:g} steps per "
+                        f"revolution: {too_many}")
     names = [f.name for f in model.fault_specs]
     for f in args.fault:
         if f not in names:

@@ -60,6 +60,9 @@ LIMITS: dict[str, Limit] = {lim.name: lim for lim in (
           "every fault adds Newton iterations to every time step"),
     Limit("node_number", 1_000_000, "user node number", "node numbers count nodes",
           raisable=False),
+    Limit("time_steps", 20_000_000, "time steps of one simulation",
+          "a reduced two-span model steps some 1e5 times a second on a busy machine, and "
+          "every step's response is kept: 2e7 steps is minutes and gigabytes"),
     Limit("table_rows", 1000, "rows of a speed table", "a bearing table has some 10-50 speeds"),
 )}
 
