@@ -141,7 +141,7 @@ def test_dof_budget(monkeypatch):
     def f(d):
         for s in d["shafts"][0]["segments"]:
             s["subdivide"] = 20
-    _refused(_mutated(f), "degrees of freedom", "more than the limit of 2000",
+    _refused(_mutated(f), "degrees of freedom", "more than the limit of 600",
              "ROTOR_TWIN_MAX_DOF=2324")
 
 

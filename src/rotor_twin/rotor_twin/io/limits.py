@@ -37,14 +37,14 @@ LIMITS: dict[str, Limit] = {lim.name: lim for lim in (
           "up to 1 s per 100 kB on a busy machine"),
     Limit("yaml_depth", 32, "YAML nesting depth",
           "a rotor file nests 6 levels deep", raisable=False),
-    Limit("yaml_values", 100_000, "YAML values after expanding aliases",
-          "aliases that expand to more values than the file holds are an alias bomb "
-          "('billion laughs')"),
+    Limit("yaml_values", 30_000, "YAML values after expanding aliases",
+          "a detailed rotor file holds a few thousand; aliases that expand to more are an "
+          "alias bomb ('billion laughs')"),
     Limit("yaml_aliases", 10_000, "YAML alias uses (*name)",
           "a rotor file reuses an anchor a few dozen times at most"),
-    Limit("dof", 2000, "degrees of freedom of the model (4 per node)",
-          "the matrices are dense: memory grows as N^2 and an eigen-solve as N^3 (2000 DOF "
-          "takes about a minute for the modes on a busy 2-core machine)"),
+    Limit("dof", 600, "degrees of freedom of the model (4 per node)",
+          "the matrices are dense: an eigen-solve grows as N^3 (850 DOF took over a minute "
+          "for the modes on a busy 2-core machine; the paper's rotors have 56 and 120)"),
     Limit("elements", 500, "shaft elements (segments times their subdivide)",
           "a detailed turbine-generator train needs some 300"),
     Limit("shafts", 64, "shafts", "a machine has a few shafts"),

@@ -72,9 +72,15 @@ class _LimitedComposer(Composer):
     def _start_limits(self) -> None:
         self._depth = 0
         self._aliases = 0
+        self._total = 0  # values composed so far, aliases expanded: refused as soon as over
         self._max_depth = limit("yaml_depth")
         self._max_values = limit("yaml_values")
         self._max_aliases = limit("yaml_aliases")
+
+    def _count(self, n: int, mark: Any) -> None:
+        self._total += n
+        if self._total > self._max_values:
+            raise _refusal(over_limit("yaml_values", self._total) + " (or more)", mark)
 
     # --- composing: depth, aliases and expanded size, counted as the file is read ----
     def compose_node(self, parent: Any, index: Any) -> Any:
@@ -88,7 +94,9 @@ class _LimitedComposer(Composer):
             self._aliases += 1
             if self._aliases > self._max_aliases:
                 raise _refusal(over_limit("yaml_aliases", self._aliases), mark)
+            self._count(node._values, mark)
             return node
+        self._count(1, mark)
         self._depth += 1
         if self._depth > self._max_depth:
             raise _refusal(f"nested more than {self._max_depth} levels deep (a rotor file "
