@@ -5,7 +5,8 @@ from __future__ import annotations
 import argparse
 import math
 
-from rotor_twin.analysis.modes import ModalResults, complex_modes
+from rotor_twin.analysis.conditioning import checked_modes
+from rotor_twin.analysis.modes import ModalResults
 from rotor_twin.cli.common import (
     add_case_argument,
     add_speed_arguments,
@@ -55,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
     model = load_case(args.case)
     # at rest by default; a rotor on speed-dependent bearings at its default speed
     w = speed_from_args(args, model, default=None if model.speed_dependent else 0.0)
-    res = complex_modes(model, w, damped=not args.undamped)
+    res = checked_modes(model, w, damped=not args.undamped)
     out.say(f"{'undamped' if args.undamped else 'damped'} complex modes of {model.name}")
     out.say(format_table(res, args.count))
     if plot:
