@@ -20,6 +20,7 @@ import copy
 import json
 import math
 import random
+import re
 from pathlib import Path
 from typing import Any
 
@@ -322,7 +323,10 @@ def judge(rc: int | None, stdout: str, stderr: str) -> tuple[str, str]:
         return "traceback", "exit 2 without exactly one error line: " + stderr[-400:]
     if rc != 0:
         return "traceback", f"exit {rc}: {stderr[-400:]}"
-    noise = [ln for ln in err_lines if ": warning: " not in ln]
+    # the verb's human summary goes to stderr when the JSON takes stdout; what must not be
+    # there is numerical noise: a Python warning (RuntimeWarning, ComplexWarning, ...)
+    noise = [ln for ln in err_lines
+             if ": warning: " not in ln and re.search(r"\b[A-Za-z]*Warning\b", ln)]
     if noise:
         return "nonsense", "numerical noise on stderr: " + noise[0][:300]
     try:

@@ -230,7 +230,9 @@ def test_yaml_tags_and_constructors(raw, words):
     (b"", ("is empty",)),
     (b"# only a comment\n", ("holds no YAML document",)),
     (b"[]\n", ("top level",)),
-    (BASE.encode()[:1234], ()),  # cut off: some clear line
+    # cut off inside a flow mapping (a cut at a line end can leave a valid, shorter,
+    # free-free rotor): some clear line
+    (BASE.encode()[:BASE.index("od_m: 0.235") + 4], ()),
     (BASE.replace("name:", "name:\x07", 1).encode(), ("control character",)),
 ])
 def test_unreadable_files_are_one_clear_line(tmp_path, data, words):

@@ -52,11 +52,13 @@ def stepped(n_el):
     }, "stepped"))
 
 
-def test_tapered_element_converges_to_a_finely_stepped_shaft():
+def test_tapered_element_converges_to_a_finely_stepped_shaft(monkeypatch):
     """Four x/y pairs of a conical hollow shaft with a disk: the tapered elements
     converge (second order, as the uniform element does on this rotor) to the limit of
     finely stepped shafts (Richardson-extrapolated from 200 and 400 steps), and beat a
     stepped shaft with as many elements."""
+    # the 400-element reference is above the default DOF budget
+    monkeypatch.setenv("ROTOR_TWIN_MAX_DOF", "2000")
     s200, s400 = undamped(stepped(200), 4), undamped(stepped(400), 4)
     ref = s400 + (s400 - s200) / 3
     errs = {n: np.abs(undamped(conical(n), 4) / ref - 1.0).max() for n in (4, 8, 16, 32)}

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from pathlib import Path
 
 from rotor_twin.cli.output import VerbOutput
 from rotor_twin.errors import UserError

@@ -15,7 +15,6 @@ import numpy as np
 import yaml
 
 from rotor_twin.errors import RotorFileError
-from rotor_twin.model.bearings import COEFFICIENT_NAMES, INTERPOLATIONS, OUTSIDE_POLICIES
 from rotor_twin.io.limits import limit, over_limit
 from rotor_twin.io.yaml_reader import (
     SafeYamlLoader,
@@ -26,6 +25,7 @@ from rotor_twin.io.yaml_reader import (
     number_problem,
     read_text,
 )
+from rotor_twin.model.bearings import COEFFICIENT_NAMES, INTERPOLATIONS, OUTSIDE_POLICIES
 from rotor_twin.model.description import (
     BearingSpec,
     BearingTableSpec,
