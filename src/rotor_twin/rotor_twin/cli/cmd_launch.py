@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from pathlib import Path
 
 from rotor_twin.errors import UserError
@@ -69,8 +70,9 @@ def run(args: argparse.Namespace) -> int:
         result = launch(config, output_dir=Path(args.output) if args.output else None,
                         duration_s=args.duration, scenario=scenario, mode=args.mode,
                         progress=lambda s: print(f"rotor-twin launch: {s}", flush=True))
-    except LaunchError as exc:
-        raise UserError(str(exc)) from None
+    except LaunchError as exc:  # a node died or stopped making progress: not the user's
+        print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr, flush=True)
+        return 1
     print(result.summary())
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import array
 import os
+import signal
 import sys
 from collections.abc import Callable, Mapping
 from pathlib import Path
@@ -12,7 +13,11 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -21,6 +26,10 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from rclpy.signals import SignalHandlerOptions
+
+from rotor_twin.errors import RotorTwinError
+from rotor_twin.nodes import status
 
 # ---------------------------------------------------------------- names
 PROBES_TOPIC = "/rotor/probes"
@@ -134,30 +143,94 @@ def resolve_config(path: str, default: str) -> Path:
 
 
 # ---------------------------------------------------------------- spinning
+class StopRequested(BaseException):  # noqa: N818 (not an error: a requested stop)
+    """SIGINT/SIGTERM arrived while the node was still starting (loading, compiling)."""
+
+
+class _StopSignals:
+    """SIGINT/SIGTERM handlers of a node process (instead of rclpy's, which shut the
+    context down under a running executor: ``take_message`` then fails mid-callback, and
+    SIGINT's KeyboardInterrupt surfaces in whichever thread or join it hits).
+
+    Before the node spins a signal raises :class:`StopRequested` (a start-up that compiles
+    for minutes must end now, not when it is done); while it spins a signal only sets
+    :attr:`requested`, and the spin loop ends at its next turn."""
+
+    def __init__(self) -> None:
+        self.requested: int = 0  # the signal number, once one arrived
+        self.spinning = False
+        self._raised = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum: int, frame) -> None:
+        del frame
+        first = not self.requested
+        self.requested = self.requested or signum
+        if first and not self.spinning and not self._raised:
+            self._raised = True
+            raise StopRequested(signum)
+
+
+_stops: _StopSignals | None = None
+
+
+def stopping() -> bool:
+    """Whether this node process was asked to stop (SIGINT/SIGTERM): a callback that
+    waits on a peer (a lagging subscriber) gives up instead of holding the stop."""
+    return bool(_stops is not None and _stops.requested)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None,
-             threads: int = 1) -> int:
-    """Create the node, spin it until Ctrl-C / SIGTERM / shutdown, clean up; exit status."""
-    rclpy.init(args=args)
+             threads: int = 1, name: str | None = None) -> int:
+    """Create the node, spin it until SIGINT / SIGTERM / shutdown, clean up; exit status.
+
+    The node reports its phase through :mod:`rotor_twin.nodes.status` (``starting`` while
+    ``factory`` runs, which may report finer phases, then ``ready``, ``stopped``); it dies
+    with its launcher (:func:`~rotor_twin.nodes.status.die_with_parent`). Every way out
+    (a signal, the context shut down, a bad parameter) ends without a traceback."""
+    status.die_with_parent()
+    name = name or getattr(factory, "__name__", "node").lower()
+    reporter = status.StatusReporter(name)
+    status.install(reporter)
+    global _stops
+    stops = _stops = _StopSignals()
     node = None
-    status = 0
+    executor = None
+    exit_status = 0
+    final = "stopped"
     try:
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = factory()
-        if threads > 1:
-            executor = MultiThreadedExecutor(num_threads=threads)
-            executor.add_node(node)
-            executor.spin()
-        else:
-            rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        if not stops.requested:
+            reporter.set("ready", busy=False)
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 \
+            else SingleThreadedExecutor()
+        executor.add_node(node)
+        stops.spinning = True
+        while not stops.requested and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except StopRequested as stop:
+        final = f"stopped by {signal.Signals(stop.args[0]).name} during start-up " \
+                f"(was: {reporter.phase})"
+    except ExternalShutdownException:
         pass
-    except (ValueError, FileNotFoundError, KeyError) as exc:  # bad parameters / files
+    except (RotorTwinError, ValueError, FileNotFoundError, KeyError) as exc:  # bad input
         print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
-        status = 2
+        exit_status, final = 2, f"failed: {exc}"
     finally:
+        stops.spinning = True  # from here on a signal only sets the flag
+        if stops.requested and final == "stopped":
+            final = f"stopped by {signal.Signals(stops.requested).name}"
+        reporter.set("stopping", busy=False)
         if node is not None:
             close = getattr(node, "close", None)
             if close is not None:
                 close()
+        if executor is not None:
+            executor.shutdown(timeout_sec=5.0)
+        if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
-    return status
+        reporter.close(final)
+    return exit_status

@@ -27,7 +27,7 @@ from rotor_twin.diagnosis.features import SyncPrediction
 from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.model.assembly import RotorModel
-from rotor_twin.nodes import common
+from rotor_twin.nodes import common, status
 from rotor_twin_msgs.msg import FaultReport, ProbeBlock, SteadyStatePrediction
 
 PARAMETERS = {
@@ -96,6 +96,7 @@ class ComparatorNode(Node):
         super().__init__("comparator", **kwargs)
         p = common.declare(self, PARAMETERS)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
+        status.report(f"loading model {self.rotor_path.name}")
         model = load_model(self.rotor_path)
         self.planes = measurement_planes(model)
         self.n_revs, self.step_revs = int(p["n_revs"]), int(p["step_revs"])
@@ -216,7 +217,7 @@ class ComparatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return common.run_node(ComparatorNode, args)
+    return common.run_node(ComparatorNode, args, name="comparator")
 
 
 if __name__ == "__main__":

@@ -27,7 +27,7 @@ from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.nodes import common
+from rotor_twin.nodes import common, status
 from rotor_twin.nodes.simulation import ProbeBlockData, TwinSimulation
 from rotor_twin_msgs.msg import ProbeBlock
 from rotor_twin_msgs.srv import SetFault, SetSpeed
@@ -61,6 +61,7 @@ class Integrator(Node):
         if int(p["block_size"]) < 1:
             raise ValueError(f"parameter block_size must be >= 1, got {p['block_size']}")
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
+        status.report(f"loading model {self.rotor_path.name}")
         model = load_model(self.rotor_path)
         speed0 = float(p["initial_speed_rad_s"])
         self.sim = TwinSimulation(
@@ -70,6 +71,7 @@ class Integrator(Node):
             initial_speed_rad_s=None if speed0 < 0 else speed0,
             default_ramp_rad_s2=float(p["default_ramp_rad_s2"]),
             faults_active=[f for f in p["faults_active"] if f],
+            progress=status.report,
         )
         self.mode = str(p["mode"])
         self.block_size = int(p["block_size"])
@@ -212,6 +214,8 @@ class Integrator(Node):
                 self.probe_pub.publish(msg)
                 return
             except RCLError:
+                if common.stopping():  # a stop was asked for: do not hold it up
+                    return
                 if time.monotonic() > give_up:
                     raise
                 self.publish_retries += 1
@@ -274,9 +278,9 @@ class Integrator(Node):
             "integrator: pacing", pacing_level,
             f"{self.mode}, real-time factor {self.rtf:.2f}",
             {"mode": self.mode, "real_time_factor": self.rtf, "overruns": self.overruns,
-             "sim_time_s": sim_t, "blocks_published": self.blocks_published,
+             "sim_time_s": repr(float(sim_t)), "blocks_published": self.blocks_published,
              "publish_retries": self.publish_retries,
-             "held": self.held, "hold_until_s": self.hold_until,
+             "held": self.held, "hold_until_s": repr(float(self.hold_until)),
              "block_step_ms": 1e3 * self.step_wall_s, "speed_rad_s": self.sim.speed_rad_s,
              "target_rad_s": self.sim.target_rad_s},
             self.hardware_id)
@@ -293,7 +297,7 @@ class Integrator(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return common.run_node(Integrator, args)
+    return common.run_node(Integrator, args, name="integrator")
 
 
 if __name__ == "__main__":

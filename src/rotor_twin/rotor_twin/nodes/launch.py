@@ -2,32 +2,52 @@
 
 :func:`launch` starts integrator, steady_state, comparator and recorder as separate
 processes (their console scripts, ``--ros-args --params-file <config>``), each in its own
-process group with its log in ``<output>/logs``. SIGINT/SIGTERM to the launcher stop the
-set in order: first the producers, then the recorder, so the bag is closed complete.
+process group with its log and its status file in ``<output>/logs``
+(:mod:`rotor_twin.nodes.supervisor`). Every wait is on progress, never a blind deadline:
+start-up waits as long as a node works (a cold kernel cache compiles for minutes: the node
+says so, its CPU time advances), a run as long as simulated time advances; a wait fails
+only when nothing moved for a while, naming the node, what it was doing and its log. A node
+that dies ends the run with its name and last log lines; the others stop cleanly and the
+bag is closed. SIGINT/SIGTERM to the launcher stop the set in order: first the producers,
+then the recorder, so the bag is closed complete; if the launcher itself is killed its
+nodes get SIGTERM from the kernel (``PR_SET_PDEATHSIG``) and stop the same way.
 A client node in the launcher process (``twin_launcher``, on simulated time) waits until
 the recorder listens to every twin topic, the comparator and steady_state nodes to their
 inputs and the integrator to ``/rotor/hold_until``; the integrator (``wait_for_start``)
 holds simulated time at 0 until then. It then runs a
 :class:`~rotor_twin.nodes.scenario.Scenario` — for each step it lets the integrator run
 up to the step's time (``/rotor/hold_until``), so the step's service call acts at exactly
-that simulated time — or simply runs for ``duration_s``.
+that simulated time — or simply runs for ``duration_s``. Where the integrator stands is
+its own report (``/diagnostics`` "integrator: pacing": simulated time, held at the hold),
+with ``/clock`` as the faster of the two signals.
 The result is read back from the bag with :mod:`rotor_twin.io.bag_reader`.
 """
 
 from __future__ import annotations
 
-import os
-import shutil
+import math
 import signal
-import subprocess
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
 from rotor_twin.nodes.scenario import Scenario
+from rotor_twin.nodes.supervisor import (
+    LaunchError,
+    NodeDied,
+    NodeProcess,
+    NodeSet,
+    child_env,
+    fmt_duration,
+    node_command,
+)
+
+__all__ = ["NODES", "FaultFlag", "LaunchError", "LaunchResult", "NodeDied", "NodeProcess",
+           "at_hold", "child_env", "launch", "node_command"]
 
 NODES = (  # (node name, console script, module)
     ("integrator", "rotor-twin-integrator", "rotor_twin.nodes.integrator"),
@@ -35,14 +55,23 @@ NODES = (  # (node name, console script, module)
     ("comparator", "rotor-twin-comparator", "rotor_twin.nodes.comparator"),
     ("recorder", "rotor-twin-recorder", "rotor_twin.nodes.recorder"),
 )
-STARTUP_TIMEOUT_S = 90.0
-STEP_TIMEOUT_S = 120.0  # wall time allowed for simulated time to reach one step
-DRAIN_TIMEOUT_S = 60.0  # wall time allowed for comparator/recorder to take the last blocks
-PREDICTION_TIMEOUT_S = 60.0  # wall time a scenario waits for the new speed's prediction
-
-
-class LaunchError(RuntimeError):
-    """The node set could not be started or died; the message says which node and why."""
+N_PRODUCERS = 3  # the first three are stopped first, the recorder after them
+#: Start-up: wall time (s) with no progress at all (no node entered a new phase, no busy
+#: node used CPU time, no part of the graph came up) before the launcher gives up. A node
+#: that compiles is busy and uses CPU time: it is never cut off, however long it takes.
+STARTUP_STALL_S = 90.0
+#: Running: wall time (s) without simulated time advancing before the launcher gives up.
+RUN_STALL_S = 120.0
+#: A service call: wall time (s) without an answer and without the integrator reporting
+#: busy work.
+SERVICE_STALL_S = 60.0
+#: A prediction for a new speed: wall time (s) without it while steady_state is not busy.
+PREDICTION_STALL_S = 60.0
+#: The comparator / recorder taking the last blocks: wall time (s) without their count
+#: advancing.
+DRAIN_STALL_S = 30.0
+#: Wall time (s) between progress lines of a run.
+PROGRESS_PERIOD_S = 10.0
 
 
 @dataclass
@@ -69,6 +98,7 @@ class LaunchResult:
     integrator_blocks: int = -1  # ProbeBlocks the integrator says it published (-1: unknown)
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
+    startup_s: float = math.nan  # wall time until the node set was up
     interrupted: bool = False
 
     def summary(self) -> str:
@@ -97,73 +127,21 @@ class LaunchResult:
         return "\n".join(lines)
 
 
-def child_env() -> dict[str, str]:
-    """The node processes' environment: loopback DDS, message packages findable.
-
-    With no ``ROS_DOMAIN_ID`` set, the launcher picks one of its own (also for its own
-    in-process scenario node), so the twin does not meet other ROS graphs."""
-    os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 101 + 1))
-    env = dict(os.environ)
-    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    prefixes = [p for p in env.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
-    if sys.prefix not in prefixes:
-        prefixes.append(sys.prefix)
-    env["AMENT_PREFIX_PATH"] = os.pathsep.join(prefixes)
-    env.setdefault("PYTHONUNBUFFERED", "1")
-    return env
+def _float(d: dict[str, str], key: str) -> float:
+    try:
+        return float(d.get(key, "nan"))
+    except ValueError:
+        return math.nan
 
 
-def node_command(script: str, module: str) -> list[str]:
-    """The node's console script next to this interpreter, else ``python -m module``."""
-    exe = Path(sys.executable).parent / script
-    if exe.is_file() and os.access(exe, os.X_OK):
-        return [str(exe)]
-    found = shutil.which(script)
-    if found and Path(found).parent == Path(sys.executable).parent:
-        return [found]
-    return [sys.executable, "-m", module]
-
-
-class NodeProcess:
-    """One node running as a child process in its own process group."""
-
-    def __init__(self, name: str, cmd: list[str], log_path: Path, env: dict[str, str]):
-        self.name, self.cmd, self.log_path = name, cmd, log_path
-        self.log = open(log_path, "wb")  # noqa: SIM115 (closed in wait)
-        self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=env,
-                                     stdin=subprocess.DEVNULL, start_new_session=True)
-
-    def alive(self) -> bool:
-        return self.proc.poll() is None
-
-    def signal(self, sig: int) -> None:
-        if self.alive():
-            try:
-                os.killpg(self.proc.pid, sig)
-            except ProcessLookupError:
-                pass
-
-    def stop(self, timeout_s: float) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL; the exit status."""
-        for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 5.0),
-                          (signal.SIGKILL, 5.0)):
-            self.signal(sig)
-            try:
-                rc = self.proc.wait(timeout=wait)
-                break
-            except subprocess.TimeoutExpired:
-                continue
-        else:
-            rc = self.proc.wait()
-        self.log.close()
-        return rc
-
-    def tail(self, n: int = 15) -> str:
-        try:
-            lines = self.log_path.read_text(errors="replace").splitlines()[-n:]
-        except OSError:
-            return ""
-        return "\n".join("    " + s for s in lines)
+def at_hold(clock_s: float, integrator_status: dict[str, str], t_s: float) -> bool:
+    """Whether the integrator stands at (or beyond) simulated time ``t_s`` (s): by
+    ``/clock``, or by its own report ("integrator: pacing") that it is held at a hold of
+    ``t_s`` or later (a lost last ``/clock`` message does not hide the end of a run)."""
+    if clock_s >= t_s - 1e-6:
+        return True
+    return integrator_status.get("held") == "True" and \
+        _float(integrator_status, "hold_until_s") >= t_s - 1e-9
 
 
 class _Monitor:
@@ -245,22 +223,38 @@ class _Monitor:
         """Let the integrator step up to simulated time ``t_s`` (s) and hold there."""
         self.hold_pub.publish(self.Float64(data=float(t_s)))
 
-    def ready(self, topics: tuple[str, ...]) -> bool:
-        """Every node listens: recorder to the twin topics, comparator to the probes,
-        steady_state to the speed command, integrator to the hold; services up; the
-        initial speed's prediction received."""
+    def missing(self, topics: tuple[str, ...]) -> list[tuple[str, str]]:
+        """What is still missing for the set to be up, as (node, what) pairs: the
+        recorder listening to the twin topics, the comparator to the probes, steady_state
+        to the speed command, the integrator to the hold, its services and /clock; the
+        initial speed's prediction received (so none is missed later)."""
         from rotor_twin.nodes import common
 
         def has(topic: str, node: str) -> bool:
             return any(s.node_name == node
                        for s in self.node.get_subscriptions_info_by_topic(topic))
 
-        return (self.recorder_listening(topics) and has(common.PROBES_TOPIC, "comparator")
-                and has(common.SPEED_COMMAND_TOPIC, "steady_state")
-                and has(common.HOLD_UNTIL_TOPIC, "integrator")
-                and self.set_speed.service_is_ready() and self.set_fault.service_is_ready()
-                and self.node.count_publishers(common.CLOCK_TOPIC) > 0
-                and self.has_prediction())
+        out = []
+        unheard = [t for t in topics if not has(t, "recorder")]
+        if unheard:
+            out.append(("recorder", "subscribe to " + ", ".join(unheard)))
+        if not has(common.PROBES_TOPIC, "comparator"):
+            out.append(("comparator", f"subscribe to {common.PROBES_TOPIC}"))
+        if not has(common.SPEED_COMMAND_TOPIC, "steady_state"):
+            out.append(("steady_state", f"subscribe to {common.SPEED_COMMAND_TOPIC}"))
+        if not has(common.HOLD_UNTIL_TOPIC, "integrator"):
+            out.append(("integrator", f"subscribe to {common.HOLD_UNTIL_TOPIC}"))
+        for client in (self.set_speed, self.set_fault):
+            if not client.service_is_ready():
+                out.append(("integrator", f"offer {client.srv_name}"))
+        if self.node.count_publishers(common.CLOCK_TOPIC) == 0:
+            out.append(("integrator", f"publish {common.CLOCK_TOPIC}"))
+        if not self.has_prediction():
+            out.append(("steady_state", "publish the prediction for the initial speed"))
+        return out
+
+    def ready(self, topics: tuple[str, ...]) -> bool:
+        return not self.missing(topics)
 
     def has_prediction(self) -> bool:
         """The prediction for the initial speed has arrived (so none is missed later)."""
@@ -268,24 +262,22 @@ class _Monitor:
             return bool(self.predictions)
 
     def sim_time_s(self) -> float:
+        """Simulated time (s) by ``/clock``."""
         return self.node.get_clock().now().nanoseconds * 1e-9
 
-    def recorder_listening(self, topics: tuple[str, ...]) -> bool:
-        for t in topics:
-            subs = self.node.get_subscriptions_info_by_topic(t)
-            if not any(s.node_name == "recorder" for s in subs):
-                return False
-        return True
+    def where(self) -> float:
+        """Simulated time (s) the integrator has reached: the later of ``/clock`` and its
+        own report (a lost last ``/clock`` does not hide the end of a run)."""
+        with self.lock:
+            reported = _float(self.integrator_status, "sim_time_s")
+        clock = self.sim_time_s()
+        return clock if math.isnan(reported) else max(clock, reported)
 
-    def call(self, client, request, timeout_s: float = 30.0):
-        if not client.wait_for_service(timeout_sec=timeout_s):
-            raise LaunchError(f"service {client.srv_name} not available")
-        future = client.call_async(request)
-        done = threading.Event()
-        future.add_done_callback(lambda _f: done.set())
-        if not done.wait(timeout_s):
-            raise LaunchError(f"service {client.srv_name} did not answer in {timeout_s:g} s")
-        return future.result()
+    def reached(self, t_s: float) -> bool:
+        """Whether the integrator stands at (or beyond) simulated time ``t_s``."""
+        with self.lock:
+            st = dict(self.integrator_status)
+        return at_hold(self.sim_time_s(), st, t_s)
 
     def close(self) -> None:
         import rclpy
@@ -296,16 +288,93 @@ class _Monitor:
         rclpy.try_shutdown(context=self.ctx)
 
 
+class _Run:
+    """One run of the set once it is up: holds, steps, waits on progress."""
+
+    def __init__(self, monitor: _Monitor, nodes: NodeSet, say: Callable[[str], None],
+                 end_s: float | None) -> None:
+        self.monitor, self.nodes, self.say, self.end_s = monitor, nodes, say, end_s
+        self.wall0 = time.monotonic()
+        self.line_at = time.monotonic()
+        self.sim_mark = monitor.where()
+
+    def _advanced(self) -> bool:
+        t = self.monitor.where()
+        if t <= self.sim_mark + 1e-9:
+            return False
+        self.sim_mark = t
+        now = time.monotonic()
+        if now - self.line_at >= PROGRESS_PERIOD_S:
+            self.line_at = now
+            of = f" of {self.end_s:g} s ({100 * t / self.end_s:.0f} %)" \
+                if self.end_s and math.isfinite(self.end_s) else ""
+            self.say(f"t = {t:.2f} s simulated{of}, {t / max(now - self.wall0, 1e-9):.1f}x "
+                     "real time")
+        return True
+
+    def to(self, t_s: float) -> bool:
+        """Let the integrator run to simulated time ``t_s``; False if a stop came first."""
+        self.monitor.hold_until(t_s)
+
+        def missing() -> list[tuple[str, str]]:
+            if self.monitor.reached(t_s):
+                return []
+            return [("integrator", f"simulated time to reach {t_s:g} s "
+                                   f"(at {self.monitor.where():.3f} s)")]
+
+        return self.nodes.wait(missing, stall_s=RUN_STALL_S, progress=self._advanced,
+                               what=f"simulated time stopped short of {t_s:g} s",
+                               context=f"while running to t = {t_s:g} s simulated")
+
+    def call(self, client, request, what: str):
+        """A service call, waited on as long as it is answered or the integrator works;
+        None if a stop came first."""
+        ctx = f"during {what}"
+        if not self.nodes.wait(client.service_is_ready, stall_s=SERVICE_STALL_S,
+                               what=f"service {client.srv_name} went away", context=ctx):
+            return None
+        future = client.call_async(request)
+        if not self.nodes.wait(
+                future.done, stall_s=SERVICE_STALL_S, context=ctx,
+                what=f"service {client.srv_name} did not answer ({what})",
+                progress=lambda: self.nodes.busy_progress("integrator", 5.0)):
+            return None
+        return future.result()
+
+    def prediction(self, speed: float) -> None:
+        """Hold until steady_state's prediction for ``speed`` is out (in fast mode the
+        comparator would otherwise reach the new speed's windows before it); going on
+        with a warning if steady_state stops working without one."""
+        mon = self.monitor
+
+        def have() -> bool:
+            with mon.lock:
+                return any(abs(p[0] - speed) <= 1e-6 for p in mon.predictions)
+
+        ok = self.nodes.wait(have, stall_s=PREDICTION_STALL_S, fail=False,
+                             what=f"prediction for {speed:g} rad/s",
+                             context=f"waiting for the prediction at {speed:g} rad/s",
+                             progress=lambda: self.nodes.busy_progress("steady_state", 5.0))
+        if not ok and not self.nodes.stop.is_set():
+            self.say(f"warning: no prediction for {speed:g} rad/s from steady_state "
+                     f"(see {self.nodes['steady_state'].log_path}); going on")
+
+
 def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | None = None,
            scenario: Scenario | None = None, mode: str | None = None,
-           progress=print) -> LaunchResult:
+           progress: Callable[[str], None] = print) -> LaunchResult:
     """Run the node set until the scenario ends, ``duration_s`` of simulated time has
-    passed, or SIGINT/SIGTERM; stop it cleanly and return what happened."""
+    passed, or SIGINT/SIGTERM; stop it cleanly and return what happened.
+
+    Raises :class:`LaunchError` (a node died: :class:`NodeDied`; or something stopped
+    making progress) after stopping the others and closing the bag; its ``result`` holds
+    what the run got to."""
     from rotor_twin.nodes import common
 
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     out = Path(output_dir or Path("runs") / f"twin_{stamp}")
-    (out / "logs").mkdir(parents=True, exist_ok=True)
+    logs = out / "logs"
+    logs.mkdir(parents=True, exist_ok=True)
     bag_dir = out / "bag"
     result = LaunchResult(bag_dir=bag_dir)
     mode = mode or (scenario.mode if scenario else None)
@@ -321,158 +390,152 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
     stop = threading.Event()
     previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT,
                                                                      signal.SIGTERM)}
-    env = child_env()
-    procs: list[NodeProcess] = []
+    env = child_env(logs)
+    nodes = NodeSet([], say=progress, stop=stop)
     monitor: _Monitor | None = None
+    failure: LaunchError | None = None
     t_wall = time.monotonic()
     try:
         for name, script, module in NODES:
             cmd = node_command(script, module) + ["--ros-args", "--params-file", str(config)]
             for k, v in overrides.get(name, {}).items():
                 cmd += ["-p", f"{k}:={_param_text(v)}"]
-            procs.append(NodeProcess(name, cmd, out / "logs" / f"{name}.log", env))
-        progress(f"started {', '.join(p.name for p in procs)} (logs: {out / 'logs'})")
+            nodes.add(NodeProcess(name, cmd, logs / f"{name}.log", env))
+        progress(f"started {', '.join(p.name for p in nodes.procs)} (logs: {logs})")
         monitor = _Monitor()
-
-        def check() -> None:
-            for p in procs:
-                if not p.alive():
-                    raise LaunchError(f"node {p.name} exited with status {p.proc.returncode}:"
-                                      f"\n{p.tail()}")
-
-        deadline = time.monotonic() + STARTUP_TIMEOUT_S
-        while not monitor.ready(common.TWIN_TOPICS):
-            check()
-            if stop.is_set():
-                break
-            if time.monotonic() > deadline:
-                raise LaunchError(f"the node set did not come up within {STARTUP_TIMEOUT_S:g} s")
-            time.sleep(0.05)
-        progress("node set up; recorder listening" + (f"; running scenario {scenario.name!r}"
-                                                      if scenario else ""))
-
-        def wait_sim(t_s: float) -> bool:
-            monitor.hold_until(t_s)
-            limit = time.monotonic() + STEP_TIMEOUT_S
-            while monitor.sim_time_s() < t_s - 1e-6:
-                check()
-                if stop.is_set():
-                    return False
-                if time.monotonic() > limit:
-                    raise LaunchError(f"simulated time did not reach {t_s:g} s "
-                                      f"(at {monitor.sim_time_s():.3f} s)")
-                time.sleep(0.005)
-            return True
-
-        if scenario:
-            for step in scenario.steps:
-                if not wait_sim(step.at_s):
-                    break
-                ok, reason = _execute(monitor, step)
-                if ok and step.action == "set_speed":
-                    # hold simulated time until the healthy prediction for the new speed
-                    # is out: in fast mode the comparator would otherwise reach the new
-                    # speed's windows before the prediction it compares them with
-                    _wait_prediction(monitor, step.args["target_rad_s"], check, stop)
-                now = monitor.sim_time_s()
-                result.steps.append((now, step.describe(), ok, reason))
-                progress(f"t = {now:7.3f} s  {step.describe()}"
-                         + ("" if ok else f": refused ({reason})"))
-                if step.action == "stop":
-                    break
-        elif duration_s is not None:
-            wait_sim(duration_s)
-        else:
-            monitor.hold_until(float("inf"))
-            while not stop.is_set():
-                check()
-                time.sleep(0.1)
+        up = nodes.wait(lambda: monitor.missing(common.TWIN_TOPICS),
+                        stall_s=STARTUP_STALL_S, what="the node set did not come up",
+                        context="while the node set was starting")
+        nodes.announce_phases = False
+        if up:
+            result.startup_s = time.monotonic() - t_wall
+            progress(f"node set up in {fmt_duration(result.startup_s)}; recorder listening"
+                     + (f"; running scenario {scenario.name!r}" if scenario else ""))
+            _run(monitor, nodes, progress, result, scenario, duration_s)
         result.interrupted = stop.is_set()
-        result.sim_time_s = monitor.sim_time_s()
-        # let in-flight predictions for the commanded speeds arrive before stopping
-        wanted = {round(s.args["target_rad_s"], 6) for s, r in zip(
-            [s for s in (scenario.steps if scenario else []) if s.action != "stop"],
-            [r for r in result.steps if r[1] != "stop"], strict=False)
-            if s.action == "set_speed" and r[2]}
-        mon = monitor
-
-        def predicted() -> bool:
-            with mon.lock:
-                return wanted <= {round(p[0], 6) for p in mon.predictions}
-
-        _poll_until(predicted, 30.0, stop)
-
-        # the integrator is held at the end time: its count of published blocks is final
-        # once a pacing status from the hold has arrived
-        def integrator_final() -> bool:
-            with mon.lock:
-                st = dict(mon.integrator_status)
-            if st.get("held") == "True" and \
-                    float(st.get("sim_time_s", "nan")) >= result.sim_time_s - 1e-3:
-                result.integrator_blocks = int(st["blocks_published"])
-                return True
-            return False
-
-        _poll_until(integrator_final, 5.0)
-
-        # the comparator takes every block (keep-all) and may lag in fast mode: let it
-        # finish the blocks published before stopping it
-        def comparator_drained() -> bool:
-            with mon.lock:
-                return int(mon.comparator_status.get("blocks", "-1")) >= \
-                    result.integrator_blocks
-
-        # likewise the recorder (keep-all): every block and every fault report written
-        def recorder_drained() -> bool:
-            with mon.lock:
-                st = dict(mon.recorder_status)
-                n_reports = len(mon.flags)
-            return int(st.get(f"count {common.PROBES_TOPIC}", "-1")) >= \
-                result.integrator_blocks and \
-                int(st.get(f"count {common.FAULT_REPORTS_TOPIC}", "0")) >= n_reports
-
-        if result.integrator_blocks >= 0:
-            _poll_until(comparator_drained, DRAIN_TIMEOUT_S, stop)
-            _poll_until(recorder_drained, DRAIN_TIMEOUT_S, stop)
+        result.sim_time_s = monitor.where()
+        if up:
+            _finish(monitor, nodes, result, scenario)
+    except LaunchError as exc:
+        failure = exc
     finally:
-        # producers first, then the recorder (it drains what is still in flight)
-        for p in procs[:3]:
-            p.signal(signal.SIGINT)
-        for p in procs[:3]:
-            p.stop(timeout_s=10.0)
-        for p in procs[3:]:
-            p.stop(timeout_s=20.0)
+        nodes.stop_all(N_PRODUCERS)
         if monitor is not None:
             with monitor.lock:
                 result.predictions = list(monitor.predictions)
                 result.fault_flags = list(monitor.flags)
+            if failure is not None:
+                result.sim_time_s = monitor.where()
             monitor.close()
         for s, h in previous.items():
             signal.signal(s, h)
     result.wall_time_s = time.monotonic() - t_wall
-    _read_back(result)
+    _read_back(result, quiet=failure is not None)
+    if failure is not None:
+        failure.args = (f"{failure}\n{_after_failure(result, nodes)}",)
+        failure.result = result
+        raise failure
     return result
 
 
-def _poll_until(cond, timeout_s: float, stop: threading.Event | None = None,
-                period_s: float = 0.05) -> bool:
-    """Poll ``cond()`` until it holds, ``timeout_s`` passes or ``stop`` is set."""
-    deadline = time.monotonic() + timeout_s
-    while time.monotonic() < deadline and not (stop is not None and stop.is_set()):
-        if cond():
-            return True
-        time.sleep(period_s)
-    return False
-
-
-def _wait_prediction(monitor: _Monitor, speed: float, check, stop: threading.Event) -> None:
-    deadline = time.monotonic() + PREDICTION_TIMEOUT_S
-    while not stop.is_set() and time.monotonic() < deadline:
-        check()
-        with monitor.lock:
-            if any(abs(p[0] - speed) <= 1e-6 for p in monitor.predictions):
+def _run(monitor: _Monitor, nodes: NodeSet, say: Callable[[str], None],
+         result: LaunchResult, scenario: Scenario | None, duration_s: float | None) -> None:
+    """The scenario's steps, or ``duration_s``, or until a stop."""
+    if scenario:
+        run = _Run(monitor, nodes, say, scenario.end_s)
+        for step in scenario.steps:
+            if not run.to(step.at_s):
                 return
-        time.sleep(0.01)
+            ok, reason = _execute(run, step)
+            if ok is None:  # stopped while calling
+                return
+            if ok and step.action == "set_speed":
+                run.prediction(step.args["target_rad_s"])
+            now = monitor.where()
+            result.steps.append((now, step.describe(), ok, reason))
+            say(f"t = {now:7.3f} s  {step.describe()}" + ("" if ok else f": refused ({reason})"))
+            if step.action == "stop":
+                return
+    elif duration_s is not None:
+        _Run(monitor, nodes, say, duration_s).to(duration_s)
+    else:
+        run = _Run(monitor, nodes, say, None)
+        monitor.hold_until(math.inf)
+        while not nodes.stop.is_set():
+            nodes.check("while running")
+            run._advanced()
+            time.sleep(0.1)
+
+
+def _finish(monitor: _Monitor, nodes: NodeSet, result: LaunchResult,
+            scenario: Scenario | None) -> None:
+    """Let in-flight predictions arrive, read the integrator's final count, and let the
+    comparator and the recorder take every block published, before the set is stopped."""
+    from rotor_twin.nodes import common
+
+    mon = monitor
+    accepted = [s for s, r in zip([s for s in (scenario.steps if scenario else [])],
+                                  result.steps, strict=False) if r[2]]
+    wanted = {round(s.args["target_rad_s"], 6) for s in accepted if s.action == "set_speed"}
+
+    def predicted() -> bool:
+        with mon.lock:
+            return wanted <= {round(p[0], 6) for p in mon.predictions}
+
+    nodes.wait(predicted, stall_s=PREDICTION_STALL_S, fail=False, what="predictions",
+               context="after the run", progress=lambda: nodes.busy_progress("steady_state",
+                                                                            5.0))
+
+    # the integrator is held at the end time: its count of published blocks is final
+    # once a pacing status from the hold has arrived
+    def integrator_final() -> bool:
+        with mon.lock:
+            st = dict(mon.integrator_status)
+        if st.get("held") == "True" and _float(st, "sim_time_s") >= result.sim_time_s - 1e-3:
+            result.integrator_blocks = int(st["blocks_published"])
+            return True
+        return False
+
+    nodes.wait(integrator_final, stall_s=10.0, fail=False, what="integrator's count",
+               context="after the run")
+    if result.integrator_blocks < 0:
+        return
+
+    def counter(get: Callable[[], int]) -> Callable[[], bool]:
+        last = [get()]
+
+        def moved() -> bool:
+            now = get()
+            if now != last[0]:
+                last[0] = now
+                return True
+            return False
+        return moved
+
+    def comparator_blocks() -> int:
+        with mon.lock:
+            return int(mon.comparator_status.get("blocks", "-1"))
+
+    def recorder_blocks() -> int:
+        with mon.lock:
+            return int(mon.recorder_status.get(f"count {common.PROBES_TOPIC}", "-1"))
+
+    def recorder_reports() -> int:
+        with mon.lock:
+            return int(mon.recorder_status.get(f"count {common.FAULT_REPORTS_TOPIC}", "0"))
+
+    # the comparator takes every block (keep-all) and may lag in fast mode: let it finish
+    # the blocks published before stopping it; likewise the recorder (keep-all): every
+    # block and every fault report written
+    nodes.wait(lambda: comparator_blocks() >= result.integrator_blocks,
+               stall_s=DRAIN_STALL_S, fail=False, what="comparator's blocks",
+               context="while the comparator took the last blocks",
+               progress=counter(comparator_blocks))
+    nodes.wait(lambda: recorder_blocks() >= result.integrator_blocks
+               and recorder_reports() >= len(mon.flags),
+               stall_s=DRAIN_STALL_S, fail=False, what="recorder's blocks",
+               context="while the recorder took the last blocks",
+               progress=counter(recorder_blocks))
 
 
 def _param_text(v: object) -> str:
@@ -483,24 +546,42 @@ def _param_text(v: object) -> str:
     return str(v)
 
 
-def _execute(monitor: _Monitor, step) -> tuple[bool, str]:
+def _execute(run: _Run, step) -> tuple[bool | None, str]:
+    """A scenario step's service call: (accepted, reason); (None, "") if stopped."""
     from diagnostic_msgs.msg import KeyValue
 
+    mon = run.monitor
     if step.action == "stop":
         return True, ""
     if step.action == "set_speed":
-        req = monitor.SetSpeed.Request(target_rad_s=step.args["target_rad_s"],
-                                       ramp_rad_s2=step.args["ramp_rad_s2"])
-        res = monitor.call(monitor.set_speed, req)
+        req = mon.SetSpeed.Request(target_rad_s=step.args["target_rad_s"],
+                                   ramp_rad_s2=step.args["ramp_rad_s2"])
+        res = run.call(mon.set_speed, req, step.describe())
     else:
-        req = monitor.SetFault.Request(
+        req = mon.SetFault.Request(
             name=step.args["name"], kind=step.args["kind"], action=step.args["action"],
             parameters=[KeyValue(key=k, value=v) for k, v in step.args["parameters"].items()])
-        res = monitor.call(monitor.set_fault, req)
+        res = run.call(mon.set_fault, req, step.describe())
+    if res is None:
+        return None, ""
     return bool(res.accepted), str(res.reason)
 
 
-def _read_back(result: LaunchResult) -> None:
+def _after_failure(result: LaunchResult, nodes: NodeSet) -> str:
+    """What a failed run leaves: the others stopped, the bag and what it holds."""
+    n = sum(result.topic_counts.values())
+    blocks = result.topic_counts.get("/rotor/probes", 0)
+    if result.mcap_files:
+        bag = (f"the bag {result.bag_dir} holds {n} messages ({blocks} probe blocks)"
+               + (", cut short (truncated)" if result.truncated else ", closed complete"))
+    else:
+        bag = f"no bag was written ({result.bag_dir})"
+    ended = [f"{p.name} {p.exit_description()}" for p in nodes.procs]
+    return (f"the run stopped at t = {result.sim_time_s:.3f} s simulated after "
+            f"{fmt_duration(result.wall_time_s)}; nodes: {', '.join(ended)}; {bag}")
+
+
+def _read_back(result: LaunchResult, quiet: bool = False) -> None:
     from rotor_twin.io.bag_reader import BagError, open_bag
 
     try:
@@ -510,4 +591,6 @@ def _read_back(result: LaunchResult) -> None:
             result.topic_counts = {t: s.message_count for t, s in bag.topics().items()}
     except BagError as exc:
         result.topic_counts = {}
-        print(f"rotor-twin launch: warning: cannot read the bag back: {exc}", file=sys.stderr)
+        if not quiet:
+            print(f"rotor-twin launch: warning: cannot read the bag back: {exc}",
+                  file=sys.stderr)

@@ -43,6 +43,7 @@ from rclpy.subscription import Subscription
 
 from rotor_twin.io.bag_writer import BagWriter
 from rotor_twin.io.msgdef import MessageDefinitionError, message_class
+from rotor_twin.nodes import status
 
 __all__ = ["Recorder", "main", "qos_to_dict"]
 
@@ -302,19 +303,26 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point: ``python -m rotor_twin.nodes.recorder --ros-args -p bag_dir:=...``."""
+    status.die_with_parent()
+    reporter = status.StatusReporter("recorder")
+    status.install(reporter)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: Recorder | None = None
     try:
+        reporter.set("opening the bag")
         node = Recorder()
         node.install_signal_handlers()
+        reporter.set("ready", busy=False)
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
+            reporter.set("closing the bag", busy=False)
             node.close()
             node.destroy_node()
         rclpy.try_shutdown()
+        reporter.close()
 
 
 if __name__ == "__main__":

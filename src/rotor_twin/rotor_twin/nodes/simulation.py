@@ -10,7 +10,7 @@ Newmark kernel with the fault forces).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -214,11 +214,29 @@ class CraigBamptonStepper:
             b.contact.any(axis=1) if b.contact.size else None
 
 
-def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float) -> CraigBamptonStepper:
-    """The Craig–Bampton stepper, compiled and checked by a two-step dry run (a broken
-    library build fails here, at start-up, with the library's message)."""
+def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float,
+                 progress: Callable[[str], None] | None = None) -> CraigBamptonStepper:
+    """The Craig–Bampton stepper, compiled and checked by a two-step dry run, healthy and
+    with each fault the rotor file declares active in turn, so a fault injected later
+    never waits for a kernel variant to compile (nor for its reduction: it is kept).
+    A broken library build fails here, at start-up, with the library's message.
+    ``progress`` is told each phase ("compiling kernels: time stepping with rub (rub)")."""
+    say = progress or (lambda _phase: None)
+    say(f"reducing the model (Craig-Bampton, {n_modes} modes)")
     cb = CraigBamptonStepper(model, n_modes, dt, speed)
+    say("compiling kernels: time stepping")
     cb.advance(np.full(2, speed), 0.0, speed)
+    for spec in model.fault_specs:
+        say(f"compiling kernels: time stepping with {spec.kind} ({spec.name})")
+        try:
+            fault = registry.build_faults(model, [spec.name], {spec.name: {"active": True}})[0]
+            cb.set_faults([fault])
+            cb.advance(np.full(2, speed), 0.0, speed)
+        except Exception as exc:  # noqa: BLE001 (its injection will be refused with this)
+            say(f"warning: fault {spec.name!r} not compiled ahead ({type(exc).__name__}: "
+                f"{exc})")
+    cb.faults = []
+    cb._reduce((), ())
     cb.speed, cb.theta = float(speed), 0.0
     cb.reset()
     return cb
@@ -231,6 +249,7 @@ class TwinSimulation:
     applied between blocks or refused with a reason, leaving everything as it was.
     :meth:`step_block` never raises for a solver failure: the state is reset, the failure
     is kept in :attr:`last_failure` and counted, and the next block starts from rest.
+    ``progress`` is told what start-up is doing (reducing, compiling each kernel variant).
     """
 
     def __init__(
@@ -242,6 +261,7 @@ class TwinSimulation:
         initial_speed_rad_s: float | None = None,
         default_ramp_rad_s2: float = 50.0,
         faults_active: Iterable[str] = (),
+        progress: Callable[[str], None] | None = None,
     ) -> None:
         if sample_rate_hz <= 0 or not math.isfinite(sample_rate_hz):
             raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
@@ -264,7 +284,7 @@ class TwinSimulation:
         self.failures = 0
         self.last_failure = ""
         self.last_failure_time_s = -math.inf
-        self.stepper = make_stepper(model, n_modes, self.dt, speed0)
+        self.stepper = make_stepper(model, n_modes, self.dt, speed0, progress)
         self.fault_kinds = {f.name: f.kind for f in model.fault_specs}
         self.faults: dict = {}  # name -> rotor_twin.faults Fault
         self.active_faults: set[str] = set()

@@ -19,7 +19,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.nodes import common
+from rotor_twin.nodes import common, status
 from rotor_twin.nodes.prediction import Prediction, SteadyStatePredictor
 from rotor_twin_msgs.msg import HarmonicAmplitude, SteadyStatePrediction
 
@@ -39,8 +39,10 @@ class SteadyState(Node):
         super().__init__("steady_state", **kwargs)
         p = common.declare(self, PARAMETERS)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
+        status.report(f"loading model {self.rotor_path.name}")
         model = load_model(self.rotor_path)
         n_modes = int(p["n_modes"])
+        status.report("preparing the steady-state predictor")
         self.predictor = SteadyStatePredictor(model, n_harmonics=int(p["n_harmonics"]),
                                               faults=[f for f in p["model_faults"] if f],
                                               n_modes=None if n_modes < 0 else n_modes)
@@ -102,6 +104,7 @@ class SteadyState(Node):
                 if not self.running:
                     return
                 speed, t_request = self.pending.pop(0)
+            status.report(f"predicting the steady state at {speed:g} rad/s")
             try:
                 pred = self.predictor.predict(speed)
                 level, message = ("OK" if pred.converged else "WARN"), pred.message
@@ -109,13 +112,17 @@ class SteadyState(Node):
                 pred, level = None, "ERROR"
                 message = f"steady state at {speed:g} rad/s failed: {type(exc).__name__}: {exc}"
                 self.get_logger().error(message)
-            if pred is not None:
-                self.pred_pub.publish(self.to_msg(pred))
-            latency = time.monotonic() - t_request
-            self.publish_diagnostics(speed, pred, level, message, latency)
             with self.cv:
+                if not self.running:  # stopping: the node's publishers are going away
+                    return
+                if pred is not None:
+                    self.pred_pub.publish(self.to_msg(pred))
+                latency = time.monotonic() - t_request
+                self.publish_diagnostics(speed, pred, level, message, latency)
                 self.done += 1
                 self.cv.notify_all()
+                if not self.pending:
+                    status.report("ready", busy=False)
 
     def to_msg(self, pred: Prediction) -> SteadyStatePrediction:
         msg = SteadyStatePrediction()
@@ -157,7 +164,7 @@ class SteadyState(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return common.run_node(SteadyState, args, threads=2)
+    return common.run_node(SteadyState, args, threads=2, name="steady_state")
 
 
 if __name__ == "__main__":
