@@ -74,5 +74,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr, flush=True)
         return 1
     print(result.summary())
+    if result.interrupted:
+        return 130
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0
