@@ -173,7 +173,8 @@ def test_killed_node_ends_the_run_with_a_clear_message(tmp_path, ros_domain_id, 
     assert f"log: {run.logs / (victim + '.log')}" in err and "last lines:" in err
     others = [n for n in NODE_NAMES if n != victim]
     for n in others:
-        assert run.status(n).phase.startswith("stopped"), (n, run.status(n))
+        log = (run.logs / f"{n}.log").read_text(errors="replace")[-3000:]
+        assert run.status(n).phase.startswith("stopped"), (n, run.status(n), err, log)
         assert _gone(run.status(n).pid)
     assert not _tracebacks(run.logs, others), _tracebacks(run.logs, others)
     assert "closed complete" in err

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import array
+import faulthandler
 import os
 import signal
 import sys
@@ -190,6 +191,7 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
     with its launcher (:func:`~rotor_twin.nodes.status.die_with_parent`). Every way out
     (a signal, the context shut down, a bad parameter) ends without a traceback."""
     status.die_with_parent()
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1: stacks to the log
     name = name or getattr(factory, "__name__", "node").lower()
     reporter = status.StatusReporter(name)
     status.install(reporter)
@@ -223,14 +225,19 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
         if stops.requested and final == "stopped":
             final = f"stopped by {signal.Signals(stops.requested).name}"
         reporter.set("stopping", busy=False)
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-        if executor is not None:
-            executor.shutdown(timeout_sec=5.0)
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+        steps = [("closing", getattr(node, "close", None)),
+                 ("stopping the executor",
+                  executor and (lambda: executor.shutdown(timeout_sec=5.0))),
+                 ("destroying the node", node and node.destroy_node),
+                 ("shutting down rclpy", rclpy.try_shutdown)]
+        for what, step in steps:
+            if step is None:
+                continue
+            try:
+                step()
+            except Exception as exc:  # noqa: BLE001 (one line in the log, then go on)
+                print(f"{name}: while {what}: {type(exc).__name__}: {exc}", file=sys.stderr)
         reporter.close(final)
+        for sig in (signal.SIGINT, signal.SIGTERM):  # stopped: a late signal changes nothing
+            signal.signal(sig, signal.SIG_IGN)
     return exit_status

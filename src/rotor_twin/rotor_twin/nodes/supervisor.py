@@ -112,6 +112,7 @@ class NodeProcess:
         if self.status_path is not None:
             self.status_path.unlink(missing_ok=True)  # a stale one from an earlier run
         self.started = time.monotonic()
+        self.sent: set[int] = set()  # signals sent so far
         self.log = open(self.log_path, "wb")  # noqa: SIM115 (closed in stop)
         self.proc = subprocess.Popen(cmd, stdout=self.log, stderr=subprocess.STDOUT, env=env,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
@@ -150,6 +151,7 @@ class NodeProcess:
         return f"exited with status {rc}"
 
     def signal(self, sig: int) -> None:
+        self.sent.add(sig)
         if self.alive():
             try:
                 os.killpg(self.proc.pid, sig)
@@ -157,12 +159,13 @@ class NodeProcess:
                 pass
 
     def stop(self, timeout_s: float) -> int:
-        """SIGINT, then SIGTERM, then SIGKILL; the exit status."""
+        """SIGINT (unless sent already), then SIGTERM, then SIGKILL; the exit status."""
         rc = self.proc.poll()
         if rc is None:
             for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 5.0),
                               (signal.SIGKILL, 5.0)):
-                self.signal(sig)
+                if sig not in self.sent:
+                    self.signal(sig)
                 try:
                     rc = self.proc.wait(timeout=wait)
                     break
