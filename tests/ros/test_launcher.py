@@ -149,11 +149,11 @@ def test_killed_launcher_leaves_no_node_running(tmp_path, ros_domain_id, when):
         assert st.phase.startswith("stopped by SIGTERM during start-up"), st
 
 
-@pytest.mark.parametrize("victim", ["integrator", "comparator"])
+@pytest.mark.parametrize("victim", ["integrator", "comparator", "recorder"])
 def test_killed_node_ends_the_run_with_a_clear_message(tmp_path, ros_domain_id, victim):
     """SIGKILL of a node: the launcher names it, how it ended and its last log lines,
     stops the others cleanly (no traceback in their logs) and closes the bag, which
-    holds every block without a gap."""
+    holds every block without a gap (the recorder killed: up to its last chunk)."""
     run = LauncherProcess(tmp_path / "run", "--duration", "600", "--mode", "fast")
     try:
         _wait(lambda: run.said("node set up") or run.proc.poll() is not None, 600,
@@ -177,7 +177,7 @@ def test_killed_node_ends_the_run_with_a_clear_message(tmp_path, ros_domain_id, 
         assert run.status(n).phase.startswith("stopped"), (n, run.status(n), err, log)
         assert _gone(run.status(n).pid)
     assert not _tracebacks(run.logs, others), _tracebacks(run.logs, others)
-    assert "closed complete" in err
+    assert ("cut short (truncated)" if victim == "recorder" else "closed complete") in err
     seqs = _probe_sequences(run.out / "bag")
     assert len(seqs) > 50 and seqs == list(range(len(seqs)))
 

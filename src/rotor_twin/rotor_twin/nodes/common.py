@@ -131,7 +131,7 @@ def resolve_config(path: str, default: str) -> Path:
     if p.is_file():
         return p
     here = Path(__file__).resolve()
-    candidates = [here.parents[3] / "config" / p.name,
+    candidates = [here.parents[4] / "config" / p.name,  # the repository's (editable install)
                   Path(sys.prefix) / "share" / "rotor_twin" / "config" / p.name]
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
         if prefix:

@@ -577,8 +577,11 @@ def _after_failure(result: LaunchResult, nodes: NodeSet) -> str:
     else:
         bag = f"no bag was written ({result.bag_dir})"
     ended = [f"{p.name} {p.exit_description()}" for p in nodes.procs]
-    return (f"the run stopped at t = {result.sim_time_s:.3f} s simulated after "
-            f"{fmt_duration(result.wall_time_s)}; nodes: {', '.join(ended)}; {bag}")
+    where = (f"the set did not come up; stopped after {fmt_duration(result.wall_time_s)}"
+             if math.isnan(result.startup_s) else
+             f"the run stopped at t = {result.sim_time_s:.3f} s simulated after "
+             f"{fmt_duration(result.wall_time_s)}")
+    return f"{where}; nodes: {', '.join(ended)}; {bag}"
 
 
 def _read_back(result: LaunchResult, quiet: bool = False) -> None:

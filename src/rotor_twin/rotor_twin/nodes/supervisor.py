@@ -159,11 +159,14 @@ class NodeProcess:
                 pass
 
     def stop(self, timeout_s: float) -> int:
-        """SIGINT (unless sent already), then SIGTERM, then SIGKILL; the exit status."""
+        """SIGTERM (unless sent already), then SIGKILL after ``timeout_s``; the exit status.
+
+        SIGTERM, not SIGINT: every node handles both the same way once it runs, but a
+        node still importing its modules would die of SIGINT with a KeyboardInterrupt
+        traceback in its log, and of SIGTERM silently."""
         rc = self.proc.poll()
         if rc is None:
-            for sig, wait in ((signal.SIGINT, timeout_s), (signal.SIGTERM, 5.0),
-                              (signal.SIGKILL, 5.0)):
+            for sig, wait in ((signal.SIGTERM, timeout_s), (signal.SIGKILL, 5.0)):
                 if sig not in self.sent:
                     self.signal(sig)
                 try:
@@ -334,7 +337,7 @@ class NodeSet:
         so it takes what is still in flight and closes the bag complete)."""
         first, rest = self.procs[:producers], self.procs[producers:]
         for p in first:
-            p.signal(signal.SIGINT)
+            p.signal(signal.SIGTERM)
         for p in first:
             p.stop(timeout_s=10.0)
         for p in rest:
