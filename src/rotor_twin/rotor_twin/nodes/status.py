@@ -133,12 +133,14 @@ def report(phase: str, *, busy: bool = True) -> None:
 
 
 def die_with_parent(sig: int = signal.SIGTERM) -> None:
-    """Have the kernel send ``sig`` to this process when its parent dies (Linux
-    ``prctl(PR_SET_PDEATHSIG)``), so a launcher killed with SIGKILL leaves no node behind.
-
-    ``ROTOR_TWIN_PARENT_PID`` (set by the launcher) closes the race with a parent that
-    died before the call: if the parent is not that process any more, exit at once."""
+    """When started by the launcher (``ROTOR_TWIN_PARENT_PID`` names it), have the kernel
+    send ``sig`` to this process when the launcher dies (Linux
+    ``prctl(PR_SET_PDEATHSIG)``), so a launcher killed with SIGKILL leaves no node behind;
+    a launcher that died before the call is noticed here and the node exits at once.
+    A node started by hand (no such variable) lives as its user chose (``nohup``, ...)."""
     expected = os.environ.get(ENV_PARENT_PID)
+    if not expected:
+        return
     if sys.platform.startswith("linux"):
         try:
             import ctypes
@@ -148,7 +150,7 @@ def die_with_parent(sig: int = signal.SIGTERM) -> None:
             libc.prctl(PR_SET_PDEATHSIG, int(sig), 0, 0, 0)
         except (OSError, AttributeError):
             pass
-    if expected and expected.isdigit() and os.getppid() != int(expected):
+    if expected.isdigit() and os.getppid() != int(expected):
         print(f"{LOG_PREFIX} parent process {expected} is gone: exiting", file=sys.stderr,
               flush=True)
         os._exit(0)
