@@ -103,7 +103,8 @@ class LaunchResult:
 
     def summary(self) -> str:
         lines = [f"twin run: {self.sim_time_s:.2f} s simulated in {self.wall_time_s:.1f} s wall"
-                 + (" (interrupted)" if self.interrupted else "")]
+                 + ((" (interrupted during start-up)" if math.isnan(self.startup_s)
+                     else " (interrupted)") if self.interrupted else "")]
         if self.steps:
             lines.append("scenario steps:")
             for t, what, ok, reason in self.steps:
