@@ -7,6 +7,7 @@ import faulthandler
 import os
 import signal
 import sys
+import traceback
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -220,6 +221,9 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
     except (RotorTwinError, ValueError, FileNotFoundError, KeyError) as exc:  # bad input
         print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
         exit_status, final = 2, f"failed: {exc}"
+    except Exception as exc:  # a bug: its traceback is what a report needs
+        traceback.print_exc()
+        exit_status, final = 1, f"failed: {type(exc).__name__}: {exc}"
     finally:
         stops.spinning = True  # from here on a signal only sets the flag
         if stops.requested and final == "stopped":
