@@ -177,7 +177,7 @@ def test_killed_node_ends_the_run_with_a_clear_message(tmp_path, ros_domain_id, 
         assert run.status(n).phase.startswith("stopped"), (n, run.status(n), err, log)
         assert _gone(run.status(n).pid)
     assert not _tracebacks(run.logs, others), _tracebacks(run.logs, others)
-    assert ("cut short (truncated)" if victim == "recorder" else "closed complete") in err
+    assert ("cut short" if victim == "recorder" else "closed complete") in err
     seqs = _probe_sequences(run.out / "bag")
     assert len(seqs) > 50 and seqs == list(range(len(seqs)))
 

@@ -32,6 +32,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from rotor_twin.errors import RotorTwinError
 from rotor_twin.nodes import status
+from rotor_twin.nodes.loopback import apply_loopback_profile
 
 # ---------------------------------------------------------------- names
 PROBES_TOPIC = "/rotor/probes"
@@ -192,6 +193,11 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
     with its launcher (:func:`~rotor_twin.nodes.status.die_with_parent`). Every way out
     (a signal, the context shut down, a bad parameter) ends without a traceback."""
     status.die_with_parent()
+    try:
+        apply_loopback_profile()  # DDS sockets on 127.0.0.1 / shared memory only
+    except ValueError as exc:
+        print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
+        return 2
     faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1: stacks to the log
     name = name or getattr(factory, "__name__", "node").lower()
     reporter = status.StatusReporter(name)

@@ -99,6 +99,7 @@ class LaunchResult:
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
     startup_s: float = math.nan  # wall time until the node set was up
+    repaired: bool = False  # the bag was cut off (recorder died) and reindexed on read-back
     interrupted: bool = False
 
     def summary(self) -> str:
@@ -574,7 +575,9 @@ def _after_failure(result: LaunchResult, nodes: NodeSet) -> str:
     blocks = result.topic_counts.get("/rotor/probes", 0)
     if result.mcap_files:
         bag = (f"the bag {result.bag_dir} holds {n} messages ({blocks} probe blocks)"
-               + (", cut short (truncated)" if result.truncated else ", closed complete"))
+               + (", cut short (truncated)" if result.truncated else
+                  ", cut short and repaired (reindexed)" if result.repaired else
+                  ", closed complete"))
     else:
         bag = f"no bag was written ({result.bag_dir})"
     ended = [f"{p.name} {p.exit_description()}" for p in nodes.procs]
@@ -587,7 +590,12 @@ def _after_failure(result: LaunchResult, nodes: NodeSet) -> str:
 
 def _read_back(result: LaunchResult, quiet: bool = False) -> None:
     from rotor_twin.io.bag_reader import BagError, open_bag
+    from rotor_twin.io.reindex import repair_for_tools
 
+    # a recorder that died leaves a cut-off bag: index it for every reader (io/reindex.py)
+    report = repair_for_tools(result.bag_dir, say=lambda s: print(f"rotor-twin launch: {s}",
+                                                                  file=sys.stderr))
+    result.repaired = bool(report is not None and report.repaired)
     try:
         with open_bag(result.bag_dir) as bag:
             result.mcap_files = bag.files

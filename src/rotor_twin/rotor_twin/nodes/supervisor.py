@@ -24,6 +24,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from rotor_twin.nodes import status
+from rotor_twin.nodes.loopback import loopback_env
 
 #: CPU time (s) a busy node must add to count as progress (a stuck process adds ~0).
 CPU_PROGRESS_S = 0.3
@@ -74,6 +75,7 @@ def child_env(status_dir: Path | None = None) -> dict[str, str]:
         prefixes.append(sys.prefix)
     env["AMENT_PREFIX_PATH"] = os.pathsep.join(prefixes)
     env.setdefault("PYTHONUNBUFFERED", "1")
+    env.update(loopback_env(env))  # DDS on 127.0.0.1 / shared memory only (nodes/loopback.py)
     env[status.ENV_PARENT_PID] = str(os.getpid())
     if status_dir is not None:
         env[status.ENV_STATUS_DIR] = str(status_dir)
