@@ -161,16 +161,25 @@ class _StopSignals:
 
     def __init__(self) -> None:
         self.requested: int = 0  # the signal number, once one arrived
+        self.armed = False  # a signal raises (start-up, inside run_node's try)
         self.spinning = False
         self._raised = False
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, self._handle)
 
+    def arm(self) -> None:
+        """From now until :attr:`spinning`, a signal raises :class:`StopRequested` (one
+        that came before raises now)."""
+        self.armed = True
+        if self.requested and not self._raised:
+            self._raised = True
+            raise StopRequested(self.requested)
+
     def _handle(self, signum: int, frame) -> None:
         del frame
         first = not self.requested
         self.requested = self.requested or signum
-        if first and not self.spinning and not self._raised:
+        if first and self.armed and not self.spinning and not self._raised:
             self._raised = True
             raise StopRequested(signum)
 
@@ -192,6 +201,8 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
     ``factory`` runs, which may report finer phases, then ``ready``, ``stopped``); it dies
     with its launcher (:func:`~rotor_twin.nodes.status.die_with_parent`). Every way out
     (a signal, the context shut down, a bad parameter) ends without a traceback."""
+    global _stops
+    stops = _stops = _StopSignals()  # first: a signal from here on is a clean stop
     status.die_with_parent()
     try:
         apply_loopback_profile()  # DDS sockets on 127.0.0.1 / shared memory only
@@ -202,13 +213,12 @@ def run_node(factory: Callable[[], Node], args: list[str] | None = None,
     name = name or getattr(factory, "__name__", "node").lower()
     reporter = status.StatusReporter(name)
     status.install(reporter)
-    global _stops
-    stops = _stops = _StopSignals()
     node = None
     executor = None
     exit_status = 0
     final = "stopped"
     try:
+        stops.arm()
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = factory()
         if not stops.requested:
