@@ -45,6 +45,7 @@ from mcap.writer import CompressionType
 from mcap.writer import Writer as _McapWriter
 
 from rotor_twin import __version__ as _rotor_twin_version
+from rotor_twin.errors import RotorTwinError, UserError
 from rotor_twin.io.msgdef import MessageDefinition, message_definition, type_hash
 
 __all__ = [
@@ -87,11 +88,11 @@ QOS_DEFAULTS: dict[str, Any] = {
 }
 
 
-class BagExistsError(FileExistsError):
+class BagExistsError(UserError, FileExistsError):
     """The bag directory already exists; bags are never overwritten."""
 
 
-class BagWriteError(OSError):
+class BagWriteError(RotorTwinError, OSError):
     """Writing the bag failed (an OS error); the message says what is left of the bag."""
 
 

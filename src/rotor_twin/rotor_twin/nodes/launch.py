@@ -45,6 +45,7 @@ from rotor_twin.nodes.supervisor import (
     fmt_duration,
     node_command,
 )
+from rotor_twin.records import FaultFlag
 
 __all__ = ["NODES", "FaultFlag", "LaunchError", "LaunchResult", "NodeDied", "NodeProcess",
            "at_hold", "child_env", "launch", "node_command"]
@@ -72,16 +73,6 @@ PREDICTION_STALL_S = 60.0
 DRAIN_STALL_S = 30.0
 #: Wall time (s) between progress lines of a run.
 PROGRESS_PERIOD_S = 10.0
-
-
-@dataclass
-class FaultFlag:
-    kind: str
-    active: bool
-    confidence: float
-    onset_s: float
-    stamp_s: float
-    plane: str = ""
 
 
 @dataclass
@@ -202,12 +193,8 @@ class _Monitor:
             self.predictions.append((float(speed), float(msg.solve_time_s)))
 
     def _on_report(self, msg) -> None:
-        from rotor_twin.nodes.common import stamp_s
-
         with self.lock:
-            self.flags.append(FaultFlag(msg.kind, bool(msg.active), float(msg.confidence),
-                                        stamp_s(msg.onset), stamp_s(msg.header.stamp),
-                                        msg.header.frame_id))
+            self.flags.append(FaultFlag.from_msg(msg))
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:

@@ -13,7 +13,6 @@ import the module it names.
 
 from __future__ import annotations
 
-import sys
 import threading
 import time
 from typing import Any
@@ -34,7 +33,6 @@ from rotor_twin.io.msgdef import (
     type_hash,
 )
 from rotor_twin.io.replay import ReplayPlan
-from rotor_twin.nodes.loopback import apply_loopback_profile
 
 
 def qos_from_offers(offered: str) -> QoSProfile:
@@ -185,11 +183,3 @@ def replay(
         bag.close()
         rclpy.try_shutdown()
     return total
-
-
-def main(args: list[str] | None = None) -> None:
-    """Console entry: ``rotor-twin-replay BAG [--rate R] ...`` (same options as the CLI)."""
-    from rotor_twin.cli.main import main as cli_main
-
-    apply_loopback_profile()  # a process entry: DDS sockets on 127.0.0.1 / shared memory only
-    sys.exit(cli_main(["replay", *(sys.argv[1:] if args is None else args)]))

@@ -23,6 +23,7 @@ import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from rotor_twin.errors import RotorTwinError
 from rotor_twin.nodes import status
 from rotor_twin.nodes.loopback import loopback_env
 
@@ -34,7 +35,7 @@ ANNOUNCE_AFTER_S = 2.0
 STILL_PERIOD_S = 30.0
 
 
-class LaunchError(RuntimeError):
+class LaunchError(RotorTwinError, RuntimeError):
     """The node set could not be started or run; the message says which node and why.
     ``result``: what the run got to (set by the launcher once the set is stopped)."""
 
