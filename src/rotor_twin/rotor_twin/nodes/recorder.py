@@ -466,7 +466,7 @@ def main(args: list[str] | None = None) -> None:
             node.close()
             node.destroy_node()
             if node.write_error is not None:
-                status, final = 1, f"failed: {node.write_error}"
+                status, final = 1, "failed: writing the bag (the error above)"
         rclpy.try_shutdown()
         reporter.close(final)
     if status:
