@@ -8,7 +8,7 @@ reports. ``--load N`` keeps N extra CPU-bound processes (``while 1: pass``) runn
 each fresh clone's set-up and run, for a busy machine. Loopback DDS, a domain id of its own.
 
 Usage: .venv/bin/python benchmarks/bench_fresh_clone.py [--runs 5] [--warm 20] [--load 1]
-       [--keep]"""
+       [--warm-dir CHECKOUT] [--keep]"""
 
 from __future__ import annotations
 
@@ -79,6 +79,8 @@ def main() -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument("--runs", type=int, default=5, help="fresh clones")
     ap.add_argument("--warm", type=int, default=0, help="warm runs in the last clone")
+    ap.add_argument("--warm-dir", type=Path,
+                    help="run the warm runs in this set-up checkout instead of the last clone")
     ap.add_argument("--load", type=int, default=0, help="extra CPU-bound processes")
     ap.add_argument("--keep", action="store_true", help="keep the clones")
     a = ap.parse_args()
@@ -89,7 +91,8 @@ def main() -> int:
     env = new_user_env(claim.domain_id)
     base = Path(tempfile.mkdtemp(prefix="bench_fresh_clone_"))
     print(f"{a.runs} fresh clones of {ROOT} (HEAD), ./twin setup then ./twin run in each, "
-          f"{a.load} extra CPU-bound process(es), then {a.warm} warm ./twin run; "
+          f"{a.load} extra CPU-bound process(es), then {a.warm} warm ./twin run "
+          f"in {a.warm_dir or 'the last clone'}; "
           f"{os.cpu_count()} cores; logs in {base}", flush=True)
     results, clones = [], []
     try:
@@ -103,8 +106,9 @@ def main() -> int:
             print(f"fresh {i + 1}: {state}, ./twin setup {r['setup_s']:.0f} s, ./twin run "
                   f"{r['run_s']:.0f} s (node set up in {r['startup']}), "
                   f"{len(r['reports'])} fault reports", flush=True)
-        for j in range(a.warm if clones else 0):
-            r = parse_run(*timed(["./twin", "run"], clones[-1], env, base / f"warm_{j}.log"))
+        warm_dir = a.warm_dir.resolve() if a.warm_dir else (clones[-1] if clones else None)
+        for j in range(a.warm if warm_dir else 0):
+            r = parse_run(*timed(["./twin", "run"], warm_dir, env, base / f"warm_{j}.log"))
             results.append(r)
             state = "completed" if r["completed"] else f"FAILED (rc {r['rc']})"
             print(f"warm {j + 1}: {state}, ./twin run {r['run_s']:.0f} s (node set up in "
