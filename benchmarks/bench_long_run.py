@@ -26,7 +26,9 @@ def main() -> int:
     from rotor_twin.io.bag_reader import open_bag
     from rotor_twin.nodes.domain import claim_free_domain
     from rotor_twin.nodes.launch import LaunchError, launch
+    from rotor_twin.nodes.loopback import apply_loopback_profile
 
+    apply_loopback_profile()  # this process's DDS (the launcher's monitor) on loopback too
     claim = claim_free_domain()
     os.environ["ROS_DOMAIN_ID"] = str(claim.domain_id)
     out = a.output or Path(tempfile.mkdtemp(prefix="bench_long_run_"))
