@@ -16,6 +16,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+os.environ.setdefault("NUMBA_CACHE_DIR", str(ROOT / ".venv" / "numba_cache"))  # as ./twin
 
 
 def main() -> int:
