@@ -52,8 +52,8 @@ def timed(cmd: list[str], cwd: Path, env: dict[str, str], log: Path) -> tuple[in
 def parse_run(rc: int, wall: float, out: str) -> dict:
     up = re.search(r"node set up in (.+?);", out)
     return {"rc": rc, "run_s": wall, "startup": up[1] if up else "-",
-            "reports": [(float(r[1]), r[2], r[3], r[4])
-                        for r in map(REPORT.match, out.splitlines()) if r],
+            # whole lines: time, kind, plane, raised/cleared, onset, confidence
+            "reports": [ln.strip() for ln in out.splitlines() if REPORT.match(ln)],
             "completed": rc == 0 and "twin run: " in out}
 
 
@@ -118,8 +118,8 @@ def main() -> int:
         if not a.keep:
             for c in clones:
                 shutil.rmtree(c, ignore_errors=True)
-    for t, kind, plane, what in results[0]["reports"] if results else []:
-        print(f"  t = {t:7.3f} s  {kind:11s} at {plane:8s} {what}")
+    for line in results[0]["reports"] if results else []:
+        print(f"  {line}")
     same = sum(r["reports"] == results[0]["reports"] for r in results) if results else 0
     done = sum(r["completed"] for r in results)
     for label, rs in (("fresh", results[:a.runs]), ("warm", results[a.runs:])):
