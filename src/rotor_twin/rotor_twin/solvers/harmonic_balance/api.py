@@ -25,7 +25,9 @@ _SOLUTIONS: OrderedDict[tuple, PeriodicSolution] = OrderedDict()
 
 
 def _resolve(model, faults: Sequence | None, overrides: dict | None = None):
-    """The faults of the HB entry points: as given, or (None) the file's active ones."""
+    """The faults of the HB entry points: as given, or (None) the file's active ones.
+    Refuses a free-free rotor (no supports)."""
+    model.require_held("a harmonic-balance steady state")
     return resolve_faults(model, file_faults(model) if faults is None else faults, overrides)
 
 
@@ -57,7 +59,7 @@ def linear_structure(model, faults: list, n_modes: int | None = None) -> LinearS
                          "(their DOFs are the interface)")
     return ReducedStructure.from_reduced_model(reduce_model(model, list(faults),
                                                             int(n_modes)),
-                                               list(model.dof_names))
+                                               list(model.dof_names), model.supports)
 
 
 def problem_for(model, faults: list, hset: HarmonicSet, n_modes: int | None = None
