@@ -13,7 +13,7 @@ import threading
 import time
 
 import pytest
-from rotor_twin.nodes import status
+from rotor_twin.nodes import status, supervisor
 from rotor_twin.nodes.supervisor import LaunchError, NodeDied, NodeProcess, NodeSet, child_env
 
 
@@ -65,9 +65,12 @@ def test_read_status_of_missing_or_broken_file_is_none(tmp_path):
     assert status.read_status(tmp_path / "bad.status") is None
 
 
-def test_busy_node_using_cpu_is_waited_for_past_the_stall_time(tmp_path):
+def test_busy_node_using_cpu_is_waited_for_past_the_stall_time(tmp_path, monkeypatch):
     """A node that works (busy, CPU time advancing) for longer than the stall limit is
-    never cut off; the wait ends when it reports ready."""
+    never cut off; the wait ends when it reports ready. (The CPU time that counts as
+    progress is scaled down with the test's short stall limit: on a machine loaded ten
+    times over, the worker gets a few % of a core.)"""
+    monkeypatch.setattr(supervisor, "CPU_PROGRESS_S", 0.01)
     env = child_env(tmp_path)
     cmd = _child(tmp_path, "worker", """
         rep.set("compiling kernels: time stepping")
