@@ -67,7 +67,8 @@ class LauncherProcess:
             sink.append(line.rstrip("\n"))
 
     def said(self, text: str) -> bool:
-        return any(text in line for line in self.stdout)
+        """A line of its output (progress lines go to stderr, the summary to stdout)."""
+        return any(text in line for line in self.stdout + self.stderr)
 
     def status(self, node: str) -> status.NodeStatus | None:
         return status.read_status(status.status_path(self.logs, node))

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
 
 import numpy as np
 
@@ -13,6 +12,7 @@ from rotor_twin.cli.common import (
     load_case,
     speed_from_args,
 )
+from rotor_twin.cli.output import VerbOutput
 from rotor_twin.model.assembly import RotorModel
 
 
@@ -23,7 +23,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "--speed/--rpm (default: the file's default speed).")
     add_case_argument(p)
     add_speed_arguments(p)
-    p.add_argument("--out", required=True, metavar="FILE.npz", help="output file")
+    p.add_argument("--out", required=True, metavar="FILE.npz",
+                   help="output file (its folder must exist)")
     p.set_defaults(func=run)
 
 
@@ -46,10 +47,16 @@ def export_arrays(model: RotorModel, speed_ref: float | None = None) -> dict[str
 
 
 def run(args: argparse.Namespace) -> int:
+    out = VerbOutput("export")
+    if not args.out.endswith(".npz"):
+        args.out += ".npz"  # what np.savez would do silently: say it in the summary
+    path = out.file(args.out, "--out")
     model = load_case(args.case)
-    out = Path(args.out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    np.savez(out, **export_arrays(model, speed_from_args(args, model)))
-    print(f"wrote {out}: {model.n_dof} DOF, {model.n_rotors} rotor(s), "
-          f"{len(model.unbalance)} unbalance(s)")
-    return 0
+    speed = speed_from_args(args, model)
+    arrays = export_arrays(model, speed)
+    np.savez(path, **arrays)
+    out.say(f"exported {model.name} at {speed:g} rad/s: {model.n_dof} DOF, "
+            f"{model.n_rotors} rotor(s), {len(model.unbalance)} unbalance(s); arrays "
+            + ", ".join(arrays))
+    out.wrote(path, "matrices (NumPy .npz)")
+    return out.done()

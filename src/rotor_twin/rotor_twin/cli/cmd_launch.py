@@ -6,9 +6,8 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
-from pathlib import Path
 
+from rotor_twin.cli.output import VerbOutput
 from rotor_twin.errors import UserError
 
 
@@ -49,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from rotor_twin.nodes.scenario import ScenarioError, load_scenario
 
     try:
-        config = resolve_config(args.config, "twin.yaml")
+        config = resolve_config(args.config, "twin.yaml", "params file")
     except FileNotFoundError as exc:
         raise UserError(str(exc)) from None
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
@@ -58,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario:
         name = "scenario_default.yaml" if args.scenario == "default" else args.scenario
         try:
-            scenario = load_scenario(resolve_config(name, name))
+            scenario = load_scenario(resolve_config(name, name, "scenario file"))
         except (FileNotFoundError, ScenarioError) as exc:
             raise UserError(str(exc)) from None
         if args.duration is not None:
@@ -66,15 +65,32 @@ def run(args: argparse.Namespace) -> int:
 
     from rotor_twin.nodes.launch import LaunchError, launch
 
+    out = VerbOutput(args.command)
+    run_dir = out.folder(args.output, "--output") if args.output else None
     try:
-        result = launch(config, output_dir=Path(args.output) if args.output else None,
+        result = launch(config, output_dir=run_dir,
                         duration_s=args.duration, scenario=scenario, mode=args.mode,
-                        progress=lambda s: print(f"rotor-twin launch: {s}", flush=True))
+                        progress=out.progress)
     except LaunchError as exc:  # a node died or stopped making progress: not the user's
-        print(f"rotor-twin {args.command}: error: {exc}", file=sys.stderr, flush=True)
+        print(f"rotor-twin {args.command}: error: {exc}", file=out.err, flush=True)
         return 1
-    print(result.summary())
+    out.say(_summary(result, args.command))
     if result.interrupted:
         return 130
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0
+
+
+def _summary(result, command: str) -> str:
+    """The launcher's summary headed by the verb (``demo`` is the twin's main job, ``twin
+    run``), the wall time split into start-up and run when the launcher measured both."""
+    text = result.summary()
+    first, _, rest = text.partition("\n")
+    label = "twin run" if command == "demo" else "launch"
+    startup = getattr(result, "startup_s", math.nan)
+    if math.isfinite(startup) and not result.interrupted:
+        first = (f"{label}: {result.sim_time_s:.2f} s simulated in "
+                 f"{result.wall_time_s - startup:.1f} s wall after a {startup:.1f} s start-up")
+    else:
+        first = first.replace("twin run:", f"{label}:", 1)
+    return first + ("\n" + rest if rest else "")

@@ -236,28 +236,19 @@ class CraigBamptonStepper:
             self._reduce(dofs, replaced)
         self.integ = self._integrator(self.projector @ q, self.projector @ qd)
 
-    #: The kernel's in-place state besides q, qd, qdd: the step matrices prepared at
-    #: ``_prep_omega`` (re-prepared when the speed moves beyond a tolerance) and the
-    #: last fault force. Saved with the state, so a rewind steps on bitwise as before.
-    _KERNEL_STATE = ("_prep_omega", "_Sinv", "_SinvM", "_SinvC", "_H", "_W", "_Y", "_SinvA",
-                     "_SinvB", "_T2", "_HT", "_YT", "_Fprev")
-
     def save_state(self) -> tuple:
         """The integrator's state (to rewind: a multi-block call after a failure, blocks
-        stepped ahead of a command)."""
+        stepped ahead of a command); stepping on from it repeats the same steps bitwise
+        (:meth:`NewmarkIntegrator.snapshot`; the table bearings' K, C are kept with it)."""
         g = self.integ
-        arrays = {k: getattr(g, k).copy() for k in self._KERNEL_STATE if hasattr(g, k)}
-        return (g, g.t, g.omega, g.theta, g.q.copy(), g.qd.copy(), g.qdd.copy(), arrays,
-                self.speed, self.theta, self.bearing_speed, g.K, g.C)
+        return g, g.snapshot(), self.speed, self.theta, self.bearing_speed, g.K, g.C
 
     def restore_state(self, saved: tuple) -> None:
-        (g, t, omega, theta, q, qd, qdd, arrays, self.speed, self.theta, self.bearing_speed,
-         g.K, g.C) = saved
+        g, snapshot, self.speed, self.theta, self.bearing_speed, K, C = saved
         self.integ = g
-        g.t, g.omega, g.theta = t, omega, theta
-        g.q[:], g.qd[:], g.qdd[:] = q, qd, qdd
-        for k, v in arrays.items():
-            getattr(g, k)[...] = v
+        if K is not g.K or C is not g.C:
+            g.set_matrices(K, C)
+        g.restore(snapshot)
 
     def advance(self, w: np.ndarray, theta0: float, speed0: float):
         """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact).
@@ -290,9 +281,7 @@ class CraigBamptonStepper:
     def _take_bearings_at(self, speed: float) -> None:
         """The integrator's reduced K, C with the table bearings at ``speed`` (new arrays,
         so a saved state keeps its own), its step matrices prepared again."""
-        g = self.integ
-        g.K, g.C = (np.ascontiguousarray(a) for a in self.follow.matrices(speed))
-        g._prep_omega[0] = np.nan
+        self.integ.set_matrices(*self.follow.matrices(speed))
         self.bearing_speed = speed
 
 
