@@ -258,9 +258,11 @@ class _Monitor:
         """Simulated time (s) the integrator has reached: the later of ``/clock`` and its
         own report (a lost last ``/clock`` does not hide the end of a run)."""
         with self.lock:
-            reported = _float(self.integrator_status, "sim_time_s")
-        clock = self.sim_time_s()
-        return clock if math.isnan(reported) else max(clock, reported)
+            st = dict(self.integrator_status)
+        times = [self.sim_time_s(), _float(st, "sim_time_s")]
+        if st.get("held") == "True":  # held at its hold: every block up to it is stepped
+            times.append(_float(st, "hold_until_s"))  # (/clock waits for the consumers)
+        return max(t for t in times if math.isfinite(t))
 
     def reached(self, t_s: float) -> bool:
         """Whether the integrator stands at (or beyond) simulated time ``t_s``."""
@@ -480,7 +482,8 @@ def _finish(monitor: _Monitor, nodes: NodeSet, result: LaunchResult,
     def integrator_final() -> bool:
         with mon.lock:
             st = dict(mon.integrator_status)
-        if st.get("held") == "True" and _float(st, "sim_time_s") >= result.sim_time_s - 1e-3:
+        if st.get("held") == "True" and max(_float(st, "sim_time_s"), _float(
+                st, "hold_until_s")) >= result.sim_time_s - 1e-3:
             result.integrator_blocks = int(st["blocks_published"])
             return True
         return False
