@@ -73,9 +73,12 @@ def run(args: argparse.Namespace) -> int:
         result = launch(config, output_dir=run_dir,
                         duration_s=args.duration, scenario=scenario, mode=args.mode,
                         progress=out.progress)
-    except LaunchError as exc:
-        raise UserError(str(exc)) from None
+    except LaunchError as exc:  # a node died or stopped making progress: not the user's
+        print(f"rotor-twin {args.command}: error: {exc}", file=out.err, flush=True)
+        return 1
     out.say(_summary(result, args.command))
+    if result.interrupted:
+        return 130
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0
 

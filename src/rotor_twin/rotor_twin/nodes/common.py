@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import array
+import faulthandler
 import os
+import signal
 import sys
+import traceback
 from collections.abc import Callable, Mapping
 from pathlib import Path
 
@@ -12,7 +15,11 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import (
+    ExternalShutdownException,
+    MultiThreadedExecutor,
+    SingleThreadedExecutor,
+)
 from rclpy.node import Node
 from rclpy.qos import (
     DurabilityPolicy,
@@ -21,8 +28,10 @@ from rclpy.qos import (
     ReliabilityPolicy,
     qos_profile_sensor_data,
 )
+from rclpy.signals import SignalHandlerOptions
 
 from rotor_twin.errors import RotorTwinError
+from rotor_twin.nodes import status
 from rotor_twin.nodes.loopback import apply_loopback_profile
 
 # ---------------------------------------------------------------- names
@@ -139,7 +148,7 @@ def resolve_config(path: str, default: str, what: str = "config file") -> Path:
     if p.is_file():
         return p
     here = Path(__file__).resolve()
-    candidates = [here.parents[3] / "config" / p.name,
+    candidates = [here.parents[4] / "config" / p.name,  # the repository's (editable install)
                   Path(sys.prefix) / "share" / "rotor_twin" / "config" / p.name]
     for prefix in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep):
         if prefix:
@@ -153,35 +162,118 @@ def resolve_config(path: str, default: str, what: str = "config file") -> Path:
 
 
 # ---------------------------------------------------------------- spinning
+class StopRequested(BaseException):  # noqa: N818 (not an error: a requested stop)
+    """SIGINT/SIGTERM arrived while the node was still starting (loading, compiling)."""
+
+
+class _StopSignals:
+    """SIGINT/SIGTERM handlers of a node process (instead of rclpy's, which shut the
+    context down under a running executor: ``take_message`` then fails mid-callback, and
+    SIGINT's KeyboardInterrupt surfaces in whichever thread or join it hits).
+
+    Before the node spins a signal raises :class:`StopRequested` (a start-up that compiles
+    for minutes must end now, not when it is done); while it spins a signal only sets
+    :attr:`requested`, and the spin loop ends at its next turn."""
+
+    def __init__(self) -> None:
+        self.requested: int = 0  # the signal number, once one arrived
+        self.armed = False  # a signal raises (start-up, inside run_node's try)
+        self.spinning = False
+        self._raised = False
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def arm(self) -> None:
+        """From now until :attr:`spinning`, a signal raises :class:`StopRequested` (one
+        that came before raises now)."""
+        self.armed = True
+        if self.requested and not self._raised:
+            self._raised = True
+            raise StopRequested(self.requested)
+
+    def _handle(self, signum: int, frame) -> None:
+        del frame
+        first = not self.requested
+        self.requested = self.requested or signum
+        if first and self.armed and not self.spinning and not self._raised:
+            self._raised = True
+            raise StopRequested(signum)
+
+
+_stops: _StopSignals | None = None
+
+
+def stopping() -> bool:
+    """Whether this node process was asked to stop (SIGINT/SIGTERM): a callback that
+    waits on a peer (a lagging subscriber) gives up instead of holding the stop."""
+    return bool(_stops is not None and _stops.requested)
+
+
 def run_node(factory: Callable[[], Node], args: list[str] | None = None,
-             threads: int = 1) -> int:
-    """Create the node, spin it until Ctrl-C / SIGTERM / shutdown, clean up; exit status."""
+             threads: int = 1, name: str | None = None) -> int:
+    """Create the node, spin it until SIGINT / SIGTERM / shutdown, clean up; exit status.
+
+    The node reports its phase through :mod:`rotor_twin.nodes.status` (``starting`` while
+    ``factory`` runs, which may report finer phases, then ``ready``, ``stopped``); it dies
+    with its launcher (:func:`~rotor_twin.nodes.status.die_with_parent`). Every way out
+    (a signal, the context shut down, a bad parameter) ends without a traceback."""
+    global _stops
+    stops = _stops = _StopSignals()  # first: a signal from here on is a clean stop
+    status.die_with_parent()
     try:
         apply_loopback_profile()  # DDS sockets on 127.0.0.1 / shared memory only
     except ValueError as exc:
         print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
         return 2
-    rclpy.init(args=args)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)  # kill -USR1: stacks to the log
+    name = name or getattr(factory, "__name__", "node").lower()
+    reporter = status.StatusReporter(name)
+    status.install(reporter)
     node = None
-    status = 0
+    executor = None
+    exit_status = 0
+    final = "stopped"
     try:
+        stops.arm()
+        rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = factory()
-        if threads > 1:
-            executor = MultiThreadedExecutor(num_threads=threads)
-            executor.add_node(node)
-            executor.spin()
-        else:
-            rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        if not stops.requested:
+            reporter.set("ready", busy=False)
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 \
+            else SingleThreadedExecutor()
+        executor.add_node(node)
+        stops.spinning = True
+        while not stops.requested and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+    except StopRequested as stop:
+        final = f"stopped by {signal.Signals(stop.args[0]).name} during start-up " \
+                f"(was: {reporter.phase})"
+    except ExternalShutdownException:
         pass
     except (RotorTwinError, ValueError, FileNotFoundError, KeyError) as exc:  # bad input
         print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
-        status = 2
+        exit_status, final = 2, f"failed: {exc}"
+    except Exception as exc:  # a bug: its traceback is what a report needs
+        traceback.print_exc()
+        exit_status, final = 1, f"failed: {type(exc).__name__}: {exc}"
     finally:
-        if node is not None:
-            close = getattr(node, "close", None)
-            if close is not None:
-                close()
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return status
+        stops.spinning = True  # from here on a signal only sets the flag
+        if stops.requested and final == "stopped":
+            final = f"stopped by {signal.Signals(stops.requested).name}"
+        reporter.set("stopping", busy=False)
+        steps = [("closing", getattr(node, "close", None)),
+                 ("stopping the executor",
+                  executor and (lambda: executor.shutdown(timeout_sec=5.0))),
+                 ("destroying the node", node and node.destroy_node),
+                 ("shutting down rclpy", rclpy.try_shutdown)]
+        for what, step in steps:
+            if step is None:
+                continue
+            try:
+                step()
+            except Exception as exc:  # noqa: BLE001 (one line in the log, then go on)
+                print(f"{name}: while {what}: {type(exc).__name__}: {exc}", file=sys.stderr)
+        reporter.close(final)
+        for sig in (signal.SIGINT, signal.SIGTERM):  # stopped: a late signal changes nothing
+            signal.signal(sig, signal.SIG_IGN)
+    return exit_status

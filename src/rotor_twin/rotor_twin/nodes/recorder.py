@@ -59,6 +59,7 @@ from rosgraph_msgs.msg import Clock as ClockMsg
 from rotor_twin.io.bag_writer import BagWriteError, BagWriter
 from rotor_twin.io.msgdef import MessageDefinitionError, message_class
 from rotor_twin.nodes import common
+from rotor_twin.nodes import status as node_status
 from rotor_twin.nodes.loopback import apply_loopback_profile
 from rotor_twin.nodes.publication_clock import PublicationClock
 from rotor_twin_msgs.msg import ProbeBlock, Progress
@@ -438,29 +439,36 @@ class Recorder(Node):
 
 def main(args: list[str] | None = None) -> None:
     """Entry point: ``python -m rotor_twin.nodes.recorder --ros-args -p bag_dir:=...``."""
+    node_status.die_with_parent()
     try:
         apply_loopback_profile()  # DDS sockets on 127.0.0.1 / shared memory only
     except ValueError as exc:
         sys.exit(f"{sys.argv[0]}: error: {exc}")
+    reporter = node_status.StatusReporter("recorder")
+    node_status.install(reporter)
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     node: Recorder | None = None
-    status = 0
+    status, final = 0, "stopped"
     try:
+        reporter.set("opening the bag")
         node = Recorder()
         node.install_signal_handlers()
+        reporter.set("ready", busy=False)
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except (BagWriteError, FileExistsError) as exc:  # cannot start the bag
         print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
-        status = 1
+        status, final = 1, f"failed: {exc}"
     finally:
         if node is not None:
+            reporter.set("closing the bag", busy=False)
             node.close()
             node.destroy_node()
             if node.write_error is not None:
-                status = 1
+                status, final = 1, "failed: writing the bag (the error above)"
         rclpy.try_shutdown()
+        reporter.close(final)
     if status:
         sys.exit(status)
 
