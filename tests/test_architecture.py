@@ -35,6 +35,8 @@ LAYERS: dict[str, int] = {
     "solvers": 3,
     # diagnosis from signals; linear analyses and recorded-run analysis
     "diagnosis": 4, "analysis": 4,
+    # parameter studies (many solves, Dask) over the layers below
+    "studies": 5,
     # the faces: figures, the ROS node set, the command line
     "plots": 5, "nodes": 6, "cli": 7,
 }
