@@ -16,6 +16,7 @@ from rotor_twin.io.rotor_file import load_model
 from rotor_twin.paths import default_case
 from rotor_twin.studies import StudyError, parse_study, read_table, run_study
 from rotor_twin.studies.spec import set_value
+from rotor_twin.studies.store import table_differences
 
 HB_STUDY = {
     "name": "rub_small",
@@ -123,7 +124,7 @@ def test_serial_and_dask_give_identical_tables(tmp_path):
     assert serial.ran == dask.ran == 12 and dask.where.startswith("local dask")
     a, b = read_table(tmp_path / "serial"), read_table(tmp_path / "dask")
     assert a.num_rows == b.num_rows == 12
-    assert _rows(a) == _rows(b)
+    assert table_differences(a, b) == []
     assert all(r["converged"] for r in _rows(a))
     # a second run finds everything done
     again = run_study(s, tmp_path / "dask", workers=0, progress=False)

@@ -102,3 +102,25 @@ def read_table(folder: str | Path):
     cases = t.column("case").to_numpy()
     keep = [0] + [i for i in range(1, len(cases)) if cases[i] != cases[i - 1]]
     return t.take(pa.array(keep)) if len(keep) != len(cases) else t
+
+
+def table_differences(a, b, ignore: tuple[str, ...] = ("cost_s",)) -> list[str]:
+    """Columns in which two study tables differ (bit for bit; NaN equals NaN), ``ignore``d
+    columns (the wall time per case) left out. Empty: identical tables."""
+    import numpy as np
+
+    out = []
+    if a.column_names != b.column_names:
+        return [f"columns differ: {a.column_names} vs {b.column_names}"]
+    if a.num_rows != b.num_rows:
+        return [f"rows differ: {a.num_rows} vs {b.num_rows}"]
+    for c in a.column_names:
+        if c in ignore:
+            continue
+        x = a.column(c).to_numpy(zero_copy_only=False)
+        y = b.column(c).to_numpy(zero_copy_only=False)
+        same = (np.array_equal(x, y, equal_nan=True) if x.dtype.kind == "f"
+                else bool(np.all(x == y)))
+        if not same:
+            out.append(c)
+    return out
