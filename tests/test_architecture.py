@@ -36,7 +36,7 @@ LAYERS: dict[str, int] = {
     # diagnosis from signals; linear analyses and recorded-run analysis
     "diagnosis": 4, "analysis": 4,
     # parameter studies (many solves, Dask) over the layers below
-    "studies": 5,
+    "studies": 5, "estimation": 5,
     # the faces: figures, the ROS node set, the command line
     "plots": 5, "nodes": 6, "cli": 7,
 }

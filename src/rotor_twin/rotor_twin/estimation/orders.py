@@ -1,0 +1,98 @@
+"""Order vectors of a recording at its steady speeds, with the noise of each estimate.
+
+A probe series (``t``, shaft angle θ, speed, readings) is cut into its constant-speed stretches
+(the twin holds speeds at set points; ramps are left out). Each stretch is split into windows
+of whole revolutions; in each window the complex amplitude of order k is
+``V = (1/(π R)) Σ x e^{−ikθ} Δθ`` (``x = Re(V e^{ikθ})``). The mean over the windows is the
+order vector, its standard error (window-to-window scatter / √n) the noise that weights the
+fit and sets the intervals.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class OrderVectors:
+    """``vectors[s, p, o]``: complex amplitude (m, 0-peak) of order ``orders[o]`` of probe
+    ``probes[p]`` at speed ``speeds_rad_s[s]``; ``sigma`` the standard error (m) of each
+    (per real and imaginary part)."""
+
+    speeds_rad_s: np.ndarray
+    probes: list[str]
+    orders: np.ndarray
+    vectors: np.ndarray
+    sigma: np.ndarray
+    windows: np.ndarray  # windows averaged per speed
+
+    def order(self, k: float) -> tuple[np.ndarray, np.ndarray]:
+        o = int(np.argmin(np.abs(self.orders - k)))
+        if abs(self.orders[o] - k) > 1e-9:
+            raise KeyError(f"order {k} was not estimated (orders {list(self.orders)})")
+        return self.vectors[:, :, o], self.sigma[:, :, o]
+
+
+def steady_stretches(speed: np.ndarray, rel_tol: float = 2e-3, min_samples: int = 64
+                     ) -> list[tuple[int, int]]:
+    """(start, stop) index ranges where the speed stays within ``rel_tol`` of its value."""
+    out = []
+    n = len(speed)
+    a = 0
+    while a < n:
+        ref = speed[a]
+        tol = rel_tol * max(abs(ref), 1e-9)
+        b = a + 1
+        while b < n and abs(speed[b] - ref) <= tol:
+            b += 1
+        if b - a >= min_samples and abs(ref) > 0:
+            out.append((a, b))
+        a = b
+    return out
+
+
+def order_vectors(t: np.ndarray, theta: np.ndarray, speed: np.ndarray, data: np.ndarray,
+                  probes: Sequence[str], orders: Sequence[float] = (1.0, 2.0, 3.0, 0.5), *,
+                  revolutions_per_window: int = 8, min_windows: int = 4,
+                  settle_revolutions: int = 20) -> OrderVectors:
+    """Order vectors at every steady stretch of at least ``settle_revolutions`` +
+    ``min_windows`` windows; the first ``settle_revolutions`` of a stretch are skipped (the
+    transient after a speed change). ``data`` is [n_probes, N]."""
+    data = np.atleast_2d(np.asarray(data, dtype=float))
+    orders = np.asarray(orders, dtype=float)
+    R = int(revolutions_per_window)
+    if R % 2 and np.any(np.abs(orders * R - np.round(orders * R)) > 1e-9):
+        R += 1  # whole periods of the half order too
+    speeds, V, S, W = [], [], [], []
+    for a, b in steady_stretches(speed):
+        th = theta[a:b] - theta[a]
+        start = 2 * np.pi * settle_revolutions
+        n_win = int((th[-1] - start) // (2 * np.pi * R))
+        if n_win < min_windows:
+            continue
+        est = np.zeros((n_win, data.shape[0], len(orders)), dtype=complex)
+        for w in range(n_win):
+            lo, hi = start + 2 * np.pi * R * w, start + 2 * np.pi * R * (w + 1)
+            i0 = int(np.searchsorted(th, lo, side="right"))
+            i1 = int(np.searchsorted(th, hi, side="right"))
+            if i0 < 1 or i1 <= i0:
+                continue
+            tw = th[i0:i1]
+            dth = np.diff(th[i0 - 1:i1])
+            E = np.exp(-1j * np.outer(tw + theta[a], orders)) * dth[:, None]  # [n, O]
+            est[w] = data[:, a + i0:a + i1] @ E / (np.pi * R)
+        speeds.append(float(np.median(speed[a:b])))
+        V.append(est.mean(axis=0))
+        # standard error of the mean, per real/imag part (pooled)
+        spread = np.sqrt(0.5 * np.sum(np.abs(est - est.mean(axis=0)) ** 2, axis=0)
+                         / max(n_win - 1, 1))
+        S.append(spread / np.sqrt(n_win))
+        W.append(n_win)
+    if not speeds:
+        raise ValueError("no steady-speed stretch long enough for order estimates "
+                         f"({settle_revolutions} + {min_windows} x {R} revolutions)")
+    return OrderVectors(np.array(speeds), list(probes), orders, np.array(V), np.array(S),
+                        np.array(W))
