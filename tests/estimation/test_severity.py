@@ -99,6 +99,10 @@ def test_unbalance_estimate_holds_the_truth(model):
     est = estimate_unbalance(model, ov, planes)
     for k, node in enumerate(planes):
         mr, ph = est[f"mr_kg_m@{node}"], est[f"phase_deg@{node}"]
+        print(f"plane {node}: m*r truth {abs(truth[k]):.4g}, estimate {mr.value:.4g} "
+              f"[{mr.low:.4g}, {mr.high:.4g}]; phase truth "
+              f"{np.degrees(np.angle(truth[k])):.1f}, estimate {ph.value:.1f} +- "
+              f"{ph.high - ph.value:.2f} deg")
         assert mr.contains(abs(truth[k])), mr
         d = (np.degrees(np.angle(truth[k])) - ph.value + 180) % 360 - 180
         assert abs(d) <= ph.high - ph.value, (d, ph)

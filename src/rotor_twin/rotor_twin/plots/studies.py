@@ -97,8 +97,9 @@ def plot_rub_map(table: Mapping[str, Sequence], speed: str, clearance: str,
     ok = np.isfinite(F)
     fig, ax = plt.subplots(figsize=(8, 5.5))
     if ok.sum() >= 3:
-        cs = ax.tricontourf(S[ok], Cl[ok] * 1e6, F[ok], levels=np.linspace(0, 1, 11),
-                            cmap="magma_r")
+        # the top level just above 1: full contact (fraction 1) is filled, not left blank
+        levels = np.r_[np.linspace(0.0, 0.9, 10), 1.0 + 1e-9]
+        cs = ax.tricontourf(S[ok], Cl[ok] * 1e6, F[ok], levels=levels, cmap="magma_r")
         fig.colorbar(cs, ax=ax, label="contact fraction of the period")
     ax.plot(S[ok & (F > 0)], Cl[ok & (F > 0)] * 1e6, "o", ms=2, color="w", alpha=0.5)
     onset_s, onset_c = [], []
