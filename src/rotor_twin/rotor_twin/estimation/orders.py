@@ -83,7 +83,9 @@ def order_vectors(t: np.ndarray, theta: np.ndarray, speed: np.ndarray, data: np.
             tw = th[i0:i1]
             dth = np.diff(th[i0 - 1:i1])
             E = np.exp(-1j * np.outer(tw + theta[a], orders)) * dth[:, None]  # [n, O]
-            est[w] = data[:, a + i0:a + i1] @ E / (np.pi * R)
+            # normalised by the angle the samples cover (2πR to within a sample, when the
+            # sampling is not locked to the revolutions)
+            est[w] = data[:, a + i0:a + i1] @ E / (0.5 * dth.sum())
         speeds.append(float(np.median(speed[a:b])))
         V.append(est.mean(axis=0))
         # standard error of the mean, per real/imag part (pooled)
