@@ -106,3 +106,15 @@ def test_unbalance_estimate_holds_the_truth(model):
         assert mr.contains(abs(truth[k])), mr
         d = (np.degrees(np.angle(truth[k])) - ph.value + 180) % 360 - 180
         assert abs(d) <= ph.high - ph.value, (d, ph)
+
+
+def test_crack_depth_estimate_holds_the_truth(model):
+    speeds = [300.0, 380.0, 450.0]
+    truth = 0.3
+    t, th, w, d, names = recording(model, "crack", {"depth_ratio": truth}, speeds, 2e-7, 3)
+    ov = order_vectors(t, th, w, d, names, orders=(1.0, 2.0, 3.0))
+    est = estimate_fault(model, ov, "crack")
+    p = est["depth_ratio"]
+    print(f"depth_ratio: truth {truth}, estimate {p.value:.4f} [{p.low:.4f}, {p.high:.4f}]")
+    assert p.contains(truth), p
+    assert p.high - p.low < 0.1
