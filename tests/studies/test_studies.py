@@ -178,3 +178,22 @@ def test_resume_after_kill(tmp_path):
     cases = sorted(raw.column("case").to_pylist())
     assert cases == list(range(120)), "a case lost or run twice"
     assert not list(out.glob("*.tmp"))
+
+
+def test_newmark_cases_match_the_unbalance_response(tmp_path):
+    """Newmark per case: with a clearance the orbit never reaches, the 1x at node 24 is the
+    linear unbalance response (an independent frequency-domain solve)."""
+    from rotor_twin.analysis.unbalance import unbalance_response
+
+    s = _study(solver="newmark", newmark={"duration_s": 0.6, "steps_per_rev": 64,
+                                          "n_modes": 12, "revolutions": 10},
+               parameters=[{"path": "speed", "values": [300.0, 450.0]},
+                           {"path": "faults.rub.clearance_m", "values": [5e-4]}])
+    run_study(s, tmp_path / "nm", workers=0, progress=False)
+    rows = _rows(read_table(tmp_path / "nm"))
+    lin = unbalance_response(load_model(default_case("two_span.yaml")), [300.0, 450.0])
+    ref = lin.amplitude("24", "major")
+    for r, a in zip(rows, ref, strict=True):
+        assert r["converged"] and r["contact_fraction"] == 0.0
+        assert r["amp_1x_n24"] == pytest.approx(a, rel=0.03)
+        assert r["amp_2x_n24"] < 0.01 * a
