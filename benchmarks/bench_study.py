@@ -55,8 +55,18 @@ def main() -> None:
         t = time.perf_counter()
         dask = run_study(s, Path(tmp) / "dask", workers=2, progress=False)
         t_dask = time.perf_counter() - t
+        # the same on a cluster that is already up with its workers warm (--scheduler)
+        from rotor_twin.studies.runner import local_cluster
+
+        with local_cluster(2) as cluster:
+            addr = cluster.scheduler_address
+            run_study(s, Path(tmp) / "warm2", scheduler=addr, progress=False, max_cases=8,
+                      chunk=1)
+            t = time.perf_counter()
+            run_study(s, Path(tmp) / "dask_up", scheduler=addr, progress=False)
+            t_up = time.perf_counter() - t
         A, B = read_table(Path(tmp) / "serial"), read_table(Path(tmp) / "dask")
-        diff = table_differences(A, B)
+        diff = table_differences(A, B) + table_differences(A, read_table(Path(tmp) / "dask_up"))
         failed = serial.failed
         if a.plot:
             import matplotlib
@@ -74,8 +84,9 @@ def main() -> None:
     print(f"{'run':<28}{'wall (s)':>10}{'cases/s':>10}")
     print(f"{'serial (this process)':<28}{t_serial:10.1f}{s.n_cases / t_serial:10.1f}")
     print(f"{'dask local, 2 workers':<28}{t_dask:10.1f}{s.n_cases / t_dask:10.1f}")
-    print(f"ratio serial / dask: {t_serial / t_dask:.2f}  (dask wall includes starting the "
-          f"cluster and loading the kernels in the workers)")
+    print(f"{'dask, cluster up and warm':<28}{t_up:10.1f}{s.n_cases / t_up:10.1f}")
+    print(f"ratio serial / dask: {t_serial / t_dask:.2f} (cold: the wall includes starting the "
+          f"cluster and loading the kernels in the workers), {t_serial / t_up:.2f} (warm)")
     print(f"cases not converged: {failed} (serial), {dask.failed} (dask) of {s.n_cases}")
     print("tables identical (cost_s aside): " + ("yes" if not diff else f"NO: {diff}"))
 

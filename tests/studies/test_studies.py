@@ -197,3 +197,24 @@ def test_newmark_cases_match_the_unbalance_response(tmp_path):
         assert r["converged"] and r["contact_fraction"] == 0.0
         assert r["amp_1x_n24"] == pytest.approx(a, rel=0.03)
         assert r["amp_2x_n24"] < 0.01 * a
+
+
+def test_runs_on_a_scheduler_by_address(tmp_path):
+    """--scheduler: the same study on an existing scheduler (here a loopback cluster started
+    by the test) gives the serial table."""
+    from rotor_twin.studies.runner import local_cluster
+
+    s = _study(parameters=[{"path": "speed", "values": [400.0, 450.0, 500.0]}])
+    run_study(s, tmp_path / "serial", workers=0, progress=False)
+    with local_cluster(1) as cluster:
+        assert cluster.scheduler_address.startswith("tcp://127.0.0.1:")
+        res = run_study(s, tmp_path / "remote", scheduler=cluster.scheduler_address,
+                        progress=False)
+    assert res.where == f"dask scheduler {cluster.scheduler_address}"
+    assert table_differences(read_table(tmp_path / "serial"),
+                             read_table(tmp_path / "remote")) == []
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path):
+    with pytest.raises(UserError, match="cannot connect"):
+        run_study(_study(), tmp_path / "x", scheduler="tcp://127.0.0.1:1", progress=False)

@@ -74,6 +74,8 @@ def run_case(settings: dict[str, Any], case_id: int, values: np.ndarray) -> dict
             row.update(_newmark(model, speed, settings))
     except (RotorTwinError, ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
         row["error"] = f"{type(exc).__name__}: {exc}"[:500]
+    except Exception as exc:  # noqa: BLE001 - a study never stops for one case
+        row["error"] = f"unexpected {type(exc).__name__}: {exc}"[:500]
     row["cost_s"] = time.perf_counter() - t0
     return _complete(row, settings)
 

@@ -17,7 +17,7 @@ import numpy as np
 
 from rotor_twin.errors import UserError
 from rotor_twin.studies.cases import output_columns, run_case
-from rotor_twin.studies.spec import Study
+from rotor_twin.studies.spec import Study, StudyError
 from rotor_twin.studies.store import StudyStore
 
 
@@ -60,8 +60,10 @@ def local_cluster(workers: int):
     """A local cluster of worker processes (one thread each) on 127.0.0.1, no dashboard."""
     from distributed import LocalCluster
 
+    # the scheduler's HTTP endpoint (health, metrics) on a free loopback port, not 8787
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address=None, silence_logs=40)
+                        host="127.0.0.1", dashboard_address=None, silence_logs=40,
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
 
 
 def run_study(study: Study, out: str | Path, *, scheduler: str | None = None,
@@ -128,9 +130,19 @@ def _run_dask(study: Study, settings: dict[str, Any], todo: list[int], scheduler
             ref = client.scatter(settings, broadcast=True)
             futures = [client.submit(run_chunk, ref, ids, study.cases[ids], pure=False)
                        for ids in _chunks(todo, size)]
+            lost = 0
             for fut in as_completed(futures):
-                finished(fut.result())
+                try:
+                    rows = fut.result()
+                except Exception:  # noqa: BLE001 - a worker died: its cases stay to do
+                    lost += 1
+                else:
+                    finished(rows)
                 fut.release()
+            if lost:
+                raise StudyError(f"{lost} of {len(futures)} tasks were lost (a worker died); "
+                                 f"the finished cases are saved: run the study again to "
+                                 f"resume")
     finally:
         if cluster is not None:
             cluster.close()
