@@ -62,7 +62,7 @@ def local_cluster(workers: int):
 
     # the scheduler's HTTP endpoint (health, metrics) on a free loopback port, not 8787
     return LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
-                        host="127.0.0.1", dashboard_address=None, silence_logs=40,
+                        host="127.0.0.1", dashboard_address=None, silence_logs=50,
                         scheduler_kwargs={"dashboard_address": "127.0.0.1:0"})
 
 
