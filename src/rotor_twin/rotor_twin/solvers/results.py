@@ -95,6 +95,12 @@ class TimeResponse:
             n_revs *= int(np.ceil(10 / n_revs))
         return self.last_revolutions(n_revs)
 
+    def at_constant_speed(self, rel: float = 0.01) -> bool:
+        """Whether the speed stays within ``rel`` of its mean over this record (call it
+        on :meth:`steady_state`): only then are its lines a steady state, not a ramp's."""
+        s = self.speed
+        return bool(s.size and float(np.ptp(s)) <= rel * max(float(np.mean(s)), 1e-12))
+
     def _slice(self, keep: np.ndarray) -> TimeResponse:
         return replace(self, t=self.t[keep], speed=self.speed[keep], theta=self.theta[keep],
                        outputs=self.outputs[keep], contact=self.contact[keep])
@@ -128,11 +134,13 @@ class TimeResponse:
                           "spectrum": self.node_lines(nd, n_lines=n_lines)} for nd in nodes}
 
     # --------------------------------------------------------------- plots
-    def plot(self, node: str | int, path: str | None = None, title: str | None = None):
-        """Orbit, time trace and spectrum of a node (see ``plots.time``)."""
+    def plot(self, node: str | int, path: str | None = None, title: str | None = None,
+             clearance_m: float | None = None):
+        """Trace (envelope and zoom), orbit and spectrum of a node (see ``plots.time``);
+        ``clearance_m`` draws the clearance circle on the orbit."""
         from rotor_twin.plots.time import plot_time_response
 
-        return plot_time_response(self, node, path=path, title=title)
+        return plot_time_response(self, node, path=path, title=title, clearance_m=clearance_m)
 
 
 def _near(s: Spectrum, row: int, f_hz: float, half_width_bins: int = 3) -> Spectrum:

@@ -75,7 +75,6 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
              ramp_rate: float | None = None, nodes: Sequence[str | int] | None = None,
              method: str = "kernel", record_every: int = 1, progress: bool = False,
              block_steps: int = 20000, beta: float = 0.25, gamma: float = 0.5,
-             kernel: str = "fast",
              initial_displacement: np.ndarray | None = None,
              initial_velocity: np.ndarray | None = None) -> TimeResponse:
     """Newmark time response from rest (or from ``initial_displacement`` (m) and
@@ -89,8 +88,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
     :func:`rotor_twin.faults.resolve.resolve_faults`). ``n_modes``: Craig–Bampton with
     that many fixed-interface modes (fault DOFs as interface), None for the full model.
     ``method``: ``"kernel"`` (compiled, blocks) or ``"reference"`` (full-order NumPy
-    Newton, ignores ``n_modes``); ``kernel``: ``"fast"`` or ``"classic"`` compiled loop (see
-    :class:`NewmarkIntegrator`). Warns (:class:`TimeStepWarning`) when dt is too coarse;
+    Newton, ignores ``n_modes``). Warns (:class:`TimeStepWarning`) when dt is too coarse;
     raises :class:`~rotor_twin.errors.TimeStepConvergenceError` when a step fails even with
     substeps.
     """
@@ -159,7 +157,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
                    for key in ("displacement", "velocity"))
         ig = NewmarkIntegrator(rm, dt, speed=speed, faults=fobjs, output_matrix=R,
                                output_names=names, record_every=record_every, beta=beta,
-                               gamma=gamma, kernel=kernel, u0=u0, ud0=ud0)
+                               gamma=gamma, u0=u0, ud0=ud0)
         if ramp_to is not None:
             ig.set_speed(ramp_to, ramp_rate)
         ig.step_block(0)  # loads the compiled kernel before timing
@@ -181,8 +179,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
                 j = follow.outside_band(w, held, prev)
                 if j == 0:
                     held = float(w[0])
-                    ig.K, ig.C = follow.matrices(held)
-                    ig._prep_omega[0] = np.nan
+                    ig.set_matrices(*follow.matrices(held))
                     j = follow.outside_band(w, held, prev)
                 k = max(record_every, j // record_every * record_every) if j < k else k
                 blocks.append(ig.step_block(k, speed=w[:k]))
@@ -198,7 +195,7 @@ def simulate(model: RotorModel, speed: float, duration: float, *,
         out = np.concatenate([b.outputs for b in blocks])
         contact = np.concatenate([b.contact for b in blocks])
         n_modes_used = n_modes
-        info = {"kernel": kernel, "newton_iterations": int(ig.stats[0]),
+        info = {"newton_iterations": int(ig.stats[0]),
                 "substep_retries": int(ig.stats[2]), "refactorisations": int(ig.stats[3])}
     else:
         raise ValueError(f"unknown method {method!r} (kernel or reference)")
