@@ -239,10 +239,16 @@ class Integrator(Node):
             return True
         wall = time.monotonic()
         self.gate_since = self.gate_since or wall
-        subscribers = {self.full_name(i) for i in
-                       self.get_subscriptions_info_by_topic(common.PROBES_TOPIC)}
+        infos = self.get_subscriptions_info_by_topic(common.PROBES_TOPIC)
+        # a reader is matched (DDS discovery) before the graph knows its node's name (it
+        # comes on ros_discovery_info): until then it may be a consumer to pace with
+        unnamed = len(infos) < self.probe_pub.get_subscription_count() or any(
+            i.node_name.startswith("_NODE_NAME_UNKNOWN") for i in infos)
+        subscribers = {self.full_name(i) for i in infos}
         self.update_paced(force=True)
         missing = [n for n in subscribers if self.wants_pacing(n) and n not in self.paced]
+        if unnamed:
+            missing.append("an unnamed probe subscriber")
         if missing and wall - self.gate_since > GATE_TIMEOUT_S:
             self.get_logger().warning(f"{', '.join(missing)} subscribed to the probes but "
                                       f"report no progress: starting without pacing by them")
