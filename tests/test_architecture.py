@@ -213,7 +213,9 @@ def test_every_error_is_in_the_family():
     for info in pkgutil.walk_packages([str(PACKAGE)], prefix="rotor_twin."):
         mod = importlib.import_module(info.name)
         for name, obj in inspect.getmembers(mod, inspect.isclass):
-            if (obj.__module__ == mod.__name__ and issubclass(obj, BaseException)
+            # a BaseException that is no Exception (like KeyboardInterrupt) is a stop
+            # signal, not an error: it must not be caught as one
+            if (obj.__module__ == mod.__name__ and issubclass(obj, Exception)
                     and not issubclass(obj, Warning) and not issubclass(obj, RotorTwinError)):
                 strays.append(f"{mod.__name__}.{name}")
     assert not strays, strays

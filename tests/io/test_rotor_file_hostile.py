@@ -317,8 +317,8 @@ def test_absurd_values_refused_with_range():
     msg = _refused(_mutated(_material("youngs_modulus_pa", 2e15)),
                    "materials.steel.youngs_modulus_pa", "possible: 10000 to 2e+12 Pa")
     assert "diamond" in msg
-    _refused(_mutated(lambda d: d["bearings"][1].update(kxx=1e14)), "bearings[1].kxx",
-             "1e+13")
+    _refused(_mutated(lambda d: d["bearings"][1].update(kxx=1e17)), "bearings[1].kxx",
+             "1e+16")
     _refused(_mutated(lambda d: d["unbalances"][0].update(mr_kg_m=1e4)),
              "unbalances[0].mr_kg_m", "outside the rotor")
 

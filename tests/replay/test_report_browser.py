@@ -100,7 +100,14 @@ def test_report_of_the_default_run_renders_in_chromium(default_scenario_run, tmp
     assert found["first_heading"].startswith("Verdict"), found["first_heading"][:200]
     assert "rub" in found["verdict"] and "crack" in found["verdict"]
     text = found["text"]
-    assert "evidence when raised" in text and "1x_deviation" in text
+    # the evidence that moved each raised flag, as the comparator reported it
+    from rotor_twin.analysis.recording import load_recording
+
+    raised = [f for f in load_recording(bag).faults if f.active and f.evidence]
+    assert raised and "evidence when raised" in text
+    for f in raised:
+        for key in [k for k in f.evidence if k != "plane"][:1]:
+            assert f"{key} = " in text, key
     assert not re.search(r"\bnan\b", text, re.I), "NaN shown on the page"
     assert "does not know" not in text and "not analysed" not in text
     for topic in default_scenario_run.topic_counts:

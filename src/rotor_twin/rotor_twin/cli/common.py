@@ -125,7 +125,7 @@ def load_case(path: str) -> RotorModel:
 OUTPUT_OPTIONS: dict[str, str | dict[str, str]] = {
     "plot": "file",
     "json": "file",  # a flag (bool) for some commands: skipped
-    "out": {"analyze": "dir", "linear": "dir", "*": "file"},
+    "out": {"analyze": "dir", "linear": "dir", "study": "dir", "*": "file"},
     "output": "dir",
 }
 PLOT_SUFFIXES = {"", ".png", ".pdf", ".svg", ".svgz", ".jpg", ".jpeg", ".eps", ".ps",
@@ -139,6 +139,8 @@ def check_outputs(args: argparse.Namespace) -> None:
     for dest, kind in OUTPUT_OPTIONS.items():
         value = getattr(args, dest, None)
         if not isinstance(value, str) or value == "-":
+            continue
+        if value == "" and dest == "plot":  # a bare --plot: the verb's default file name
             continue
         if isinstance(kind, dict):
             kind = kind.get(command, kind["*"])

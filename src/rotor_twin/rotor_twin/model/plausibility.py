@@ -82,9 +82,10 @@ RANGES: dict[str, Range] = {
                    "a milligram to 100 000 t; the heaviest rotors (hydro) are about 2000 t"),
     "gyration_radius": R("disk radius of gyration sqrt(I/m)", "m", 0.0, 100.0, 0.0, 15.0,
                          "the largest rotors are 20 m across", zero_ok=True),
-    "stiffness": R("bearing stiffness", "N/m", 1e-3, 1e13, 1e3, 1e11,
-                   "softer than a hair, or stiffer than any foundation (model a rigid "
-                   "support with 1e10 to 1e12)", zero_ok=True, signed=True),
+    "stiffness": R("bearing stiffness", "N/m", 1e-3, 1e16, 1e3, 1e11,
+                   "softer than a hair, or stiffer than a pinned support needs to be (a "
+                   "rigid support is idealised with 1e10 to 1e15)", zero_ok=True,
+                   signed=True),
     "damping": R("bearing damping", "N s/m", 1e-6, 1e10, 1.0, 1e8,
                  "far beyond any oil film or damper (1e3 to 1e7)", zero_ok=True, signed=True),
     "angle": R("angle", "deg", 0.0, 36000.0, 0.0, 720.0,
