@@ -167,7 +167,9 @@ class NodeProcesses:
         self.procs: list = []
         self.params_file = None  # default --params-file for start()
 
-    def start(self, module: str, log, *params: str, params_file=None):
+    def start(self, module: str, log, *params: str, params_file=None, ros_args=()):
+        """Start ``rotor_twin.nodes.<module>`` with ``-p`` params and extra ``--ros-args``
+        (e.g. ``["-r", "__ns:=/rotor"]``)."""
         import subprocess
         import sys
 
@@ -177,6 +179,7 @@ class NodeProcesses:
             cmd += ["--params-file", str(params_file)]
         for p in params:
             cmd += ["-p", p]
+        cmd += list(ros_args)
         env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
         proc = subprocess.Popen(cmd, stdout=open(log, "wb"), stderr=subprocess.STDOUT,
                                 env=env, start_new_session=True)

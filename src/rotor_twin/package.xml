@@ -13,11 +13,23 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>rotor_twin_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
+  <!-- MCAP bags: writer/reader (mcap), ROS 2 decoding of foreign types (mcap-ros2-support),
+       chunk compression (zstandard, lz4); rosdep has no keys for the first two: pip -->
+  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-mcap-ros2-support</exec_depend>
+  <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-lz4</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- the Foxglove bridge node: foxglove-sdk from PyPI (no rosdep key) -->
+  <exec_depend>python3-foxglove-sdk</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

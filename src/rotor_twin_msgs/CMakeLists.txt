@@ -19,6 +19,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SteadyStatePrediction.msg"
   "msg/FaultReport.msg"
   "msg/Progress.msg"
+  "msg/SpeedCommand.msg"
+  "msg/HoldUntil.msg"
   "srv/SetSpeed.srv"
   "srv/SetFault.srv"
   DEPENDENCIES ${_interface_deps}
@@ -53,6 +55,15 @@ foreach(dep ${_py_fix_deps})
     endif()
   endif()
 endforeach()
+
+if(BUILD_TESTING)
+  # `colcon test`: the generated Python interfaces, from this package's install prefix
+  find_package(ament_cmake_pytest REQUIRED)
+  ament_add_pytest_test(interfaces test/test_interfaces.py
+    APPEND_ENV PYTHONPATH=${CMAKE_INSTALL_PREFIX}/${PYTHON_INSTALL_DIR}
+    APPEND_LIBRARY_DIRS ${CMAKE_INSTALL_PREFIX}/lib
+    TIMEOUT 120)
+endif()
 
 ament_export_dependencies(rosidl_default_runtime)
 ament_package()

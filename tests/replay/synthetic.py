@@ -39,7 +39,7 @@ def probe_blocks(duration_s: float = 2.0, speed0: float = 100.0, speed1: float =
         sl = slice(k0, k0 + BLOCK)
         m = ProbeBlock()
         m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(round(t[k0] * 1e9)), 10**9)
-        m.header.frame_id = "rotor"
+        m.machine = "rotor"
         m.sample_rate_hz = FS
         m.probe_names = ["n1_x", "n1_y"]
         m.samples_per_probe = BLOCK

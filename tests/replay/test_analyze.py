@@ -32,7 +32,7 @@ def _rosbags_write(path, msgs, topic="/rotor/probes"):
         for m in msgs:
             ours = PB(
                 header=Header(stamp=Time(sec=m.header.stamp.sec, nanosec=m.header.stamp.nanosec),
-                              frame_id="rotor"),
+                              frame_id=""), machine="rotor",
                 sample_rate_hz=m.sample_rate_hz, probe_names=list(m.probe_names),
                 samples_per_probe=m.samples_per_probe, data=np.array(m.data),
                 speed_rad_s=np.array(m.speed_rad_s), shaft_angle_rad=np.array(m.shaft_angle_rad),

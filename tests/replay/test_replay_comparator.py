@@ -36,8 +36,10 @@ def test_replay_into_a_fresh_comparator_reproduces_the_live_reports(
         QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_ALL))
     env = dict(os.environ, AMENT_PREFIX_PATH=sys.prefix)
+    # in the recorded twin's namespace; its time source on the replay's /clock
     comparator = node_processes.start("comparator", tmp_path / "comparator.log",
-                                      "use_sim_time:=true", params_file=CONFIG)
+                                      "use_sim_time:=true", params_file=CONFIG,
+                                      ros_args=["-r", "__ns:=/rotor"])
     try:
         node_processes.wait(lambda: ros_node.count_subscribers("/rotor/probes") >= 1, 60,
                             "the fresh comparator to subscribe")

@@ -29,7 +29,7 @@ def make_block(seq: int):
     rng = np.random.default_rng(seq)
     msg = ProbeBlock()
     msg.header.stamp = common.stamp(seq * SAMPLES / RATE_HZ)
-    msg.header.frame_id = "rotor"
+    msg.machine = "rotor"
     msg.sample_rate_hz = RATE_HZ
     msg.probe_names = list(PROBES)
     msg.samples_per_probe = SAMPLES

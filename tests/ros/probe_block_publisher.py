@@ -43,7 +43,7 @@ def make_block(seq: int):
     msg = ProbeBlock()
     msg.header.stamp.sec = int(t0)
     msg.header.stamp.nanosec = int(round((t0 - int(t0)) * 1e9))
-    msg.header.frame_id = "rotor"
+    msg.machine = "rotor"
     msg.sample_rate_hz = RATE_HZ
     msg.probe_names = list(PROBES)
     msg.samples_per_probe = SAMPLES

@@ -81,10 +81,10 @@ def test_the_fast_mode_bag_dates_messages_at_their_simulated_publication(
 
     offsets = log_time_offsets(res.bag_dir)
     assert set(offsets) == {"/rotor/probes", "/rotor/prediction", "/rotor/fault_reports",
-                            "/diagnostics"}
+                            "/rotor/speed_command", "/diagnostics"}
     for topic, o in offsets.items():
         print(f"{topic:24s} {o.messages:6d} messages  max |log - stamp| "
               f"{o.max_abs_s * 1e3:.3f} ms  mean {o.mean_s * 1e3:+.3f} ms")
         assert o.max_abs_s <= period + 1e-6, (topic, o)
-    # speed commands have no header: they were published at the scenario's step times
+    # speed commands were published at the scenario's step times, stamped with them
     assert commands == pytest.approx(STEP_TIMES, abs=1e-9)

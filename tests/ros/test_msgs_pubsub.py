@@ -71,7 +71,7 @@ def test_probe_block_from_other_process(ros_node, ros_domain_id, tmp_path):
     assert list(msg.probe_names) == helper.PROBES
     assert msg.samples_per_probe == helper.SAMPLES
     assert msg.sample_rate_hz == helper.RATE_HZ
-    assert msg.header.frame_id == "rotor"
+    assert msg.machine == "rotor" and msg.header.frame_id == ""
     assert msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9 == pytest.approx(t0, abs=1e-9)
     assert len(msg.data) == len(helper.PROBES) * helper.SAMPLES
     assert list(msg.data) == data  # bit-exact
@@ -86,10 +86,10 @@ def test_set_speed_serialization_roundtrip():
 
     from rotor_twin_msgs.srv import SetSpeed
 
-    req = SetSpeed.Request(target_rad_s=314.159, ramp_rad_s2=0.0)
+    req = SetSpeed.Request(target_rad_s=314.159, ramp_rad_s2=0.0, source="/m1/test: check")
     back = deserialize_message(serialize_message(req), SetSpeed.Request)
     assert back == req
-    assert back.target_rad_s == 314.159
+    assert back.target_rad_s == 314.159 and back.source == "/m1/test: check"
 
     resp = SetSpeed.Response(accepted=False, reason="above trip speed", current_rad_s=12.5)
     back = deserialize_message(serialize_message(resp), SetSpeed.Response)
@@ -107,7 +107,7 @@ def test_other_interfaces_roundtrip():
     req = SetFault.Request(
         name="rub_disc",
         kind="rub",
-        action="inject",
+        action=SetFault.Request.ACTION_INJECT,
         parameters=[KeyValue(key="clearance_m", value="1e-4")],
     )
     assert deserialize_message(serialize_message(req), SetFault.Request) == req
@@ -120,7 +120,7 @@ def test_other_interfaces_roundtrip():
         probes=[HarmonicAmplitude(probe_name="brg1:x", real=[1e-5, 2e-6], imag=[-3e-6, 0.0])],
         orbit_x=[1e-5, 0.0],
         orbit_y=[0.0, 1e-5],
-        stable=True,
+        stability=SteadyStatePrediction.STABILITY_STABLE,
         converged=True,
         solve_time_s=0.01,
         message="ok",

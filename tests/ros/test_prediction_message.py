@@ -22,7 +22,8 @@ def test_dual_rotor_prediction_message_keeps_multi_frequency_indices(dual_rotor)
     from rotor_twin_msgs.msg import SteadyStatePrediction
 
     pred = SteadyStatePredictor(dual_rotor, faults=["partial_rub"]).predict(100.0)
-    node = SimpleNamespace(get_clock=Clock, predictor=SimpleNamespace(model=dual_rotor))
+    node = SimpleNamespace(get_clock=Clock, predictor=SimpleNamespace(model=dual_rotor),
+                           machine="dual_rotor")
     msg = deserialize_message(serialize_message(SteadyState.to_msg(node, pred)),
                               SteadyStatePrediction)
     assert msg.n_base_frequencies == 2 and len(msg.harmonic_indices) == 2 * 25

@@ -23,7 +23,10 @@ def test_fault_flag_survives_a_fault_report():
 
     flag = FaultFlag("rub", "node 3", WARN, 0.83, "rub suspected", {"contact_fraction": "0.4"},
                      onset_s=1.25, active=True)
-    back = FaultFlag.from_msg(_roundtrip(fault_flag_to_msg(flag, 2.5)))
+    msg = _roundtrip(fault_flag_to_msg(flag, 2.5, "m1"))
+    # the frame id names the plane as a frame; the machine is a field of its own
+    assert (msg.header.frame_id, msg.machine) == ("node_3", "m1")
+    back = FaultFlag.from_msg(msg)
     assert (back.kind, back.plane, back.active) == ("rub", "node 3", True)
     assert back.confidence == flag.confidence
     assert back.onset_s == pytest.approx(1.25, abs=1e-9)
@@ -51,3 +54,21 @@ def test_prediction_survives_a_steady_state_prediction(two_span):
                                                           pred.message)
     assert back.solve_time_s == pred.solve_time_s
     assert back.stamp_s == 4.5 and math.isnan(pred.stamp_s)
+
+
+def test_stability_is_explicit_unknown_stable_or_unstable(two_span):
+    from dataclasses import replace
+
+    from builtin_interfaces.msg import Time
+    from rotor_twin.nodes.messages import prediction_to_msg
+    from rotor_twin.nodes.prediction import linear_steady_state
+    from rotor_twin.records import Prediction
+
+    from rotor_twin_msgs.msg import SteadyStatePrediction as M
+
+    pred = linear_steady_state(two_span, 300.0, n_harmonics=1)
+    for stable, code in ((True, M.STABILITY_STABLE), (False, M.STABILITY_UNSTABLE),
+                         (None, M.STABILITY_UNKNOWN)):
+        msg = _roundtrip(prediction_to_msg(replace(pred, stable=stable), Time(), "m1"))
+        assert msg.stability == code and msg.machine == "m1" and msg.header.frame_id == ""
+        assert Prediction.from_msg(msg).stable is stable

@@ -79,7 +79,7 @@ def test_recorder_killed_leaves_bag_readable_up_to_last_chunk(tmp_path, recorder
 
     bag_dir = tmp_path / "bag"
     rec = nodes.start("recorder", tmp_path / "recorder.log", f"bag_dir:={bag_dir}",
-                "topics:=['/rotor/probes']")
+                "topics:=['probes']")  # relative: the integrator's /probes
     integ = nodes.start("integrator", tmp_path / "integrator.log", "mode:=fast",
                   "max_real_time_factor:=2.0", "wait_for_subscribers:=1")
     try:
@@ -96,7 +96,7 @@ def test_recorder_killed_leaves_bag_readable_up_to_last_chunk(tmp_path, recorder
     with open_bag(bag_dir) as bag:
         assert bag.truncated
         seqs = []
-        for m in bag.messages(["/rotor/probes"]):
+        for m in bag.messages(["/probes"]):
             msg = bag.decode(m)
             assert len(msg.data) == msg.samples_per_probe * len(msg.probe_names)
             seqs.append(int(msg.sequence))

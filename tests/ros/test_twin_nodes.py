@@ -24,9 +24,8 @@ def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path, node_pro
     nodes = node_processes
     nodes.params_file = CONFIG
     from rotor_twin.nodes import common
-    from std_msgs.msg import Float64
 
-    from rotor_twin_msgs.msg import ProbeBlock, SteadyStatePrediction
+    from rotor_twin_msgs.msg import ProbeBlock, SpeedCommand, SteadyStatePrediction
     from rotor_twin_msgs.srv import SetSpeed
 
     blocks, preds, commands = [], [], []
@@ -34,8 +33,8 @@ def test_speed_service_ramp_prediction_and_refusals(ros_node, tmp_path, node_pro
                                  common.PROBES_SUB_QOS)
     ros_node.create_subscription(SteadyStatePrediction, common.PREDICTION_TOPIC, preds.append,
                                  common.LATCHED_SUB_QOS)
-    ros_node.create_subscription(Float64, common.SPEED_COMMAND_TOPIC,
-                                 lambda m: commands.append(m.data), common.LATCHED_QOS)
+    ros_node.create_subscription(SpeedCommand, common.SPEED_COMMAND_TOPIC,
+                                 lambda m: commands.append(m.target_rad_s), common.LATCHED_QOS)
     integ = nodes.start("integrator", tmp_path / "integrator.log", "mode:=fast",
                   "max_real_time_factor:=2.0", "initial_speed_rad_s:=300.0")
     steady = nodes.start("steady_state", tmp_path / "steady.log")

@@ -51,10 +51,12 @@ class FaultFlag:
 
     @classmethod
     def from_msg(cls, msg) -> FaultFlag:
-        """The flag of a FaultReport (plane: the header's frame id)."""
-        return cls(kind=str(msg.kind), plane=str(msg.header.frame_id), level=None,
-                   confidence=float(msg.confidence), message="",
-                   evidence={str(kv.key): str(kv.value) for kv in msg.evidence},
+        """The flag of a FaultReport (plane: the evidence's ``plane``, else the header's
+        frame id)."""
+        evidence = {str(kv.key): str(kv.value) for kv in msg.evidence}
+        return cls(kind=str(msg.kind), plane=evidence.get("plane", str(msg.header.frame_id)),
+                   level=None, confidence=float(msg.confidence), message="",
+                   evidence=evidence,
                    onset_s=time_s(msg.onset), active=bool(msg.active),
                    stamp_s=time_s(msg.header.stamp))
 
@@ -77,7 +79,7 @@ class Prediction:
     amplitudes: np.ndarray  # [n_probes, n_h] complex, m 0-peak
     orbit_x: np.ndarray
     orbit_y: np.ndarray
-    stable: bool
+    stable: bool | None  # None: not computed
     converged: bool
     solve_time_s: float
     message: str
@@ -99,6 +101,14 @@ class Prediction:
                    speeds_rad_s=speeds, harmonic_frequencies_rad_s=freqs,
                    harmonic_indices=idx, probe_names=[str(p.probe_name) for p in msg.probes],
                    amplitudes=amps, orbit_x=np.asarray(msg.orbit_x, float),
-                   orbit_y=np.asarray(msg.orbit_y, float), stable=bool(msg.stable),
+                   orbit_y=np.asarray(msg.orbit_y, float), stable=_stability(msg),
                    converged=bool(msg.converged), solve_time_s=float(msg.solve_time_s),
                    message=str(msg.message), stamp_s=time_s(msg.header.stamp))
+
+
+def _stability(msg) -> bool | None:
+    """Stable / unstable / unknown (None) of a SteadyStatePrediction; bags recorded before
+    the ``stability`` constants carry a bool ``stable``."""
+    if hasattr(msg, "stability"):
+        return {1: True, 2: False}.get(int(msg.stability))
+    return bool(msg.stable)

@@ -1,7 +1,19 @@
 # A fault detected by comparing measurement and prediction.
+# header.stamp: simulated time of the analysis window end that raised or cleared it;
+# header.frame_id: the measurement plane it was located at (e.g. "node_24"), a frame.
 std_msgs/Header header
 
-# Fault kind: rub, crack, oil_whirl, ...
+# Fault kinds the comparator reports.
+string KIND_RUB="rub"
+string KIND_CRACK="crack"
+string KIND_OIL_WHIRL="oil_whirl"
+string KIND_OIL_WHIP="oil_whip"
+string KIND_SYNC_CHANGE="sync_change"
+
+# The machine diagnosed (as ProbeBlock.machine).
+string machine
+
+# Fault kind: one of the KIND_ constants.
 string kind
 
 # Confidence of the detection, 0..1 [-].

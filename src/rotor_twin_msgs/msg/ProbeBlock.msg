@@ -1,6 +1,11 @@
 # A block of displacement samples from all probes of the twin.
-# header.stamp: simulated time of the first sample in the block.
+# header.stamp: simulated time of the first sample in the block; header.frame_id: empty
+# (the probes sit at several planes, each named in probe_names).
 std_msgs/Header header
+
+# The machine measured (the twin's namespace without its leading slash, or the rotor
+# file's name when the twin runs in the root namespace).
+string machine
 
 # Sampling rate of every probe [Hz].
 float64 sample_rate_hz

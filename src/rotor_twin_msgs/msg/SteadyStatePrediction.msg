@@ -1,5 +1,15 @@
 # Steady-state (harmonic balance) prediction of the probe responses.
+# header.stamp: simulated time of publication; header.frame_id: empty (the probes sit at
+# several planes, each named in probes[].probe_name).
 std_msgs/Header header
+
+# Stability of the solution.
+uint8 STABILITY_UNKNOWN=0
+uint8 STABILITY_STABLE=1
+uint8 STABILITY_UNSTABLE=2
+
+# The machine predicted (as ProbeBlock.machine).
+string machine
 
 # Spin speeds of the rotors [rad/s] the prediction was computed for.
 float64[] speeds_rad_s
@@ -21,8 +31,9 @@ HarmonicAmplitude[] probes
 float64[] orbit_x
 float64[] orbit_y
 
-# Floquet/Hill stability of the solution.
-bool stable
+# Floquet (harmonic balance) or eigenvalue (linear model) stability: one of the
+# STABILITY_ constants; UNKNOWN when it was not computed or the solve failed.
+uint8 stability
 
 # The nonlinear solver converged.
 bool converged

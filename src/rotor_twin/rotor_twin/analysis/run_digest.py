@@ -19,10 +19,11 @@ from typing import Any
 
 from rotor_twin.io.bag_reader import open_bag
 
-PROBES = "/rotor/probes"
-PREDICTION = "/rotor/prediction"
-FAULT_REPORTS = "/rotor/fault_reports"
-SPEED_COMMAND = "/rotor/speed_command"
+#: The twin's topics by message type (their names depend on the twin's namespace).
+PROBES = "rotor_twin_msgs/msg/ProbeBlock"
+PREDICTION = "rotor_twin_msgs/msg/SteadyStatePrediction"
+FAULT_REPORTS = "rotor_twin_msgs/msg/FaultReport"
+SPEED_COMMAND = ("rotor_twin_msgs/msg/SpeedCommand", "std_msgs/msg/Float64")
 
 
 def _s(stamp: Any) -> float:
@@ -63,29 +64,37 @@ def fault_report_key(msg: Any) -> tuple:
             tuple((kv.key, kv.value) for kv in msg.evidence))
 
 
+def _stability(msg: Any) -> int:
+    """SteadyStatePrediction.stability (bags before it: the bool ``stable`` as 1 / 2)."""
+    return int(msg.stability) if hasattr(msg, "stability") else (1 if msg.stable else 2)
+
+
 def run_digest(bag_path: str | Path) -> RunDigest:
     """The digest of a recorded twin run."""
     d = RunDigest()
     blocks: list[tuple[int, bytes]] = []
     with open_bag(bag_path) as bag:
-        topics = [t for t in (PROBES, PREDICTION, FAULT_REPORTS, SPEED_COMMAND)
-                  if t in bag.topics()]
-        for rec in bag.records(topics):
-            if rec.topic == PROBES:
+        kinds = {t: info.type_name for t, info in bag.topics().items()}
+        kinds = {t: ("speed" if k in SPEED_COMMAND else k) for t, k in kinds.items()
+                 if k in (PROBES, PREDICTION, FAULT_REPORTS) or k in SPEED_COMMAND}
+        for rec in bag.records(list(kinds)):
+            kind = kinds[rec.topic]
+            if kind == PROBES:
                 blocks.append((int(bag.decode(rec).sequence), bytes(rec.data)))
                 continue
             msg = bag.decode(rec)
-            if rec.topic == PREDICTION:
+            if kind == PREDICTION:
                 d.predictions.append((
                     round(_s(msg.header.stamp), 9), tuple(msg.speeds_rad_s),
                     tuple(msg.harmonic_frequencies_rad_s), tuple(msg.harmonic_indices),
                     tuple((p.probe_name, tuple(p.real), tuple(p.imag)) for p in msg.probes),
-                    tuple(msg.orbit_x), tuple(msg.orbit_y), bool(msg.stable),
+                    tuple(msg.orbit_x), tuple(msg.orbit_y), _stability(msg),
                     bool(msg.converged), msg.message))
-            elif rec.topic == FAULT_REPORTS:
+            elif kind == FAULT_REPORTS:
                 d.fault_reports.append(fault_report_key(msg))
             else:
-                d.speed_commands.append((rec.log_time_ns * 1e-9, float(msg.data)))
+                target = msg.target_rad_s if hasattr(msg, "target_rad_s") else msg.data
+                d.speed_commands.append((rec.log_time_ns * 1e-9, float(target)))
     h = hashlib.sha256()
     for _, data in sorted(blocks, key=lambda b: b[0]):
         h.update(data)

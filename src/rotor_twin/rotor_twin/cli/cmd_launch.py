@@ -29,6 +29,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="integrator mode (default: the scenario's, else the params file's)")
     p.add_argument("--output", metavar="DIR",
                    help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
+    p.add_argument("--namespace", metavar="NAME", default="rotor",
+                   help="ROS namespace of the twin: every topic and service under /NAME "
+                   "(default: rotor); twins in different namespaces share one ROS graph "
+                   "(/diagnostics is global, hardware_id = NAME)")
+    p.add_argument("--foxglove", action="store_true",
+                   help="also start the Foxglove bridge (WebSocket on 127.0.0.1:8765 by "
+                   "default; open config/foxglove_layout.json in Foxglove)")
     p.set_defaults(func=run)
 
     d = subparsers.add_parser(
@@ -40,11 +47,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     d.add_argument("--output", metavar="DIR",
                    help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
-    d.set_defaults(func=run, config="twin.yaml", duration=None, scenario="default", mode=None)
+    d.set_defaults(func=run, config="twin.yaml", duration=None, scenario="default", mode=None,
+                   namespace="rotor", foxglove=False)
 
 
 def run(args: argparse.Namespace) -> int:
-    from rotor_twin.nodes.common import resolve_config
+    from rotor_twin.nodes.common import normalize_namespace, resolve_config
     from rotor_twin.nodes.scenario import ScenarioError, load_scenario
 
     try:
@@ -53,6 +61,10 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
+    try:
+        normalize_namespace(args.namespace)
+    except ValueError as exc:
+        raise UserError(f"--namespace: {exc}") from None
     scenario = None
     if args.scenario:
         name = "scenario_default.yaml" if args.scenario == "default" else args.scenario
@@ -68,6 +80,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = launch(config, output_dir=Path(args.output) if args.output else None,
                         duration_s=args.duration, scenario=scenario, mode=args.mode,
+                        namespace=args.namespace, foxglove=args.foxglove,
                         progress=lambda s: print(f"rotor-twin launch: {s}", flush=True))
     except LaunchError as exc:
         raise UserError(str(exc)) from None

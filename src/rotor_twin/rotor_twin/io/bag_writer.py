@@ -714,6 +714,16 @@ class BagWriter:
         return (_RESERVE_BASE + _RESERVE_PER_CHUNK * self._files[-1].chunks + schemas
                 + 4 * self._metadata_bytes)
 
+    def set_split(self, size_bytes: int | None, duration_s: float | None) -> None:
+        """Change the split limits while recording (None: no limit); the next message
+        checks them against the current file."""
+        if size_bytes is not None and size_bytes <= 0:
+            raise ValueError("split_size_bytes must be positive or None")
+        if duration_s is not None and duration_s <= 0:
+            raise ValueError("split_duration_s must be positive or None")
+        self._split_size = size_bytes
+        self._split_duration_ns = None if duration_s is None else int(duration_s * 1e9)
+
     def _maybe_split(self, log_time_ns: int) -> None:
         current = self._files[-1]
         if current.message_count == 0:

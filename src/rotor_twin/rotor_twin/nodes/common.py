@@ -6,14 +6,23 @@ import array
 import os
 import sys
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -26,23 +35,63 @@ from rotor_twin.errors import RotorTwinError
 from rotor_twin.nodes.loopback import apply_loopback_profile
 
 # ---------------------------------------------------------------- names
-PROBES_TOPIC = "/rotor/probes"
-PREDICTION_TOPIC = "/rotor/prediction"
-SPEED_COMMAND_TOPIC = "/rotor/speed_command"
-FAULT_REPORTS_TOPIC = "/rotor/fault_reports"
+# Every topic and service of a twin is relative: it resolves in the nodes' namespace, so
+# one twin per machine runs side by side with others in one graph (``rotor-twin launch
+# --namespace m1``, or ``--ros-args -r __ns:=/m1`` on each node). The launcher's default
+# namespace is ``rotor`` (``/rotor/probes``); a node started alone in the root namespace
+# uses ``/probes``. Only ``/diagnostics`` is global (REP-107), each status's hardware_id
+# naming the machine. ``clock`` is the twin's own simulated clock (``/clock`` in the root
+# namespace): nodes on ``use_sim_time`` in a namespace follow it through the remap
+# ``/clock:=clock`` (:data:`CLOCK_REMAP`, which the launcher adds).
+PROBES_TOPIC = "probes"
+PREDICTION_TOPIC = "prediction"
+#: rotor_twin_msgs/SpeedCommand, latched: the command the integrator acts on.
+SPEED_COMMAND_TOPIC = "speed_command"
+FAULT_REPORTS_TOPIC = "fault_reports"
 DIAGNOSTICS_TOPIC = "/diagnostics"
-CLOCK_TOPIC = "/clock"
-#: Simulated time (s) the integrator may step up to (std_msgs/Float64, latched); a
+CLOCK_TOPIC = "clock"
+#: Simulated time the integrator may step up to (rotor_twin_msgs/HoldUntil, latched); a
 #: scenario runner uses it to hold the twin until it is ready and at each step's time.
-HOLD_UNTIL_TOPIC = "/rotor/hold_until"
+HOLD_UNTIL_TOPIC = "hold_until"
 #: How far each consumer of the probe blocks has got (rotor_twin_msgs/Progress): in fast
 #: mode the integrator publishes a block only when the consumers it paces with took the
 #: previous one, so every node works within one block of the simulated clock.
-PROGRESS_TOPIC = "/rotor/progress"
-SET_SPEED_SERVICE = "/rotor/set_speed"
-SET_FAULT_SERVICE = "/rotor/set_fault"
+PROGRESS_TOPIC = "progress"
+SET_SPEED_SERVICE = "set_speed"
+SET_FAULT_SERVICE = "set_fault"
 TWIN_TOPICS = (PROBES_TOPIC, PREDICTION_TOPIC, SPEED_COMMAND_TOPIC, FAULT_REPORTS_TOPIC,
                DIAGNOSTICS_TOPIC)
+#: The launcher's namespace when none is given.
+DEFAULT_NAMESPACE = "rotor"
+#: Remap rule that points a node's time source (``/clock``) at its twin's clock.
+CLOCK_REMAP = "/clock:=clock"
+
+
+def namespace_args(namespace: str) -> list[str]:
+    """``--ros-args`` rules that put a node into ``namespace`` (with its twin's clock);
+    none for the root namespace."""
+    ns = normalize_namespace(namespace)
+    return [] if ns == "/" else ["-r", f"__ns:={ns}", "-r", CLOCK_REMAP]
+
+
+def normalize_namespace(namespace: str) -> str:
+    """``m1`` / ``/plant/m1/`` -> ``/m1`` / ``/plant/m1``; "" -> "/" (checked: ROS names)."""
+    ns = "/" + "/".join(p for p in str(namespace).split("/") if p)
+    for part in ns.strip("/").split("/"):
+        if part and not (part[0].isalpha() or part[0] == "_") or \
+                not all(c.isalnum() or c == "_" for c in part):
+            raise ValueError(f"namespace {namespace!r} is not a ROS name: each part must be "
+                             "letters, digits and underscores, not starting with a digit")
+    return ns
+
+
+def machine_name(node: Node, fallback: str) -> str:
+    """The machine a node serves: its namespace without the leading slash (``m1``,
+    ``plant/m1``), or ``fallback`` (the rotor file's name) in the root namespace. It is
+    the hardware_id of the node's diagnostics and the ``machine`` field of its messages."""
+    ns = node.get_namespace().strip("/")
+    return ns or fallback
+
 
 # ---------------------------------------------------------------- QoS
 #: Probe blocks: reliable, keep all. In fast mode the integrator outruns its consumers for
@@ -121,11 +170,60 @@ def diagnostic_array(node: Node, statuses: list[DiagnosticStatus],
     return msg
 
 
-def declare(node: Node, params: Mapping[str, object]) -> dict[str, object]:
-    """Declare every parameter up front; return their (possibly overridden) values."""
-    for name, default in params.items():
-        node.declare_parameter(name, default)
-    return {name: node.get_parameter(name).value for name in params}
+@dataclass(frozen=True)
+class Param:
+    """A node parameter: default (a value, or a ``Parameter.Type`` for "unset unless
+    given"), what it is, its unit, its range (inclusive; numbers), and whether a change
+    applies while the node runs (``live``; otherwise it is read-only once the node is up,
+    with ``why`` saying why)."""
+
+    default: object
+    description: str
+    unit: str = ""
+    range: tuple[float, float] | None = None
+    live: bool = False
+    why: str = "read when the node starts: restart the node to change it"
+
+    def descriptor(self) -> ParameterDescriptor:
+        d = ParameterDescriptor(description=self.description + (f" [{self.unit}]"
+                                                                 if self.unit else ""),
+                                read_only=not self.live)
+        d.additional_constraints = "applies live" if self.live else f"read-only: {self.why}"
+        if self.range is not None:
+            lo, hi = self.range
+            if isinstance(self.default, int) and not isinstance(self.default, bool):
+                d.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=0)]
+            else:
+                d.floating_point_range = [FloatingPointRange(from_value=float(lo),
+                                                             to_value=float(hi), step=0.0)]
+        return d
+
+
+def declare(node: Node, params: Mapping[str, Param | object],
+            apply: Callable[[str, object], str] | None = None) -> dict[str, object]:
+    """Declare every parameter up front with its descriptor; return the (possibly
+    overridden) values, None for an unset one. A value outside its range stops the node
+    with a clear error. ``apply(name, value)`` applies a live change, returning '' or why
+    the value cannot be used (the change is then refused with that reason); read-only
+    parameters are refused by rclpy ("Trying to set a read-only parameter")."""
+    for name, spec in params.items():
+        spec = spec if isinstance(spec, Param) else Param(spec, name, live=False)
+        try:
+            node.declare_parameter(name, spec.default, spec.descriptor())
+        except InvalidParameterValueException as exc:
+            raise ValueError(f"parameter {name}: {exc}") from None
+    if apply is not None:
+        def on_set(changes: list[Parameter]) -> SetParametersResult:
+            for change in changes:
+                if change.name in params:
+                    why = apply(change.name, change.value)
+                    if why:
+                        return SetParametersResult(successful=False,
+                                                   reason=f"{change.name}: {why}")
+            return SetParametersResult(successful=True)
+
+        node.add_on_set_parameters_callback(on_set)
+    return {name: node.get_parameter_or(name, Parameter(name)).value for name in params}
 
 
 # ---------------------------------------------------------------- files

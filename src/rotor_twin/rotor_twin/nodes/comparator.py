@@ -1,7 +1,7 @@
 """Comparator node: measured probe blocks vs the healthy prediction → fault flags.
 
-Subscribes ``/rotor/probes`` (ProbeBlock; reliable, keep all, compatible with the
-integrator) and ``/rotor/prediction`` (SteadyStatePrediction, transient_local). Blocks go
+Subscribes ``probes`` (ProbeBlock; reliable, keep all, compatible with the
+integrator) and ``prediction`` (SteadyStatePrediction, transient_local). Blocks go
 through the library's :class:`~rotor_twin.diagnosis.tracker.OrderTracker` (one
 measurement plane per probe pair at a node); each window's features go to a per-plane
 :class:`~rotor_twin.diagnosis.comparator.Comparator` with the predicted 1×.
@@ -11,13 +11,13 @@ taken in order, and each one is compared with the prediction for the speed it na
 (``target_speed_rad_s``, the commanded speed): a block whose prediction has not arrived
 waits for it (up to ``prediction_wait_s`` of wall time; a steady-state node that failed
 says so with an empty prediction, and the block is then compared without one). After
-each block it reports on ``/rotor/progress`` (rotor_twin_msgs/Progress), which paces the
+each block it reports on ``progress`` (rotor_twin_msgs/Progress), which paces the
 integrator in fast mode.
 
 Publishes ``/diagnostics`` (one status per detector: "comparator: rub", "comparator:
 crack", "comparator: oil_whirl", plus "comparator: input" with the blocks taken) when a
 flag changes and once per second of wall time (a steady timer: it also reports while
-simulated time is held), and a ``/rotor/fault_reports`` FaultReport whenever a flag is
+simulated time is held), and a ``fault_reports`` FaultReport whenever a flag is
 raised or cleared, stamped with the simulated time of the window end that raised or
 cleared it.
 """
@@ -42,12 +42,18 @@ from rotor_twin.nodes import common
 from rotor_twin.nodes.messages import fault_flag_to_msg
 from rotor_twin_msgs.msg import FaultReport, ProbeBlock, Progress, SteadyStatePrediction
 
+P = common.Param
 PARAMETERS = {
-    "rotor_file": "two_span.yaml",
-    "n_revs": 32,  # revolutions per analysis window (even)
-    "step_revs": 16,  # window advance (overlap when < n_revs)
-    "status_period_s": 1.0,
-    "prediction_wait_s": 120.0,  # wall time a block waits for its speed's prediction
+    "rotor_file": P("two_span.yaml", "rotor YAML file (as given, else in config/)",
+                    why="the planes and the healthy model are set up at start-up"),
+    "n_revs": P(32, "revolutions per analysis window (even)", range=(2, 4096),
+                why="windows in progress were cut with it: restart the node"),
+    "step_revs": P(16, "window advance (overlap when < n_revs)", "rev", (1, 4096),
+                   why="windows in progress were cut with it: restart the node"),
+    "status_period_s": P(1.0, "period of the /diagnostics status", "s", (0.01, 3600.0),
+                         why="the status timer is set up at start-up"),
+    "prediction_wait_s": P(120.0, "wall time a block waits for its speed's prediction",
+                           "s", (0.0, 1e6), live=True),
 }
 DETECTORS = ("rub", "crack", "oil_whirl")
 LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
@@ -112,7 +118,7 @@ class ComparatorNode(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("comparator", **kwargs)
-        p = common.declare(self, PARAMETERS)
+        p = common.declare(self, PARAMETERS, self.apply_parameter)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
         model = load_model(self.rotor_path)
         self.planes = measurement_planes(model)
@@ -132,7 +138,8 @@ class ComparatorNode(Node):
         self.data_time_s: float | None = None  # simulated time of the latest sample taken
         self.gaps = 0
         self.windows = 0
-        self.hardware_id = f"rotor_twin:{model.name}"
+        self.machine = common.machine_name(self, model.name)
+        self.hardware_id = self.machine
 
         self.progress_pub = self.create_publisher(Progress, common.PROGRESS_TOPIC,
                                                   common.PROGRESS_QOS)
@@ -150,6 +157,13 @@ class ComparatorNode(Node):
         self.create_timer(float(p["status_period_s"]), self.status_tick, clock=steady)
         self.create_timer(0.5, self.take_blocks, clock=steady)  # prediction wait limit
         self.get_logger().info("planes: " + ", ".join(pl.name for pl in self.planes))
+
+    def apply_parameter(self, name: str, value) -> str:
+        """Apply a live parameter change ('' = applied)."""
+        if name == "prediction_wait_s":
+            self.prediction_wait_s = float(value)
+            self.take_blocks()  # a block waiting longer than the new limit goes on now
+        return ""
 
     def new_tracker(self) -> OrderTracker:
         return OrderTracker(self.planes, n_revs=self.n_revs, step_revs=self.step_revs)
@@ -244,7 +258,7 @@ class ComparatorNode(Node):
             del self.active[key]
         else:
             return False
-        self.report_pub.publish(fault_flag_to_msg(flag, t_s))
+        self.report_pub.publish(fault_flag_to_msg(flag, t_s, self.machine))
         self.get_logger().info(f"{flag.kind} at {flag.plane} "
                                f"{'RAISED' if flag.active else 'cleared'} "
                                f"(confidence {flag.confidence:.2f}, onset "

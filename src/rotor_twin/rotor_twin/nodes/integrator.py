@@ -1,13 +1,14 @@
 """Integrator node: steps the rotor in blocks and publishes the simulated probe signals.
 
-Publishes ``/rotor/probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated time,
-with the commanded speed it runs toward), ``/clock`` (simulated time, so other nodes run
-with ``use_sim_time``; every 0.1 s of wall time while held), ``/rotor/speed_command``
-(std_msgs/Float64, transient_local, on every change) and ``/diagnostics`` at 1 Hz
-("integrator: pacing", "integrator: solver"). Services ``~/set_speed`` and
-``/rotor/set_speed`` (SetSpeed), ``~/set_fault`` and ``/rotor/set_fault`` (SetFault).
+Names are relative to the node's namespace (the launcher's default: ``/rotor``).
+Publishes ``probes`` (rotor_twin_msgs/ProbeBlock, stamped with simulated time,
+with the commanded speed it runs toward), ``clock`` (simulated time, so other nodes run
+with ``use_sim_time``; every 0.1 s of wall time while held), ``speed_command``
+(rotor_twin_msgs/SpeedCommand, transient_local, on every change) and ``/diagnostics``
+at 1 Hz ("integrator: pacing", "integrator: solver"; hardware_id: the machine).
+Services ``set_speed`` (SetSpeed) and ``set_fault`` (SetFault).
 With ``wait_for_start`` the integrator holds simulated time at 0 until a
-``/rotor/hold_until`` (std_msgs/Float64, latched) arrives, and never steps past the last
+``hold_until`` (rotor_twin_msgs/HoldUntil, latched) arrives, and never steps past the last
 value received: a scenario runner (the launcher) releases it once every node listens and
 holds it at each step's time, so steps act at exactly their simulated time.
 
@@ -15,7 +16,7 @@ Mode ``realtime`` keeps pace with the wall clock. Mode ``fast`` is deterministic
 fast as its consumers allow: it steps ``blocks_per_call`` blocks per stepper call (never
 past the hold; bitwise the same data as one block per call) and publishes them one by
 one, each at most the second beyond the last block every consumer named in
-``pace_with`` that reports on ``/rotor/progress`` (the comparator, the recorder) has
+``pace_with`` that reports on ``progress`` (the comparator, the recorder) has
 taken; the clock stays at the block the slowest of them works on. So every node
 publishes within one block of the simulated time of its data, whatever the CPU load
 (a consumer silent for ``pace_timeout_s`` of wall time is no longer waited for until it
@@ -30,33 +31,51 @@ import math
 import time
 from collections import deque
 
-from rclpy._rclpy_pybind11 import RCLError
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
-from std_msgs.msg import Float64
 
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common
 from rotor_twin.nodes.simulation import ProbeBlockData, TwinSimulation
-from rotor_twin_msgs.msg import ProbeBlock, Progress
+from rotor_twin_msgs.msg import HoldUntil, ProbeBlock, Progress, SpeedCommand
 from rotor_twin_msgs.srv import SetFault, SetSpeed
 
+P = common.Param
 PARAMETERS = {
-    "rotor_file": "two_span.yaml",
-    "n_modes": 20,
-    "sample_rate_hz": 10_000.0,
-    "block_size": 100,
-    "mode": "realtime",
-    "initial_speed_rad_s": -1.0,  # < 0: the rotor file's speed.default_rad_s
-    "default_ramp_rad_s2": 50.0,
-    "faults_active": [""],  # names of rotor-file faults active from the start
-    "max_real_time_factor": 0.0,  # fast mode cap; 0 = none
-    "blocks_per_call": 10,  # fast mode: blocks per stepper call (split when published)
-    "wait_for_subscribers": 0,  # hold simulated time at 0 until /rotor/probes has this many
-    "wait_for_start": False,  # hold at 0 until /rotor/hold_until says how far to step
-    "pace_with": ["comparator", "recorder"],  # fast mode: consumers waited for (if running)
-    "pace_timeout_s": 30.0,  # wall time without progress after which a consumer is skipped
+    "rotor_file": P("two_span.yaml", "rotor YAML file (as given, else in config/)",
+                    why="the model is assembled at start-up: restart the node"),
+    "n_modes": P(20, "Craig-Bampton fixed-interface modes kept", range=(1, 10_000),
+                 why="the reduced model is built at start-up: restart the node"),
+    "sample_rate_hz": P(10_000.0, "probe sample rate", "Hz", (1.0, 1e7),
+                        why="the time step is compiled into the stepper at start-up"),
+    "block_size": P(100, "samples per probe block", range=(1, 1_000_000),
+                    why="consumers window the blocks from the first one"),
+    "mode": P("realtime", "realtime (paced to the wall clock) or fast (deterministic, "
+              "paced by its consumers)", why="the pacing is set up at start-up"),
+    "initial_speed_rad_s": P(Parameter.Type.DOUBLE, "speed at start; unset: the rotor "
+                             "file's speed.default_rad_s", "rad/s", (0.0, 1e6),
+                             why="only the start; command a new speed with set_speed"),
+    "default_ramp_rad_s2": P(50.0, "ramp used when a SetSpeed request gives 0", "rad/s^2",
+                             (1e-6, 1e9), live=True),
+    "faults_active": P(Parameter.Type.STRING_ARRAY, "rotor-file faults active from the "
+                       "start; unset: none", why="only the start; use the set_fault service"),
+    "max_real_time_factor": P(0.0, "fast mode: cap on simulated/wall time; 0 = none", "-",
+                              (0.0, 1e6), live=True),
+    "blocks_per_call": P(10, "fast mode: blocks per stepper call (split when published)",
+                         range=(1, 10_000), live=True),
+    "wait_for_subscribers": P(0, "hold simulated time at 0 until probes has this many "
+                              "subscribers", range=(0, 1000), why="a start-up gate"),
+    "wait_for_start": P(False, "hold at 0 until hold_until says how far to step",
+                        why="a start-up gate"),
+    "pace_with": P(["comparator", "recorder"], "fast mode: consumers (node names) waited "
+                   "for, if they run", live=True),
+    "pace_timeout_s": P(30.0, "wall time without progress after which a paced consumer "
+                        "is no longer waited for", "s", (0.0, 1e6), live=True),
 }
+#: SetFault.action constants -> TwinSimulation.command_fault's action
+FAULT_ACTIONS = {SetFault.Request.ACTION_INJECT: "inject", SetFault.Request.ACTION_CHANGE: "change",
+                 SetFault.Request.ACTION_CLEAR: "clear"}
 FAST_SLICE_S = 0.02  # fast mode: wall time spent publishing per callback, then services run
 FAST_PERIOD_S = 5e-3  # fast mode timer (when paced, progress reports drive publishing)
 HELD_CLOCK_PERIOD_S = 0.1  # while held: /clock repeated at this wall period
@@ -74,21 +93,21 @@ class Integrator(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("integrator", **kwargs)
-        p = common.declare(self, PARAMETERS)
+        p = common.declare(self, PARAMETERS, self.apply_parameter)
         if p["mode"] not in ("realtime", "fast"):
             raise ValueError(f"parameter mode must be 'realtime' or 'fast', got {p['mode']!r}")
         if int(p["block_size"]) < 1:
             raise ValueError(f"parameter block_size must be >= 1, got {p['block_size']}")
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
         model = load_model(self.rotor_path)
-        speed0 = float(p["initial_speed_rad_s"])
+        speed0 = p["initial_speed_rad_s"]
         self.sim = TwinSimulation(
             model,
             n_modes=int(p["n_modes"]),
             sample_rate_hz=float(p["sample_rate_hz"]),
-            initial_speed_rad_s=None if speed0 < 0 else speed0,
+            initial_speed_rad_s=None if speed0 is None else float(speed0),
             default_ramp_rad_s2=float(p["default_ramp_rad_s2"]),
-            faults_active=[f for f in p["faults_active"] if f],
+            faults_active=[f for f in p["faults_active"] or [] if f],
         )
         self.mode = str(p["mode"])
         self.block_size = int(p["block_size"])
@@ -100,7 +119,9 @@ class Integrator(Node):
         self.wait_for = int(p["wait_for_subscribers"])
         self.hold_until = 0.0 if bool(p["wait_for_start"]) else math.inf
         self.held = False
-        self.hardware_id = f"rotor_twin:{model.name}"
+        self.machine = common.machine_name(self, model.name)
+        self.hardware_id = self.machine
+        self.command_source = f"{self.get_fully_qualified_name()}: initial speed"
 
         # blocks stepped but not yet published (fast mode), and how to step them again
         self.pending: deque[tuple[ProbeBlockData | None, int]] = deque()  # (block, clock)
@@ -125,18 +146,15 @@ class Integrator(Node):
         self.probe_pub = self.create_publisher(ProbeBlock, common.PROBES_TOPIC,
                                                common.PROBES_PUB_QOS)
         self.clock_pub = self.create_publisher(Clock, common.CLOCK_TOPIC, common.CLOCK_QOS)
-        self.speed_pub = self.create_publisher(Float64, common.SPEED_COMMAND_TOPIC,
+        self.speed_pub = self.create_publisher(SpeedCommand, common.SPEED_COMMAND_TOPIC,
                                                common.LATCHED_QOS)
         self.diag_pub = self.create_publisher(common.DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                               common.EVENTS_QOS)
         self.twin_services = [
-            self.create_service(SetSpeed, name, self.on_set_speed)
-            for name in ("~/set_speed", common.SET_SPEED_SERVICE)
-        ] + [
-            self.create_service(SetFault, name, self.on_set_fault)
-            for name in ("~/set_fault", common.SET_FAULT_SERVICE)
+            self.create_service(SetSpeed, common.SET_SPEED_SERVICE, self.on_set_speed),
+            self.create_service(SetFault, common.SET_FAULT_SERVICE, self.on_set_fault),
         ]
-        self.create_subscription(Float64, common.HOLD_UNTIL_TOPIC, self.on_hold_until,
+        self.create_subscription(HoldUntil, common.HOLD_UNTIL_TOPIC, self.on_hold_until,
                                  common.LATCHED_SUB_QOS)
         self.create_subscription(Progress, common.PROGRESS_TOPIC, self.on_progress,
                                  common.PROGRESS_QOS)
@@ -163,6 +181,26 @@ class Integrator(Node):
             f"{self.sim.sample_rate_hz:g} Hz, blocks of {self.block_size}, mode {self.mode}, "
             f"speed {self.sim.speed_rad_s:g} rad/s; stepper: {self.sim.stepper.note}")
 
+    def apply_parameter(self, name: str, value) -> str:
+        """Apply a live parameter change ('' = applied; else why it is refused)."""
+        if not hasattr(self, "sim"):
+            return ""  # start-up: declared values are read by __init__
+        if name == "default_ramp_rad_s2":
+            self.sim.default_ramp_rad_s2 = float(value)
+        elif name == "max_real_time_factor":
+            self.max_rtf = float(value)
+            self.window = (time.monotonic(), self.time_s)
+            self.wall_start, self.sim_start = time.monotonic(), self.time_s
+        elif name == "blocks_per_call":
+            self.blocks_per_call = int(value)
+        elif name == "pace_with":
+            self.pace_with = {n.strip("/") for n in value if n}
+            self.graph_checked = -math.inf
+        elif name == "pace_timeout_s":
+            self.pace_timeout_s = float(value)
+        self.get_logger().info(f"parameter {name} = {value!r} applied")
+        return ""
+
     # ------------------------------------------------------------------ time
     @property
     def time_s(self) -> float:
@@ -175,8 +213,8 @@ class Integrator(Node):
         self.clock_wall = time.monotonic()
 
     # ------------------------------------------------------------------ stepping
-    def on_hold_until(self, msg: Float64) -> None:
-        hold = float(msg.data)
+    def on_hold_until(self, msg: HoldUntil) -> None:
+        hold = float(msg.sim_time_s)
         last_start = (self.sim.samples_done - self.block_size) * self.sim.dt
         if self.pending and last_start >= hold - 0.5 * self.sim.dt:
             self.discard_pending()  # stepped ahead past a lowered hold
@@ -206,7 +244,7 @@ class Integrator(Node):
             self.wall_start = wall
             if not self.consumers_listening():
                 return
-            self.get_logger().info(f"{self.wait_for} subscriber(s) on /rotor/probes: starting")
+            self.get_logger().info(f"{self.wait_for} subscriber(s) on probes: starting")
             self.wait_for = 0
             self.window = (wall, self.time_s)
         if self.mode == "realtime":
@@ -227,7 +265,7 @@ class Integrator(Node):
         self.advance_fast()
 
     def consumers_listening(self) -> bool:
-        """``wait_for_subscribers`` readers matched on /rotor/probes, and every consumer
+        """``wait_for_subscribers`` readers matched on probes, and every consumer
         to pace with among the graph's probe subscribers also seen reporting progress
         (so pacing holds from the first block)."""
         if self.probe_pub.get_subscription_count() < self.wait_for:
@@ -419,7 +457,7 @@ class Integrator(Node):
             try:
                 pub.publish(msg)
                 return
-            except RCLError:
+            except RuntimeError:  # rclpy's RCLError: the writer's history is full
                 if time.monotonic() > give_up:
                     raise
                 self.publish_retries += 1
@@ -427,7 +465,7 @@ class Integrator(Node):
     def to_msg(self, b: ProbeBlockData) -> ProbeBlock:
         msg = ProbeBlock()
         msg.header.stamp = common.stamp(b.t0_s)
-        msg.header.frame_id = self.sim.model.name
+        msg.machine = self.machine
         msg.sample_rate_hz = b.sample_rate_hz
         msg.probe_names = list(b.probe_names)
         msg.samples_per_probe = b.probes.shape[1]
@@ -451,6 +489,7 @@ class Integrator(Node):
                                    f"(ramp {request.ramp_rad_s2 or self.sim.default_ramp_rad_s2:g}"
                                    " rad/s^2)")
             if self.sim.target_rad_s != old_target:
+                self.command_source = request.source
                 self.publish_clock()  # the time it acts at, fresh for the steady-state node
                 self.publish_speed_command()
         else:
@@ -459,18 +498,29 @@ class Integrator(Node):
 
     def on_set_fault(self, request: SetFault.Request, response: SetFault.Response):
         params = {kv.key: kv.value for kv in request.parameters}
+        action = FAULT_ACTIONS.get(int(request.action))
+        if action is None:
+            response.accepted = False
+            response.reason = (f"action must be one of SetFault.ACTION_INJECT (1), "
+                               f"ACTION_CHANGE (2), ACTION_CLEAR (3); got {request.action}")
+            self.get_logger().warning(f"fault command refused: {response.reason}")
+            return response
         self.discard_pending()  # the command acts from the first block not yet published
-        result = self.sim.command_fault(request.name, request.kind, request.action, params)
+        result = self.sim.command_fault(request.name, request.kind, action, params)
         response.accepted, response.reason = result.accepted, result.reason
         if result.accepted:
-            self.get_logger().info(f"fault {request.action} {request.name!r} at "
+            self.get_logger().info(f"fault {action} {request.name!r} at "
                                    f"t = {self.time_s:.3f} s")
         else:
             self.get_logger().warning(f"fault command refused: {result.reason}")
         return response
 
     def publish_speed_command(self) -> None:
-        self.speed_pub.publish(Float64(data=self.sim.target_rad_s))
+        """The command acting from now (simulated time), with its ramp and its source."""
+        msg = SpeedCommand(machine=self.machine, target_rad_s=float(self.sim.target_rad_s),
+                           ramp_rad_s2=float(self.sim.ramp.ramp), source=self.command_source)
+        msg.header.stamp = common.stamp(self.time_s)
+        self.speed_pub.publish(msg)
 
     # ------------------------------------------------------------------ diagnostics
     def publish_diagnostics(self) -> None:

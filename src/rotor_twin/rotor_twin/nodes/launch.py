@@ -6,10 +6,10 @@ process group with its log in ``<output>/logs``. SIGINT/SIGTERM to the launcher 
 set in order: first the producers, then the recorder, so the bag is closed complete.
 A client node in the launcher process (``twin_launcher``, on simulated time) waits until
 the recorder listens to every twin topic, the comparator and steady_state nodes to their
-inputs and the integrator to ``/rotor/hold_until``; the integrator (``wait_for_start``)
+inputs and the integrator to ``hold_until``; the integrator (``wait_for_start``)
 holds simulated time at 0 until then. It then runs a
 :class:`~rotor_twin.nodes.scenario.Scenario` — for each step it lets the integrator run
-up to the step's time (``/rotor/hold_until``), so the step's service call acts at exactly
+up to the step's time (``hold_until``), so the step's service call acts at exactly
 that simulated time — or simply runs for ``duration_s``.
 The result is read back from the bag with :mod:`rotor_twin.io.bag_reader`.
 """
@@ -38,6 +38,9 @@ NODES = (  # (node name, console script, module)
     ("comparator", "rotor-twin-comparator", "rotor_twin.nodes.comparator"),
     ("recorder", "rotor-twin-recorder", "rotor_twin.nodes.recorder"),
 )
+#: started with ``foxglove=True`` (after the recorder, stopped with it)
+FOXGLOVE_BRIDGE = ("foxglove_bridge", "rotor-twin-foxglove-bridge",
+                   "rotor_twin.nodes.foxglove_bridge")
 STARTUP_TIMEOUT_S = 90.0
 STEP_TIMEOUT_S = 120.0  # wall time allowed for simulated time to reach one step
 DRAIN_TIMEOUT_S = 60.0  # wall time allowed for comparator/recorder to take the last blocks
@@ -163,22 +166,25 @@ class NodeProcess:
 class _Monitor:
     """The launcher's client node: simulated clock, predictions, fault reports, services."""
 
-    def __init__(self) -> None:
+    def __init__(self, namespace: str = "/") -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
-        from std_msgs.msg import Float64
 
         from rotor_twin.nodes import common
-        from rotor_twin_msgs.msg import FaultReport, SteadyStatePrediction
+        from rotor_twin_msgs.msg import FaultReport, HoldUntil, SteadyStatePrediction
         from rotor_twin_msgs.srv import SetFault, SetSpeed
 
         self.ctx = Context()
         rclpy.init(context=self.ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("twin_launcher", context=self.ctx, parameter_overrides=[
-            Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        self.node = rclpy.create_node(
+            "twin_launcher", namespace=namespace, context=self.ctx,
+            cli_args=["--ros-args", "-r", common.CLOCK_REMAP] if namespace != "/" else None,
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        self.machine = namespace.strip("/")  # the hardware_id of this twin's diagnostics
+        self.topic = self.node.resolve_topic_name  # relative name -> this twin's topic
         self.lock = threading.Lock()
         self.predictions: list[tuple[float, float]] = []
         self.flags: list[FaultFlag] = []
@@ -191,8 +197,8 @@ class _Monitor:
         self.recorder_status: dict[str, str] = {}
         self.node.create_subscription(DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                       self._on_diagnostics, common.EVENTS_QOS)
-        self.Float64 = Float64
-        self.hold_pub = self.node.create_publisher(Float64, common.HOLD_UNTIL_TOPIC,
+        self.HoldUntil = HoldUntil
+        self.hold_pub = self.node.create_publisher(HoldUntil, common.HOLD_UNTIL_TOPIC,
                                                    common.LATCHED_QOS)
         self.set_speed = self.node.create_client(SetSpeed, common.SET_SPEED_SERVICE)
         self.set_fault = self.node.create_client(SetFault, common.SET_FAULT_SERVICE)
@@ -221,6 +227,8 @@ class _Monitor:
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:
+            if self.machine and st.hardware_id != self.machine:
+                continue  # another twin's (/diagnostics is global)
             if st.name == "integrator: pacing":
                 with self.lock:
                     self.integrator_status = {kv.key: kv.value for kv in st.values}
@@ -233,7 +241,9 @@ class _Monitor:
 
     def hold_until(self, t_s: float) -> None:
         """Let the integrator step up to simulated time ``t_s`` (s) and hold there."""
-        self.hold_pub.publish(self.Float64(data=float(t_s)))
+        msg = self.HoldUntil(sim_time_s=float(t_s))
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.hold_pub.publish(msg)
 
     def ready(self, topics: tuple[str, ...]) -> bool:
         """Every node listens: recorder to the twin topics, comparator to the probes,
@@ -242,7 +252,7 @@ class _Monitor:
         from rotor_twin.nodes import common
 
         def has(topic: str, node: str) -> bool:
-            return any(s.node_name == node
+            return any(s.node_name == node and s.node_namespace == self.node.get_namespace()
                        for s in self.node.get_subscriptions_info_by_topic(topic))
 
         return (self.recorder_listening(topics) and has(common.PROBES_TOPIC, "comparator")
@@ -263,7 +273,8 @@ class _Monitor:
     def recorder_listening(self, topics: tuple[str, ...]) -> bool:
         for t in topics:
             subs = self.node.get_subscriptions_info_by_topic(t)
-            if not any(s.node_name == "recorder" for s in subs):
+            if not any(s.node_name == "recorder" and
+                       s.node_namespace == self.node.get_namespace() for s in subs):
                 return False
         return True
 
@@ -288,11 +299,15 @@ class _Monitor:
 
 def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | None = None,
            scenario: Scenario | None = None, mode: str | None = None,
+           namespace: str = "rotor", foxglove: bool = False,
            progress=print) -> LaunchResult:
-    """Run the node set until the scenario ends, ``duration_s`` of simulated time has
-    passed, or SIGINT/SIGTERM; stop it cleanly and return what happened."""
+    """Run the node set in ``namespace`` (every topic and service under it, /diagnostics
+    global) until the scenario ends, ``duration_s`` of simulated time has passed, or
+    SIGINT/SIGTERM; stop it cleanly and return what happened. ``foxglove``: also start
+    the Foxglove bridge (stopped with the recorder)."""
     from rotor_twin.nodes import common
 
+    namespace = common.normalize_namespace(namespace)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     out = Path(output_dir or Path("runs") / f"twin_{stamp}")
     (out / "logs").mkdir(parents=True, exist_ok=True)
@@ -316,13 +331,14 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
     monitor: _Monitor | None = None
     t_wall = time.monotonic()
     try:
-        for name, script, module in NODES:
+        for name, script, module in NODES + ((FOXGLOVE_BRIDGE,) if foxglove else ()):
             cmd = node_command(script, module) + ["--ros-args", "--params-file", str(config)]
+            cmd += common.namespace_args(namespace)
             for k, v in overrides.get(name, {}).items():
                 cmd += ["-p", f"{k}:={_param_text(v)}"]
             procs.append(NodeProcess(name, cmd, out / "logs" / f"{name}.log", env))
         progress(f"started {', '.join(p.name for p in procs)} (logs: {out / 'logs'})")
-        monitor = _Monitor()
+        monitor = _Monitor(namespace)
 
         def check() -> None:
             for p in procs:
@@ -417,9 +433,9 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
             with mon.lock:
                 st = dict(mon.recorder_status)
                 n_reports = len(mon.flags)
-            return int(st.get(f"count {common.PROBES_TOPIC}", "-1")) >= \
+            return int(st.get(f"count {mon.topic(common.PROBES_TOPIC)}", "-1")) >= \
                 result.integrator_blocks and \
-                int(st.get(f"count {common.FAULT_REPORTS_TOPIC}", "0")) >= n_reports
+                int(st.get(f"count {mon.topic(common.FAULT_REPORTS_TOPIC)}", "0")) >= n_reports
 
         if result.integrator_blocks >= 0:
             _poll_until(comparator_drained, DRAIN_TIMEOUT_S, stop)
@@ -480,11 +496,14 @@ def _execute(monitor: _Monitor, step) -> tuple[bool, str]:
         return True, ""
     if step.action == "set_speed":
         req = monitor.SetSpeed.Request(target_rad_s=step.args["target_rad_s"],
-                                       ramp_rad_s2=step.args["ramp_rad_s2"])
+                                       ramp_rad_s2=step.args["ramp_rad_s2"],
+                                       source=f"{monitor.node.get_fully_qualified_name()}: "
+                                              f"scenario step at {step.at_s:g} s")
         res = monitor.call(monitor.set_speed, req)
     else:
         req = monitor.SetFault.Request(
-            name=step.args["name"], kind=step.args["kind"], action=step.args["action"],
+            name=step.args["name"], kind=step.args["kind"],
+            action=getattr(monitor.SetFault.Request, f"ACTION_{step.args['action'].upper()}"),
             parameters=[KeyValue(key=k, value=v) for k, v in step.args["parameters"].items()])
         res = monitor.call(monitor.set_fault, req)
     return bool(res.accepted), str(res.reason)

@@ -10,22 +10,34 @@ from rotor_twin.records import FaultFlag, Prediction
 from rotor_twin_msgs.msg import FaultReport, HarmonicAmplitude, SteadyStatePrediction
 
 
-def fault_flag_to_msg(flag: FaultFlag, stamp_s: float) -> FaultReport:
-    """A FaultReport stamped ``stamp_s`` (simulated s) with the plane as frame id and in
-    the evidence."""
-    report = FaultReport(kind=flag.kind, confidence=float(flag.confidence),
+def plane_frame(plane: str) -> str:
+    """The frame id of a measurement plane (``node 24`` -> ``node_24``): letters, digits
+    and underscores, as a tf frame."""
+    return "".join(c if c.isalnum() else "_" for c in plane.strip())
+
+
+#: Prediction.stable (True / False / None) -> SteadyStatePrediction.stability.
+STABILITY = {True: SteadyStatePrediction.STABILITY_STABLE,
+             False: SteadyStatePrediction.STABILITY_UNSTABLE,
+             None: SteadyStatePrediction.STABILITY_UNKNOWN}
+
+
+def fault_flag_to_msg(flag: FaultFlag, stamp_s: float, machine: str = "") -> FaultReport:
+    """A FaultReport stamped ``stamp_s`` (simulated s), the plane's frame as frame id and
+    the plane's name in the evidence."""
+    report = FaultReport(machine=machine, kind=flag.kind, confidence=float(flag.confidence),
                          evidence=common.key_values({"plane": flag.plane, **flag.evidence}),
                          onset=common.stamp(max(flag.onset_s, 0.0)), active=bool(flag.active))
     report.header.stamp = common.stamp(stamp_s)
-    report.header.frame_id = flag.plane
+    report.header.frame_id = plane_frame(flag.plane)
     return report
 
 
-def prediction_to_msg(pred: Prediction, stamp: Time, frame_id: str) -> SteadyStatePrediction:
-    """A SteadyStatePrediction (harmonic indices flattened row by row)."""
-    msg = SteadyStatePrediction()
+def prediction_to_msg(pred: Prediction, stamp: Time, machine: str) -> SteadyStatePrediction:
+    """A SteadyStatePrediction (harmonic indices flattened row by row; no frame id: the
+    probes sit at several planes)."""
+    msg = SteadyStatePrediction(machine=machine)
     msg.header.stamp = stamp
-    msg.header.frame_id = frame_id
     msg.speeds_rad_s = common.doubles(pred.speeds_rad_s)
     msg.harmonic_frequencies_rad_s = common.doubles(pred.harmonic_frequencies_rad_s)
     idx = pred.harmonic_indices
@@ -38,7 +50,8 @@ def prediction_to_msg(pred: Prediction, stamp: Time, frame_id: str) -> SteadySta
     ]
     msg.orbit_x = common.doubles(pred.orbit_x)
     msg.orbit_y = common.doubles(pred.orbit_y)
-    msg.stable, msg.converged = bool(pred.stable), bool(pred.converged)
+    msg.stability = STABILITY[None if pred.stable is None else bool(pred.stable)]
+    msg.converged = bool(pred.converged)
     msg.solve_time_s = float(pred.solve_time_s)
     msg.message = pred.message
     return msg

@@ -107,7 +107,7 @@ def harmonic_balance_steady_state(model: RotorModel, speed_ref: float, faults: l
         amplitudes=P @ H.T,
         orbit_x=q[:, 0],
         orbit_y=q[:, 1],
-        stable=bool(sol.stable) if sol.stable is not None else True,
+        stable=bool(sol.stable) if sol.stable is not None else None,
         converged=bool(sol.converged),
         solve_time_s=time.perf_counter() - t,
         message=f"harmonic balance, {len(H)} harmonics ({sol.hset.label}), Floquet: "

@@ -11,16 +11,19 @@ nor the order in which topics arrive shifts a message in time (a message waits u
 later tick has come; when no tick has come for ``clock_wait_s`` of wall time, the
 clock has stopped and it is dated by the last one). Discovery runs on a steady
 timer. It adapts its QoS to what the publishers offer (as rosbag2 does) and stores those
-offers in the bag. Recording ``/rotor/probes``, it reports each block taken on
-``/rotor/progress``, which paces the integrator in fast mode. Status goes to
-``/diagnostics`` at 1 Hz.
+offers in the bag. Recording ``probes`` (in its namespace), it reports each block taken on
+``progress``, which paces the integrator in fast mode. Status goes to
+``/diagnostics`` at 1 Hz. In a namespace (one twin of a fleet) it records, of the global
+``/diagnostics``, only the arrays whose statuses name its machine (hardware_id = the
+namespace), and by default only topics in its namespace: each bag holds its own twin.
 SIGINT/SIGTERM stop it cleanly: messages already received by the middleware are
 drained into the bag before it is closed. A full disk (or another write error) stops it
 with one error line saying what the bag holds (closed and indexed by the writer) and exit
 status 1.
 
 Parameters: ``bag_dir`` (default ``bags/twin_<UTC timestamp>``), ``topics`` (string
-array; empty = every topic seen that has a publisher other than this node),
+array, relative names resolve in the node's namespace; empty = every topic seen that has a
+publisher other than this node, under the node's namespace when it has one),
 ``split_size_mb`` and ``split_duration_s`` (0 = no split), ``compression``,
 ``queue_depth``, ``discovery_period_s``, ``clock_wait_s``, plus the standard
 ``use_sim_time``.
@@ -88,20 +91,38 @@ def qos_to_dict(qos: QoSProfile) -> dict[str, Any]:
     }
 
 
+def parameters(stamp: str) -> dict[str, common.Param]:
+    """The recorder's parameters (``stamp``: the default bag name's UTC time)."""
+    P = common.Param
+    return {
+        "bag_dir": P(f"bags/twin_{stamp}", "bag directory (must not exist)",
+                     why="the bag is opened at start-up"),
+        "topics": P(Parameter.Type.STRING_ARRAY, "topics to record (relative: in the node's "
+                    "namespace); unset: every topic with another publisher (in the "
+                    "namespace, if any)", why="subscriptions are chosen at start-up"),
+        "split_size_mb": P(0.0, "start a new file at this size; 0 = no split", "MiB",
+                           (0.0, 1e7), live=True),
+        "split_duration_s": P(0.0, "start a new file after this log-time span; 0 = no "
+                              "split", "s", (0.0, 1e9), live=True),
+        "compression": P("zstd", "MCAP chunk compression: zstd, lz4 or none",
+                         why="the bag's files are opened with it"),
+        "queue_depth": P(1000, "subscription depth (best-effort topics)", range=(1, 10**7),
+                         why="subscriptions are created with it"),
+        "discovery_period_s": P(0.5, "topic discovery period (steady clock)", "s",
+                                (0.01, 3600.0), why="the discovery timer is set up at "
+                                "start-up"),
+        "clock_wait_s": P(1.0, "wall time without a clock tick after which waiting messages "
+                          "are dated by the last one", "s", (0.0, 3600.0), live=True),
+    }
+
+
 class Recorder(Node):
     """Record topics into a bag; see the module docstring for parameters and behaviour."""
 
     def __init__(self, **kwargs: Any) -> None:
         super().__init__("recorder", **kwargs)
         stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
-        self.declare_parameter("bag_dir", f"bags/twin_{stamp}")
-        self.declare_parameter("topics", Parameter.Type.STRING_ARRAY)
-        self.declare_parameter("split_size_mb", 0.0)
-        self.declare_parameter("split_duration_s", 0.0)
-        self.declare_parameter("compression", "zstd")
-        self.declare_parameter("queue_depth", 1000)
-        self.declare_parameter("discovery_period_s", 0.5)
-        self.declare_parameter("clock_wait_s", 1.0)
+        common.declare(self, parameters(stamp), self._apply_parameter)
 
         split_mb = float(self.get_parameter("split_size_mb").value)
         split_s = float(self.get_parameter("split_duration_s").value)
@@ -126,10 +147,15 @@ class Recorder(Node):
         self._counts: dict[str, int] = {}  # messages written per topic
         self._stopping = False
         self.write_error: BagWriteError | None = None  # what stopped the recording, if any
-        self._hardware_id = socket.gethostname()
-        self._diag_pub = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self._own_topics = {"/diagnostics", "/rosout", "/parameter_events"}
-        self._progress_pub = None  # created when /rotor/probes is recorded
+        ns = self.get_namespace().rstrip("/")
+        self._ns_prefix = ns + "/" if ns else ""  # "" in the root namespace
+        self._machine = ns.strip("/")
+        self._hardware_id = self._machine or socket.gethostname()
+        self._diagnostics = self.resolve_topic_name(common.DIAGNOSTICS_TOPIC)
+        self._probes = self.resolve_topic_name(common.PROBES_TOPIC)
+        self._diag_pub = self.create_publisher(DiagnosticArray, common.DIAGNOSTICS_TOPIC, 10)
+        self._own_topics = {self._diagnostics, "/rosout", "/parameter_events"}
+        self._progress_pub = None  # created when the probes are recorded
         # simulated time of publication: every /clock tick with its source timestamp;
         # messages whose publication instant no tick has passed yet wait in _pending
         self._clock_wait_s = float(self.get_parameter("clock_wait_s").value)
@@ -158,6 +184,22 @@ class Recorder(Node):
             f"to {self.writer.path}"
         )
 
+    def _apply_parameter(self, name: str, value: Any) -> str:
+        """Apply a live parameter change ('' = applied)."""
+        if not hasattr(self, "writer"):
+            return ""
+        if name in ("split_size_mb", "split_duration_s"):
+            mb = float(value if name == "split_size_mb" else
+                       self.get_parameter("split_size_mb").value)
+            sec = float(value if name == "split_duration_s" else
+                        self.get_parameter("split_duration_s").value)
+            self.writer.set_split(int(mb * 1024 * 1024) if mb > 0 else None,
+                                  sec if sec > 0 else None)
+        elif name == "clock_wait_s":
+            self._clock_wait_s = float(value)
+        self.get_logger().info(f"parameter {name} = {value!r} applied")
+        return ""
+
     # ------------------------------------------------------------------ discovery
 
     def _is_only_mine(self, topic: str) -> bool:
@@ -171,6 +213,9 @@ class Recorder(Node):
         for topic, types in self.get_topic_names_and_types():
             if self._wanted and topic not in self._wanted:
                 continue
+            if not self._wanted and self._ns_prefix and not topic.startswith(self._ns_prefix) \
+                    and topic != self._diagnostics:
+                continue  # another twin's
             if topic in self._skipped:
                 continue
             if not self._wanted and topic in self._own_topics and self._is_only_mine(topic):
@@ -221,7 +266,7 @@ class Recorder(Node):
             return
         qos = self._adapted_qos(offers)
         self._reliability[topic] = qos.reliability
-        if topic == common.PROBES_TOPIC and self._progress_pub is None:
+        if topic == self._probes and self._progress_pub is None:
             self._progress_pub = self.create_publisher(Progress, common.PROGRESS_TOPIC,
                                                        common.PROGRESS_QOS)
 
@@ -262,6 +307,8 @@ class Recorder(Node):
         if self.writer.closed:
             return
         self._received += 1
+        if topic == self._diagnostics and self._machine and not self._mine(data):
+            return  # another machine's diagnostics
         received = int(info.get("received_timestamp") or time.time_ns())
         source = int(info.get("source_timestamp") or received)
         if self._pubclock is None:  # wall time: rosbag2's receive time
@@ -270,8 +317,16 @@ class Recorder(Node):
             self._write(topic, data, self._pubclock.at(source), source)
         else:
             self._pending.append((topic, data, source, time.monotonic()))
-        if topic == common.PROBES_TOPIC and self._progress_pub is not None:
+        if topic == self._probes and self._progress_pub is not None:
             self._report_progress(data)
+
+    def _mine(self, data: bytes) -> bool:
+        """A /diagnostics array with a status of this recorder's machine."""
+        try:
+            msg = deserialize_message(data, DiagnosticArray)
+        except Exception:  # noqa: BLE001 - undecodable: not ours to judge, keep it
+            return True
+        return any(st.hardware_id == self._machine for st in msg.status)
 
     def _write(self, topic: str, data: bytes, log_time: int, publish_time: int) -> None:
         if self.write_error is not None:
@@ -451,7 +506,8 @@ def main(args: list[str] | None = None) -> None:
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (BagWriteError, FileExistsError) as exc:  # cannot start the bag
+    except (BagWriteError, FileExistsError, ValueError) as exc:  # cannot start the bag
+        # (or a parameter out of its range)
         print(f"{sys.argv[0]}: error: {exc}", file=sys.stderr)
         status = 1
     finally:

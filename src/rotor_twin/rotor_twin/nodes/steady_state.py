@@ -1,9 +1,9 @@
 """Steady-state node: the healthy model's periodic response at the commanded speed.
 
-On every ``/rotor/speed_command`` (std_msgs/Float64, transient_local) and on demand
+On every ``speed_command`` (rotor_twin_msgs/SpeedCommand, transient_local) and on demand
 (``~/predict``, std_srvs/Trigger) it solves the steady state for the commanded speed in a
 worker thread (executor callbacks never wait for a solve) and publishes
-``/rotor/prediction`` (rotor_twin_msgs/SteadyStatePrediction, reliable + transient_local),
+``prediction`` (rotor_twin_msgs/SteadyStatePrediction, reliable + transient_local),
 one per command, in command order, stamped with the simulated time of publication. A
 solve that fails is published too, as a prediction with no harmonics (``converged``
 false, the error as ``message``), so a consumer waiting for that speed's prediction
@@ -19,7 +19,7 @@ import time
 
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.node import Node
-from std_msgs.msg import Float64
+from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from rotor_twin.io.rotor_file import load_model
@@ -27,14 +27,22 @@ from rotor_twin.nodes import common
 from rotor_twin.nodes.messages import prediction_to_msg
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.records import Prediction
-from rotor_twin_msgs.msg import SteadyStatePrediction
+from rotor_twin_msgs.msg import SpeedCommand, SteadyStatePrediction
 
+P = common.Param
 PARAMETERS = {
-    "rotor_file": "two_span.yaml",
-    "n_harmonics": 3,
-    "model_faults": [""],  # rotor-file faults that belong to the healthy machine (HB)
-    "n_modes": -1,  # HB on the Craig–Bampton model with n modes; -1: exact condensation
-    "predict_timeout_s": 60.0,
+    "rotor_file": P("two_span.yaml", "rotor YAML file (as given, else in config/)",
+                    why="the model is assembled at start-up: restart the node"),
+    "n_harmonics": P(3, "harmonics kept in the prediction (0..n)", range=(1, 64),
+                     why="cached predictions were solved with it: restart the node"),
+    "model_faults": P(Parameter.Type.STRING_ARRAY, "rotor-file faults that belong to the "
+                      "healthy machine (solved by harmonic balance); unset: none (linear)",
+                      why="the healthy model is fixed at start-up: restart the node"),
+    "n_modes": P(Parameter.Type.INTEGER, "harmonic balance on the Craig-Bampton model with "
+                 "this many modes; unset: exact condensation", range=(1, 10_000),
+                 why="the reduced model is built at start-up: restart the node"),
+    "predict_timeout_s": P(60.0, "longest wait of a ~/predict call for its prediction",
+                           "s", (0.0, 1e6), live=True),
 }
 
 
@@ -43,21 +51,22 @@ class SteadyState(Node):
 
     def __init__(self, **kwargs) -> None:
         super().__init__("steady_state", **kwargs)
-        p = common.declare(self, PARAMETERS)
+        p = common.declare(self, PARAMETERS, self.apply_parameter)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
         model = load_model(self.rotor_path)
-        n_modes = int(p["n_modes"])
+        n_modes = p["n_modes"]
         self.predictor = SteadyStatePredictor(model, n_harmonics=int(p["n_harmonics"]),
-                                              faults=[f for f in p["model_faults"] if f],
-                                              n_modes=None if n_modes < 0 else n_modes)
+                                              faults=[f for f in p["model_faults"] or [] if f],
+                                              n_modes=None if n_modes is None else int(n_modes))
         self.timeout_s = float(p["predict_timeout_s"])
-        self.hardware_id = f"rotor_twin:{model.name}"
+        self.machine = common.machine_name(self, model.name)
+        self.hardware_id = self.machine
 
         self.pred_pub = self.create_publisher(SteadyStatePrediction, common.PREDICTION_TOPIC,
                                               common.LATCHED_QOS)
         self.diag_pub = self.create_publisher(common.DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                               common.EVENTS_QOS)
-        self.create_subscription(Float64, common.SPEED_COMMAND_TOPIC, self.on_speed_command,
+        self.create_subscription(SpeedCommand, common.SPEED_COMMAND_TOPIC, self.on_speed_command,
                                  common.LATCHED_SUB_QOS)
         self.create_service(Trigger, "~/predict", self.on_predict,
                             callback_group=MutuallyExclusiveCallbackGroup())
@@ -71,9 +80,15 @@ class SteadyState(Node):
                                        daemon=True)
         self.worker.start()
 
+    def apply_parameter(self, name: str, value) -> str:
+        """Apply a live parameter change ('' = applied)."""
+        if name == "predict_timeout_s":
+            self.timeout_s = float(value)
+        return ""
+
     # ------------------------------------------------------------------ requests
-    def on_speed_command(self, msg: Float64) -> None:
-        self.request(msg.data)
+    def on_speed_command(self, msg: SpeedCommand) -> None:
+        self.request(msg.target_rad_s)
 
     def request(self, speed: float) -> int:
         """Queue a solve; the count the result will reach. Every commanded speed gets its
@@ -124,15 +139,15 @@ class SteadyState(Node):
                 self.cv.notify_all()
 
     def to_msg(self, pred: Prediction) -> SteadyStatePrediction:
-        return prediction_to_msg(pred, self.get_clock().now().to_msg(), self.predictor.model.name)
+        return prediction_to_msg(pred, self.get_clock().now().to_msg(), self.machine)
 
     def failed_msg(self, speed: float, message: str) -> SteadyStatePrediction:
         """A prediction that says the solve for ``speed`` failed: no harmonics."""
-        msg = SteadyStatePrediction()
+        msg = SteadyStatePrediction(machine=self.machine)
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self.predictor.model.name
         msg.speeds_rad_s = common.doubles(self.predictor.model.speeds(speed))
-        msg.stable, msg.converged = False, False
+        msg.stability = SteadyStatePrediction.STABILITY_UNKNOWN
+        msg.converged = False
         msg.message = message
         return msg
 
@@ -142,7 +157,8 @@ class SteadyState(Node):
                   "predictions": self.done + 1, "cache_size": len(self.predictor.cache)}
         if pred is not None:
             values.update(solve_time_s=pred.solve_time_s, cached=pred.cached,
-                          stable=pred.stable, converged=pred.converged)
+                          stable="unknown" if pred.stable is None else pred.stable,
+                          converged=pred.converged)
         status = common.diagnostic_status("steady_state: prediction", level, message, values,
                                           self.hardware_id)
         self.diag_pub.publish(common.diagnostic_array(self, [status]))
