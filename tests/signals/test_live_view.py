@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-
 from rotor_twin.signals.live_view import LiveView, Plane, predicted_vectors
 
 
