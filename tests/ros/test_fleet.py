@@ -44,6 +44,7 @@ steps:
 COMMANDED = {"m1": {420.0, 450.0}, "m2": {300.0}}
 
 
+@pytest.mark.timeout(900)  # two node sets at once on a shared 2-core machine
 def test_two_namespaced_twins_in_one_graph_keep_to_themselves(tmp_path, recorder_domain):
     from rotor_twin.io.bag_reader import open_bag
 
@@ -58,11 +59,10 @@ def test_two_namespaced_twins_in_one_graph_keep_to_themselves(tmp_path, recorder
             env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     out = {}
     for ns, p in procs.items():
-        out[ns], _ = p.communicate(timeout=600)
+        out[ns], _ = p.communicate(timeout=840)
         assert p.returncode == 0, f"{ns}:\n{out[ns]}"
 
     for ns in SCENARIOS:
-        other = "m2" if ns == "m1" else "m1"
         with open_bag(tmp_path / ns / "bag") as bag:
             topics = set(bag.topics())
             assert topics == {f"/{ns}/{t}" for t in ("probes", "prediction", "speed_command",
@@ -98,4 +98,5 @@ def test_two_namespaced_twins_in_one_graph_keep_to_themselves(tmp_path, recorder
         # /diagnostics is global; the bag keeps this machine's statuses only
         ids = {st.hardware_id for d in diags for st in d.status}
         assert ids == {ns}, ids
-        assert other not in out[ns]
+        # the launcher's own summary: its predictions only
+        assert f"predictions: {len(COMMANDED[ns])}" in out[ns], out[ns]

@@ -102,10 +102,14 @@ def test_integrator_parameters_described_live_applied_others_refused(ros_node, t
     assert got[0].double_value == 160.0
 
 
-def test_a_value_outside_its_range_stops_the_node_with_a_clear_error(recorder_domain):
+@pytest.mark.parametrize("override", ["n_modes:=0", "initial_speed_rad_s:=300"])
+def test_a_bad_value_at_start_up_stops_the_node_with_a_clear_error(override, recorder_domain):
+    # out of its range; an integer where a double is declared
     proc = subprocess.run(
         [sys.executable, "-m", "rotor_twin.nodes.integrator", "--ros-args",
-         "--params-file", str(CONFIG), "-p", "n_modes:=0"],
+         "--params-file", str(CONFIG), "-p", override],
         capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2, proc.stdout + proc.stderr
-    assert "n_modes" in proc.stderr and "error" in proc.stderr, proc.stderr
+    name = override.split(":=")[0]
+    assert f"error: parameter {name}" in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr

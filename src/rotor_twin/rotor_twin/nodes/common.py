@@ -19,7 +19,7 @@ from rcl_interfaces.msg import (
     ParameterDescriptor,
     SetParametersResult,
 )
-from rclpy.exceptions import InvalidParameterValueException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
@@ -210,7 +210,7 @@ def declare(node: Node, params: Mapping[str, Param | object],
         spec = spec if isinstance(spec, Param) else Param(spec, name, live=False)
         try:
             node.declare_parameter(name, spec.default, spec.descriptor())
-        except InvalidParameterValueException as exc:
+        except (InvalidParameterValueException, InvalidParameterTypeException) as exc:
             raise ValueError(f"parameter {name}: {exc}") from None
     if apply is not None:
         def on_set(changes: list[Parameter]) -> SetParametersResult:
