@@ -40,7 +40,7 @@ def test_integrator_parameters_described_live_applied_others_refused(ros_node, t
     nodes = node_processes
     blocks, commands = [], []
     ros_node.create_subscription(ProbeBlock, common.PROBES_TOPIC, blocks.append,
-                                 common.PROBES_SUB_QOS)
+                                 common.PROBES_PUB_QOS)  # reliable, every block
     ros_node.create_subscription(SpeedCommand, common.SPEED_COMMAND_TOPIC, commands.append,
                                  common.LATCHED_SUB_QOS)
     log = tmp_path / "integrator.log"
@@ -64,10 +64,10 @@ def test_integrator_parameters_described_live_applied_others_refused(ros_node, t
     assert "[rad/s^2]" in desc["default_ramp_rad_s2"].description
     # "unset" is a parameter without a value, not a sentinel
     assert desc["faults_active"].type == ParameterType.PARAMETER_STRING_ARRAY
-    got = _result(nodes, params.get_parameters(["faults_active", "initial_speed_rad_s"]),
-                  "get").values
-    assert got[0].type == ParameterType.PARAMETER_NOT_SET
-    assert got[1].double_value == 300.0
+    unset = _result(nodes, params.get_parameters(["faults_active"]), "get").values
+    assert all(v.type == ParameterType.PARAMETER_NOT_SET for v in unset)  # no value
+    got = _result(nodes, params.get_parameters(["initial_speed_rad_s"]), "get").values
+    assert got[0].double_value == 300.0
 
     # refused: cannot apply live (read-only, with the reason), out of range
     res = _result(nodes, params.set_parameters([Parameter("rotor_file", value="dual_rotor.yaml")]),
@@ -91,9 +91,10 @@ def test_integrator_parameters_described_live_applied_others_refused(ros_node, t
     assert answer.accepted, answer.reason
     nodes.wait(lambda: blocks[-1].speed_rad_s[-1] == 340.0, 60.0, "speed at 340 rad/s")
     assert commands[-1].ramp_rad_s2 == 160.0 and commands[-1].source == "test"
+    taken = list(blocks)  # (the spin thread keeps appending)
     t = np.concatenate([common.stamp_s(b.header.stamp)
-                        + np.arange(b.samples_per_probe) / b.sample_rate_hz for b in blocks])
-    w = np.concatenate([np.asarray(b.speed_rad_s) for b in blocks])
+                        + np.arange(b.samples_per_probe) / b.sample_rate_hz for b in taken])
+    w = np.concatenate([np.asarray(b.speed_rad_s) for b in taken])
     ramp = (w > 300.0 + 1e-6) & (w < 340.0 - 1e-6)
     assert ramp.sum() > 500
     assert np.polyfit(t[ramp], w[ramp], 1)[0] == pytest.approx(160.0, rel=1e-3)
