@@ -27,6 +27,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "src" / "rotor_twin" / "rotor_tw
 LAYERS: dict[str, int] = {
     # foundation: no rotor_twin imports but each other
     "__init__": 0, "errors": 0, "records": 0, "paths": 0, "numba_cache": 0,
+    "dense_solve": 0,
     # the linear model and signal processing
     "model": 1, "signals": 1,
     # faults on the model, reduced models of it, files and bags to and from plain data
@@ -35,6 +36,8 @@ LAYERS: dict[str, int] = {
     "solvers": 3,
     # diagnosis from signals; linear analyses and recorded-run analysis
     "diagnosis": 4, "analysis": 4,
+    # parameter studies (many solves, Dask) over the layers below
+    "studies": 5, "estimation": 5,
     # the faces: figures, the ROS node set, the command line
     "plots": 5, "nodes": 6, "cli": 7,
 }

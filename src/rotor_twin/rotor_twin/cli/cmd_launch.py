@@ -8,6 +8,7 @@ import argparse
 import math
 from pathlib import Path
 
+from rotor_twin.cli.output import VerbOutput
 from rotor_twin.errors import UserError
 
 
@@ -56,9 +57,10 @@ def run(args: argparse.Namespace) -> int:
     from rotor_twin.nodes.scenario import ScenarioError, load_scenario
 
     try:
-        config = resolve_config(args.config, "twin.yaml")
+        config = resolve_config(args.config, "twin.yaml", "params file")
     except FileNotFoundError as exc:
         raise UserError(str(exc)) from None
+    _check_params_file(config)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
     try:
@@ -69,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
     if args.scenario:
         name = "scenario_default.yaml" if args.scenario == "default" else args.scenario
         try:
-            scenario = load_scenario(resolve_config(name, name))
+            scenario = load_scenario(resolve_config(name, name, "scenario file"))
         except (FileNotFoundError, ScenarioError) as exc:
             raise UserError(str(exc)) from None
         if args.duration is not None:
@@ -77,13 +79,54 @@ def run(args: argparse.Namespace) -> int:
 
     from rotor_twin.nodes.launch import LaunchError, launch
 
+    out = VerbOutput(args.command)
+    run_dir = out.folder(args.output, "--output") if args.output else None
     try:
-        result = launch(config, output_dir=Path(args.output) if args.output else None,
+        result = launch(config, output_dir=run_dir,
                         duration_s=args.duration, scenario=scenario, mode=args.mode,
                         namespace=args.namespace, foxglove=args.foxglove,
-                        progress=lambda s: print(f"rotor-twin launch: {s}", flush=True))
-    except LaunchError as exc:
-        raise UserError(str(exc)) from None
-    print(result.summary())
+                        progress=out.progress)
+    except LaunchError as exc:  # a node died or stopped making progress: not the user's
+        print(f"rotor-twin {args.command}: error: {exc}", file=out.err, flush=True)
+        return 1
+    out.say(_summary(result, args.command))
+    if result.interrupted:
+        return 130
     refused = [s for s in result.steps if not s[2]]
     return 1 if refused else 0
+
+
+def _summary(result, command: str) -> str:
+    """The launcher's summary headed by the verb (``demo`` is the twin's main job, ``twin
+    run``), the wall time split into start-up and run when the launcher measured both."""
+    text = result.summary()
+    first, _, rest = text.partition("\n")
+    label = "twin run" if command == "demo" else "launch"
+    startup = getattr(result, "startup_s", math.nan)
+    if math.isfinite(startup) and not result.interrupted:
+        first = (f"{label}: {result.sim_time_s:.2f} s simulated in "
+                 f"{result.wall_time_s - startup:.1f} s wall after a {startup:.1f} s start-up")
+    else:
+        first = first.replace("twin run:", f"{label}:", 1)
+    return first + ("\n" + rest if rest else "")
+
+
+def _check_params_file(path: Path) -> None:
+    """The params file is a readable YAML mapping of node names (UserError otherwise):
+    refused here in one line rather than by every node's ROS argument parser."""
+    import yaml
+
+    from rotor_twin.io.yaml_reader import TextFileError, describe_yaml_error, load_yaml, read_text
+
+    try:
+        data = load_yaml(read_text(path, what="params file"))
+    except TextFileError as exc:
+        raise UserError(str(exc)) from None
+    except yaml.YAMLError as exc:
+        where, problem = describe_yaml_error(exc)
+        raise UserError(f"{path}: {where}: {problem}") from None
+    if not isinstance(data, dict) or not all(
+            isinstance(v, dict) and isinstance(v.get("ros__parameters", {}), dict)
+            for v in data.values()):
+        raise UserError(f"{path}: not a ROS 2 params file (node name -> ros__parameters: "
+                        "{name: value})")

@@ -18,6 +18,7 @@ import numpy as np
 
 from rotor_twin.errors import RotorFileError
 from rotor_twin.faults import kernels
+from rotor_twin.model.plausibility import fault_parameter_problem
 
 REQUIRED = object()
 
@@ -113,7 +114,7 @@ class Fault(ABC):
             if v is None and p.default is not REQUIRED:
                 out[key] = None
                 continue
-            problem = p.check(v)
+            problem = p.check(v) or fault_parameter_problem(key, v)[0]  # plausible too
             if problem:
                 self._fail(key, problem)
             out[key] = v
@@ -179,14 +180,15 @@ class Fault(ABC):
         ``theta, speed`` [N] (or scalars). Returns ``f`` [N, n_local],
         ``∂f/∂q`` and ``∂f/∂q'`` [N, n_local, n_local]; zeros when inactive.
         """
-        q = np.ascontiguousarray(np.atleast_2d(q), dtype=np.float64)
-        qd = np.ascontiguousarray(np.atleast_2d(qd), dtype=np.float64)
+        # fresh writable C arrays: one compiled signature whatever the caller passes
+        q = np.array(q, dtype=np.float64, order="C", ndmin=2)
+        qd = np.array(qd, dtype=np.float64, order="C", ndmin=2)
         n_inst, n = q.shape
         if n != self.n_local or qd.shape != q.shape:
             raise ValueError(f"fault {self.name}: q and qd must be [N, {self.n_local}], "
                              f"got {q.shape} and {qd.shape}")
-        theta = np.ascontiguousarray(np.broadcast_to(theta, (n_inst,)), dtype=np.float64)
-        speed = np.ascontiguousarray(np.broadcast_to(speed, (n_inst,)), dtype=np.float64)
+        theta = np.array(np.broadcast_to(theta, (n_inst,)), dtype=np.float64)
+        speed = np.array(np.broadcast_to(speed, (n_inst,)), dtype=np.float64)
         f, J, Jd = kernels.empty_outputs(n_inst, n)
         if self.active:
             kernels.fault_eval_many(self.kind_code, self.params, q, qd, theta, speed, f, J, Jd)

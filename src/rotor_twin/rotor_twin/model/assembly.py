@@ -20,7 +20,7 @@ import scipy.sparse as sp
 
 from rotor_twin.errors import RotorFileError, UserError
 from rotor_twin.model.bearings import CoefficientTable, SpeedDependentSupports
-from rotor_twin.model.description import FaultSpec, RotorDescription
+from rotor_twin.model.description import DiagnosisSpec, FaultSpec, RotorDescription
 from rotor_twin.model.elements import Material, bearing_block, disk_matrices, shaft_element
 
 
@@ -154,6 +154,7 @@ class RotorModel:
     fault_specs: list[FaultSpec]
     max_speed_rad_s: float
     default_speed_rad_s: float
+    diagnosis: DiagnosisSpec = field(default_factory=DiagnosisSpec)
     M_shaft: np.ndarray | None = field(default=None, repr=False)  # shaft elements' mass only
     alpha0_mass: str = "all"  # "all": alpha0·M; "shaft": alpha0·M_shaft
     gravity_m_s2: np.ndarray = field(default_factory=lambda: np.array([0.0, -9.80665]))
@@ -544,6 +545,7 @@ def build_model(desc: RotorDescription) -> RotorModel:
         fault_specs=list(desc.faults),
         max_speed_rad_s=desc.speed_max_rad_s,
         default_speed_rad_s=desc.speed_default_rad_s,
+        diagnosis=desc.diagnosis,
         M_shaft=M_shaft,
         alpha0_mass=desc.damping_alpha0_mass,
         gravity_m_s2=gravity,

@@ -3,23 +3,24 @@
 Subscribes ``probes`` (ProbeBlock; reliable, keep all, compatible with the
 integrator) and ``prediction`` (SteadyStatePrediction, transient_local). Blocks go
 through the library's :class:`~rotor_twin.diagnosis.tracker.OrderTracker` (one
-measurement plane per probe pair at a node); each window's features go to a per-plane
-:class:`~rotor_twin.diagnosis.comparator.Comparator` with the predicted 1×.
+measurement plane per probe pair at a node); each window's features of all planes go to
+the library's model-based :class:`~rotor_twin.diagnosis.comparator.Comparator` (it
+evaluates the healthy model itself at every window's speed profile, so ramps are scored
+too; the offline study and replay analysis use the same class).
 
 What comes out is a function of the data alone, however the messages arrive: blocks are
-taken in order, and each one is compared with the prediction for the speed it names
-(``target_speed_rad_s``, the commanded speed): a block whose prediction has not arrived
-waits for it (up to ``prediction_wait_s`` of wall time; a steady-state node that failed
-says so with an empty prediction, and the block is then compared without one). After
-each block it reports on ``progress`` (rotor_twin_msgs/Progress), which paces the
-integrator in fast mode.
+taken in order, and each one waits for the prediction for the speed it names
+(``target_speed_rad_s``, the commanded speed; up to ``prediction_wait_s`` of wall time;
+a steady-state node that failed says so with an empty prediction), so the node set's
+pacing and its bags stay the same whichever node is slow. After each block it reports on
+``progress`` (rotor_twin_msgs/Progress), which paces the integrator in fast mode.
 
 Publishes ``/diagnostics`` (one status per detector: "comparator: rub", "comparator:
 crack", "comparator: oil_whirl", plus "comparator: input" with the blocks taken) when a
 flag changes and once per second of wall time (a steady timer: it also reports while
 simulated time is held), and a ``fault_reports`` FaultReport whenever a flag is
 raised or cleared, stamped with the simulated time of the window end that raised or
-cleared it.
+cleared it (the data's time, not the moment a lagging comparator got to it).
 """
 
 from __future__ import annotations
@@ -33,12 +34,12 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from rotor_twin.diagnosis.candidates import measurement_planes
 from rotor_twin.diagnosis.comparator import ERROR, OK, WARN, Comparator, FaultFlag
 from rotor_twin.diagnosis.features import SyncPrediction
 from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.model.assembly import RotorModel
-from rotor_twin.nodes import common
+from rotor_twin.nodes import common, status
 from rotor_twin.nodes.messages import fault_flag_to_msg
 from rotor_twin_msgs.msg import FaultReport, ProbeBlock, Progress, SteadyStatePrediction
 
@@ -61,30 +62,6 @@ LEVEL_NAMES = {OK: "OK", WARN: "WARN", ERROR: "ERROR"}
 #: and the settling, so the comparator takes every block, late rather than never).
 PROBES_QOS = QoSProfile(depth=500, reliability=ReliabilityPolicy.RELIABLE,
                         history=HistoryPolicy.KEEP_ALL)
-
-
-def measurement_planes(model: RotorModel) -> list[PlaneSpec]:
-    """One plane per node with two probes at different angles; the clearance of a rub
-    fault declared at that node (if any) enables the contact fraction."""
-    clearance = {}
-    for spec in model.fault_specs:
-        if "rub" in spec.kind and "node" in spec.params and "clearance_m" in spec.params:
-            clearance[model.node_index(spec.params["node"])] = float(spec.params["clearance_m"])
-    planes, seen = [], set()
-    for i, a in enumerate(model.probes):
-        if a.node in seen:
-            continue
-        for j in range(i + 1, len(model.probes)):
-            b = model.probes[j]
-            if b.node == a.node and abs(math.sin(b.angle_rad - a.angle_rad)) > 0.5:
-                planes.append(PlaneSpec(f"node {model.node_labels[a.node]}", i, j, a.angle_rad,
-                                        b.angle_rad, clearance.get(a.node)))
-                seen.add(a.node)
-                break
-    if not planes:
-        raise ValueError(f"{model.source}: the comparator needs two probes at one node "
-                         "(at different angles) to form a measurement plane")
-    return planes
 
 
 def speed_key(speed_rad_s: float) -> float:
@@ -120,13 +97,14 @@ class ComparatorNode(Node):
         super().__init__("comparator", **kwargs)
         p = common.declare(self, PARAMETERS, self.apply_parameter)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
+        status.report(f"loading model {self.rotor_path.name}")
         model = load_model(self.rotor_path)
         self.planes = measurement_planes(model)
         self.n_revs, self.step_revs = int(p["n_revs"]), int(p["step_revs"])
         self.tracker = self.new_tracker()
-        self.comparators = {pl.name: Comparator() for pl in self.planes}
-        # predictions by commanded speed (rounded to 1e-6 rad/s): each block is compared
-        # with the one for the speed it names, never with another
+        self.comparator = Comparator(model, self.planes)
+        # predictions by commanded speed (rounded to 1e-6 rad/s): a block waits for the one
+        # for the speed it names (the pacing contract of the node set)
         self.predictions: dict[float, SteadyStatePrediction] = {}
         self.given_up: set[float] = set()  # speeds whose prediction never came in time
         self.queue: deque[ProbeBlock] = deque()  # blocks received, not yet taken
@@ -220,7 +198,9 @@ class ComparatorNode(Node):
             self.progress_pub.publish(progress)
 
     def take(self, msg: ProbeBlock, msg_pred: SteadyStatePrediction | None) -> None:
-        """Track one block; compare the windows it completes with ``msg_pred``."""
+        """Track one block; compare the windows it completes with the healthy model
+        (``msg_pred``, the block's prediction, was waited for by the pacing contract; the
+        model-based comparator evaluates the healthy model itself)."""
         n = int(msg.samples_per_probe)
         if self.last_sequence is not None and msg.sequence != self.last_sequence + 1:
             self.gaps += 1  # lost or restarted blocks: windows must not span the gap
@@ -240,9 +220,7 @@ class ComparatorNode(Node):
         changed = False
         for f in features:
             self.windows += 1
-            plane = next(pl for pl in self.planes if pl.name == f.plane)
-            pred = sync_prediction(msg_pred, plane) if msg_pred is not None else None
-            for flag in self.comparators[f.plane].update(f, pred):
+            for flag in self.comparator.update(f):
                 changed |= self.track_flag(flag, f.t_end_s)
         if changed:
             self.publish_diagnostics()
@@ -280,10 +258,11 @@ class ComparatorNode(Node):
         statuses = []
         for kind in DETECTORS:
             flags = [f for (k, _), f in self.active.items() if k == kind]
-            scores = {pl: c.last_scores.get(kind, 0.0) for pl, c in self.comparators.items()}
-            values: dict[str, object] = {f"confidence {pl}": s for pl, s in scores.items()}
+            values: dict[str, object] = {
+                "confidence": self.comparator.last_scores.get(kind, 0.0),
+                **self.comparator.calibration()}
             values.update(windows=self.windows, block_gaps=self.gaps,
-                          settled=all(c.settled for c in self.comparators.values()))
+                          settled=self.comparator.settled)
             if flags:
                 worst = max(flags, key=lambda f: (f.level, f.confidence))
                 level, message = LEVEL_NAMES.get(worst.level, "WARN"), worst.message
@@ -310,7 +289,7 @@ class ComparatorNode(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return common.run_node(ComparatorNode, args)
+    return common.run_node(ComparatorNode, args, name="comparator")
 
 
 if __name__ == "__main__":

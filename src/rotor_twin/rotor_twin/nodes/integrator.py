@@ -36,7 +36,7 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.nodes import common
+from rotor_twin.nodes import common, status
 from rotor_twin.nodes.simulation import ProbeBlockData, TwinSimulation
 from rotor_twin_msgs.msg import HoldUntil, ProbeBlock, Progress, SpeedCommand
 from rotor_twin_msgs.srv import SetFault, SetSpeed
@@ -99,6 +99,7 @@ class Integrator(Node):
         if int(p["block_size"]) < 1:
             raise ValueError(f"parameter block_size must be >= 1, got {p['block_size']}")
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
+        status.report(f"loading model {self.rotor_path.name}")
         model = load_model(self.rotor_path)
         speed0 = p["initial_speed_rad_s"]
         self.sim = TwinSimulation(
@@ -108,6 +109,7 @@ class Integrator(Node):
             initial_speed_rad_s=None if speed0 is None else float(speed0),
             default_ramp_rad_s2=float(p["default_ramp_rad_s2"]),
             faults_active=[f for f in p["faults_active"] or [] if f],
+            progress=status.report,
         )
         self.mode = str(p["mode"])
         self.block_size = int(p["block_size"])
@@ -275,10 +277,16 @@ class Integrator(Node):
             return True
         wall = time.monotonic()
         self.gate_since = self.gate_since or wall
-        subscribers = {self.full_name(i) for i in
-                       self.get_subscriptions_info_by_topic(common.PROBES_TOPIC)}
+        infos = self.get_subscriptions_info_by_topic(common.PROBES_TOPIC)
+        # a reader is matched (DDS discovery) before the graph knows its node's name (it
+        # comes on ros_discovery_info): until then it may be a consumer to pace with
+        unnamed = len(infos) < self.probe_pub.get_subscription_count() or any(
+            i.node_name.startswith("_NODE_NAME_UNKNOWN") for i in infos)
+        subscribers = {self.full_name(i) for i in infos}
         self.update_paced(force=True)
         missing = [n for n in subscribers if self.wants_pacing(n) and n not in self.paced]
+        if unnamed:
+            missing.append("an unnamed probe subscriber")
         if missing and wall - self.gate_since > GATE_TIMEOUT_S:
             self.get_logger().warning(f"{', '.join(missing)} subscribed to the probes but "
                                       f"report no progress: starting without pacing by them")
@@ -458,6 +466,8 @@ class Integrator(Node):
                 pub.publish(msg)
                 return
             except RuntimeError:  # rclpy's RCLError: the writer's history is full
+                if common.stopping():  # a stop was asked for: do not hold it up
+                    return
                 if time.monotonic() > give_up:
                     raise
                 self.publish_retries += 1
@@ -536,9 +546,9 @@ class Integrator(Node):
             "integrator: pacing", pacing_level,
             f"{self.mode}, real-time factor {self.rtf:.2f}",
             {"mode": self.mode, "real_time_factor": self.rtf, "overruns": self.overruns,
-             "sim_time_s": sim_t, "blocks_published": self.blocks_published,
+             "sim_time_s": repr(float(sim_t)), "blocks_published": self.blocks_published,
              "publish_retries": self.publish_retries,
-             "held": self.held, "hold_until_s": self.hold_until,
+             "held": self.held, "hold_until_s": repr(float(self.hold_until)),
              "block_step_ms": 1e3 * self.step_wall_s, "speed_rad_s": self.sim.speed_rad_s,
              "target_rad_s": self.sim.target_rad_s,
              "paced_with": ",".join(sorted(self.paced)),
@@ -557,7 +567,7 @@ class Integrator(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return common.run_node(Integrator, args)
+    return common.run_node(Integrator, args, name="integrator")
 
 
 if __name__ == "__main__":

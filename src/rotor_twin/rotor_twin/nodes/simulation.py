@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
 from rotor_twin.faults import registry
+from rotor_twin.io.yaml_reader import clip, parse_parameter
 from rotor_twin.model.assembly import RotorModel
 from rotor_twin.model.bearings import SpeedFollower, SpeedOutOfRangeError
 
@@ -25,10 +26,18 @@ TWO_PI = 2.0 * math.pi
 
 @dataclass(frozen=True)
 class CommandResult:
-    """Outcome of a speed or fault command: accepted, or refused with a reason."""
+    """Outcome of a speed or fault command: accepted, or refused with a reason (at most
+    :data:`MAX_REASON_CHARS` characters: long inputs are not echoed in full)."""
 
     accepted: bool
     reason: str = ""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "reason", clip(" ".join(str(self.reason).split()),
+                                                MAX_REASON_CHARS))
+
+
+MAX_REASON_CHARS = 300
 
 
 @dataclass
@@ -126,16 +135,9 @@ class SpeedRamp:
 
 
 def parse_value(text: str) -> object:
-    """A parameter value given as text: YAML scalar (number, bool, string)."""
-    import yaml
-
-    try:
-        v = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ValueError(f"cannot read parameter value {text!r}: {exc}") from None
-    if isinstance(v, (dict, list)):
-        raise ValueError(f"parameter value {text!r} must be a single number, bool or word")
-    return v
+    """A parameter value given as text, read as a user writes it (``1e9``, ``1.0e-4``,
+    ``true``, a name; hex and other surprises refused): :func:`parse_parameter`."""
+    return parse_parameter(text)
 
 
 def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np.ndarray:
@@ -236,28 +238,19 @@ class CraigBamptonStepper:
             self._reduce(dofs, replaced)
         self.integ = self._integrator(self.projector @ q, self.projector @ qd)
 
-    #: The kernel's in-place state besides q, qd, qdd: the step matrices prepared at
-    #: ``_prep_omega`` (re-prepared when the speed moves beyond a tolerance) and the
-    #: last fault force. Saved with the state, so a rewind steps on bitwise as before.
-    _KERNEL_STATE = ("_prep_omega", "_Sinv", "_SinvM", "_SinvC", "_H", "_W", "_Y", "_SinvA",
-                     "_SinvB", "_T2", "_HT", "_YT", "_Fprev")
-
     def save_state(self) -> tuple:
         """The integrator's state (to rewind: a multi-block call after a failure, blocks
-        stepped ahead of a command)."""
+        stepped ahead of a command); stepping on from it repeats the same steps bitwise
+        (:meth:`NewmarkIntegrator.snapshot`; the table bearings' K, C are kept with it)."""
         g = self.integ
-        arrays = {k: getattr(g, k).copy() for k in self._KERNEL_STATE if hasattr(g, k)}
-        return (g, g.t, g.omega, g.theta, g.q.copy(), g.qd.copy(), g.qdd.copy(), arrays,
-                self.speed, self.theta, self.bearing_speed, g.K, g.C)
+        return g, g.snapshot(), self.speed, self.theta, self.bearing_speed, g.K, g.C
 
     def restore_state(self, saved: tuple) -> None:
-        (g, t, omega, theta, q, qd, qdd, arrays, self.speed, self.theta, self.bearing_speed,
-         g.K, g.C) = saved
+        g, snapshot, self.speed, self.theta, self.bearing_speed, K, C = saved
         self.integ = g
-        g.t, g.omega, g.theta = t, omega, theta
-        g.q[:], g.qd[:], g.qdd[:] = q, qd, qdd
-        for k, v in arrays.items():
-            getattr(g, k)[...] = v
+        if K is not g.K or C is not g.C:
+            g.set_matrices(K, C)
+        g.restore(snapshot)
 
     def advance(self, w: np.ndarray, theta0: float, speed0: float):
         """Step to the step-end speeds ``w``; (angles, probes [n_probes, n], contact).
@@ -290,17 +283,33 @@ class CraigBamptonStepper:
     def _take_bearings_at(self, speed: float) -> None:
         """The integrator's reduced K, C with the table bearings at ``speed`` (new arrays,
         so a saved state keeps its own), its step matrices prepared again."""
-        g = self.integ
-        g.K, g.C = (np.ascontiguousarray(a) for a in self.follow.matrices(speed))
-        g._prep_omega[0] = np.nan
+        self.integ.set_matrices(*self.follow.matrices(speed))
         self.bearing_speed = speed
 
 
-def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float) -> CraigBamptonStepper:
-    """The Craig–Bampton stepper, compiled and checked by a two-step dry run (a broken
-    library build fails here, at start-up, with the library's message)."""
+def make_stepper(model: RotorModel, n_modes: int, dt: float, speed: float,
+                 progress: Callable[[str], None] | None = None) -> CraigBamptonStepper:
+    """The Craig–Bampton stepper, compiled and checked by a two-step dry run, healthy and
+    with each fault the rotor file declares active in turn, so a fault injected later
+    never waits for a kernel variant to compile (nor for its reduction: it is kept).
+    A broken library build fails here, at start-up, with the library's message.
+    ``progress`` is told each phase ("compiling kernels: time stepping with rub (rub)")."""
+    say = progress or (lambda _phase: None)
+    say(f"reducing the model (Craig-Bampton, {n_modes} modes)")
     cb = CraigBamptonStepper(model, n_modes, dt, speed)
+    say("compiling kernels: time stepping")
     cb.advance(np.full(2, speed), 0.0, speed)
+    for spec in model.fault_specs:
+        say(f"compiling kernels: time stepping with {spec.kind} ({spec.name})")
+        try:
+            fault = registry.build_faults(model, [spec.name], {spec.name: {"active": True}})[0]
+            cb.set_faults([fault])
+            cb.advance(np.full(2, speed), 0.0, speed)
+        except Exception as exc:  # noqa: BLE001 (its injection will be refused with this)
+            say(f"warning: fault {spec.name!r} not compiled ahead ({type(exc).__name__}: "
+                f"{exc})")
+    cb.faults = []
+    cb._reduce((), ())
     cb.speed, cb.theta = float(speed), 0.0
     cb.reset()
     return cb
@@ -313,6 +322,7 @@ class TwinSimulation:
     applied between blocks or refused with a reason, leaving everything as it was.
     :meth:`step_block` never raises for a solver failure: the state is reset, the failure
     is kept in :attr:`last_failure` and counted, and the next block starts from rest.
+    ``progress`` is told what start-up is doing (reducing, compiling each kernel variant).
     """
 
     def __init__(
@@ -324,6 +334,7 @@ class TwinSimulation:
         initial_speed_rad_s: float | None = None,
         default_ramp_rad_s2: float = 50.0,
         faults_active: Iterable[str] = (),
+        progress: Callable[[str], None] | None = None,
     ) -> None:
         if sample_rate_hz <= 0 or not math.isfinite(sample_rate_hz):
             raise ValueError(f"sample_rate_hz must be positive, got {sample_rate_hz}")
@@ -347,7 +358,7 @@ class TwinSimulation:
         self.failures = 0
         self.last_failure = ""
         self.last_failure_time_s = -math.inf
-        self.stepper = make_stepper(model, n_modes, self.dt, speed0)
+        self.stepper = make_stepper(model, n_modes, self.dt, speed0, progress)
         self.fault_kinds = {f.name: f.kind for f in model.fault_specs}
         self.faults: dict = {}  # name -> rotor_twin.faults Fault
         self.active_faults: set[str] = set()

@@ -23,7 +23,7 @@ from rclpy.parameter import Parameter
 from std_srvs.srv import Trigger
 
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.nodes import common
+from rotor_twin.nodes import common, status
 from rotor_twin.nodes.messages import prediction_to_msg
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.records import Prediction
@@ -53,8 +53,10 @@ class SteadyState(Node):
         super().__init__("steady_state", **kwargs)
         p = common.declare(self, PARAMETERS, self.apply_parameter)
         self.rotor_path = common.resolve_config(str(p["rotor_file"]), "two_span.yaml")
+        status.report(f"loading model {self.rotor_path.name}")
         model = load_model(self.rotor_path)
         n_modes = p["n_modes"]
+        status.report("preparing the steady-state predictor")
         self.predictor = SteadyStatePredictor(model, n_harmonics=int(p["n_harmonics"]),
                                               faults=[f for f in p["model_faults"] or [] if f],
                                               n_modes=None if n_modes is None else int(n_modes))
@@ -123,6 +125,7 @@ class SteadyState(Node):
                 if not self.running:
                     return
                 speed, t_request = self.pending.pop(0)
+            status.report(f"predicting the steady state at {speed:g} rad/s")
             try:
                 pred = self.predictor.predict(speed)
                 level, message = ("OK" if pred.converged else "WARN"), pred.message
@@ -130,13 +133,17 @@ class SteadyState(Node):
                 pred, level = None, "ERROR"
                 message = f"steady state at {speed:g} rad/s failed: {type(exc).__name__}: {exc}"
                 self.get_logger().error(message)
-            self.pred_pub.publish(self.to_msg(pred) if pred is not None
-                                  else self.failed_msg(speed, message))
-            latency = time.monotonic() - t_request
-            self.publish_diagnostics(speed, pred, level, message, latency)
             with self.cv:
+                if not self.running:  # stopping: the node's publishers are going away
+                    return
+                self.pred_pub.publish(self.to_msg(pred) if pred is not None
+                                      else self.failed_msg(speed, message))
+                latency = time.monotonic() - t_request
+                self.publish_diagnostics(speed, pred, level, message, latency)
                 self.done += 1
                 self.cv.notify_all()
+                if not self.pending:
+                    status.report("ready", busy=False)
 
     def to_msg(self, pred: Prediction) -> SteadyStatePrediction:
         return prediction_to_msg(pred, self.get_clock().now().to_msg(), self.machine)
@@ -171,7 +178,7 @@ class SteadyState(Node):
 
 
 def main(args: list[str] | None = None) -> int:
-    return common.run_node(SteadyState, args, threads=2)
+    return common.run_node(SteadyState, args, threads=2, name="steady_state")
 
 
 if __name__ == "__main__":

@@ -322,14 +322,18 @@ class OrbitShape:
 
 def orbit_shape(
     windows: AngleWindows, ix: int = 0, iy: int = 1, clearance_m: float | None = None,
-    contact_tolerance: float = 0.02,
+    contact_tolerance: float = 0.02, sync: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> OrbitShape:
-    """Shape features of the orbit traced by channels ``ix``/``iy`` in each window."""
+    """Shape features of the orbit traced by channels ``ix``/``iy`` in each window.
+    ``sync``: the windows' 1× x and y amplitudes when the caller has them already."""
     x = windows.samples[:, ix, :]
     y = windows.samples[:, iy, :]
     z = x + 1j * y
     zc = z - z.mean(axis=-1, keepdims=True)
-    X1, Y1 = (order_amplitudes(windows, (1.0,))[:, c, 0] for c in (ix, iy))
+    if sync is None:
+        X1, Y1 = (order_amplitudes(windows, (1.0,))[:, c, 0] for c in (ix, iy))
+    else:
+        X1, Y1 = sync
     Xf, Xb = forward_backward(X1, Y1)
     af, ab = np.abs(Xf), np.abs(Xb)
     major = af + ab
@@ -433,17 +437,19 @@ class Waterfall:
         a = self.amplitudes[:, channel, j]
         return self.speed_rad_s, np.abs(a), np.unwrap(np.angle(a))
 
-    def plot_bode(self, orders: tuple[float, ...] = (1.0, 2.0), channel: int = 0, ax=None):
-        """Bode plot (amplitude and phase vs speed) of the tracked orders."""
+    def plot_bode(self, orders: tuple[float, ...] = (1.0, 2.0), channel: int = 0, ax=None,
+                  title: str | None = None):
+        """Bode plot of the tracked orders, per sweep direction (see ``plots.signals``)."""
         from rotor_twin.plots.signals import plot_order_bode
 
-        return plot_order_bode(self, orders, channel, ax)
+        return plot_order_bode(self, orders, channel, ax, title=title)
 
-    def plot_waterfall(self, channel: int = 0, max_order: float = 4.0, ax=None):
-        """Order spectrum against speed (colour = amplitude, µm)."""
+    def plot_waterfall(self, channel: int = 0, max_order: float = 4.0, ax=None,
+                       title: str | None = None):
+        """Order spectrum against time, speed beside it (see ``plots.signals``)."""
         from rotor_twin.plots.signals import plot_order_waterfall
 
-        return plot_order_waterfall(self, channel, max_order, ax)
+        return plot_order_waterfall(self, channel, max_order, ax, title=title)
 
 
 def waterfall(
