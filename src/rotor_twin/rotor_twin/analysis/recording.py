@@ -22,6 +22,7 @@ PROBE_TYPE = "rotor_twin_msgs/msg/ProbeBlock"
 PREDICTION_TYPE = "rotor_twin_msgs/msg/SteadyStatePrediction"
 FAULT_TYPE = "rotor_twin_msgs/msg/FaultReport"
 DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
+SPEED_COMMAND_TYPE = "rotor_twin_msgs/msg/SpeedCommand"
 
 _LEVELS = {0: "OK", 1: "WARN", 2: "ERROR", 3: "STALE"}
 
@@ -31,18 +32,18 @@ TWIN_TOPICS: dict[str, tuple[str, str]] = {
                       "keyphasor (integrator)"),
     "/rotor/prediction": (PREDICTION_TYPE, "steady-state predictions per speed "
                           "(steady_state node, harmonic balance)"),
-    "/rotor/speed_command": ("std_msgs/msg/Float64", "speed set points, rad/s (integrator)"),
+    "/rotor/speed_command": (SPEED_COMMAND_TYPE, "speed set points, rad/s (integrator)"),
     "/rotor/fault_reports": (FAULT_TYPE, "faults raised and cleared (comparator)"),
     "/diagnostics": (DIAGNOSTICS_TYPE, "node health and detector states (all nodes)"),
     "/clock": ("rosgraph_msgs/msg/Clock", "simulated time (integrator)"),
+    "/rotor/clock": ("rosgraph_msgs/msg/Clock", "simulated time (integrator)"),
     "/rotor/progress": ("rotor_twin_msgs/msg/Progress", "how far each consumer has got "
                         "(pacing in fast mode)"),
-    "/rotor/hold_until": ("std_msgs/msg/Float64", "simulated time the launcher lets the "
+    "/rotor/hold_until": ("rotor_twin_msgs/msg/HoldUntil", "simulated time the launcher lets the "
                           "integrator run to, s"),
     "/rosout": ("rcl_interfaces/msg/Log", "node log messages"),
     "/parameter_events": ("rcl_interfaces/msg/ParameterEvent", "parameter changes"),
 }
-SPEED_COMMAND_TOPIC = "/rotor/speed_command"
 
 
 def topic_role(topic: str, type_name: str) -> str | None:
@@ -50,6 +51,10 @@ def topic_role(topic: str, type_name: str) -> str | None:
     known = TWIN_TOPICS.get(topic)
     if known and known[0] == type_name:
         return known[1]
+    # a twin in another namespace (launch --namespace NAME): /NAME/probes, ...
+    ns_known = TWIN_TOPICS.get("/rotor/" + topic.rsplit("/", 1)[-1])
+    if ns_known and ns_known[0] == type_name:
+        return ns_known[1]
     if type_name in (PROBE_TYPE, PREDICTION_TYPE, FAULT_TYPE, DIAGNOSTICS_TYPE):
         return next(r for t, r in TWIN_TOPICS.values() if t == type_name)
     return None
@@ -145,8 +150,10 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
     ptopic = probe_topic or (probe_topics[0] if probe_topics else None)
     wanted = [k for k, (t, _) in topics.items() if t in known and
               (t != PROBE_TYPE or k == ptopic)]
-    if topic_role(SPEED_COMMAND_TOPIC, topics.get(SPEED_COMMAND_TOPIC, ("", 0))[0]):
-        wanted.append(SPEED_COMMAND_TOPIC)
+    speed_topics = [k for k, (t, _) in topics.items() if t == SPEED_COMMAND_TYPE]
+    if ptopic and ptopic.rsplit("/", 1)[0] + "/speed_command" in speed_topics:
+        speed_topics = [ptopic.rsplit("/", 1)[0] + "/speed_command"]  # the probes' twin
+    wanted += speed_topics[:1]
     commands: list[tuple[float, float]] = []
 
     blocks: list = []
@@ -162,8 +169,8 @@ def _load(bag: Bag, probe_topic: str | None, progress: bool) -> Recording:
     for rec in it:
         msg = bag.decode(rec)
         tlog = rec.log_time_ns * 1e-9
-        if rec.topic == SPEED_COMMAND_TOPIC:
-            commands.append((tlog, float(msg.data)))
+        if rec.type_name == SPEED_COMMAND_TYPE:
+            commands.append((tlog, float(msg.target_rad_s)))
         elif rec.type_name == PROBE_TYPE:
             blocks.append(msg)
         elif rec.type_name == PREDICTION_TYPE:
