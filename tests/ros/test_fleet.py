@@ -100,3 +100,11 @@ def test_two_namespaced_twins_in_one_graph_keep_to_themselves(tmp_path, recorder
         assert ids == {ns}, ids
         # the launcher's own summary: its predictions only
         assert f"predictions: {len(COMMANDED[ns])}" in out[ns], out[ns]
+        # the analysis loader reads a namespaced twin's bag like the default one: every
+        # topic known, its speed commands (SpeedCommand) and probes
+        from rotor_twin.analysis.recording import load_recording
+
+        rec = load_recording(tmp_path / ns / "bag")
+        assert rec.unknown_topics == [], rec.unknown_topics
+        assert {w for _, w in rec.speed_commands} == COMMANDED[ns]
+        assert rec.probes is not None and rec.probes.blocks == len(blocks)
