@@ -30,6 +30,13 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="integrator mode (default: the scenario's, else the params file's)")
     p.add_argument("--output", metavar="DIR",
                    help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
+    p.add_argument("--namespace", metavar="NAME", default="rotor",
+                   help="ROS namespace of the twin: every topic and service under /NAME "
+                   "(default: rotor); twins in different namespaces share one ROS graph "
+                   "(/diagnostics is global, hardware_id = NAME)")
+    p.add_argument("--foxglove", action="store_true",
+                   help="also start the Foxglove bridge (WebSocket on 127.0.0.1:8765 by "
+                   "default; open config/foxglove_layout.json in Foxglove)")
     p.set_defaults(func=run)
 
     d = subparsers.add_parser(
@@ -41,11 +48,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     )
     d.add_argument("--output", metavar="DIR",
                    help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
-    d.set_defaults(func=run, config="twin.yaml", duration=None, scenario="default", mode=None)
+    d.set_defaults(func=run, config="twin.yaml", duration=None, scenario="default", mode=None,
+                   namespace="rotor", foxglove=False)
 
 
 def run(args: argparse.Namespace) -> int:
-    from rotor_twin.nodes.common import resolve_config
+    from rotor_twin.nodes.common import normalize_namespace, resolve_config
     from rotor_twin.nodes.scenario import ScenarioError, load_scenario
 
     try:
@@ -55,6 +63,10 @@ def run(args: argparse.Namespace) -> int:
     _check_params_file(config)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
+    try:
+        normalize_namespace(args.namespace)
+    except ValueError as exc:
+        raise UserError(f"--namespace: {exc}") from None
     scenario = None
     if args.scenario:
         name = "scenario_default.yaml" if args.scenario == "default" else args.scenario
@@ -72,6 +84,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         result = launch(config, output_dir=run_dir,
                         duration_s=args.duration, scenario=scenario, mode=args.mode,
+                        namespace=args.namespace, foxglove=args.foxglove,
                         progress=out.progress)
     except LaunchError as exc:  # a node died or stopped making progress: not the user's
         print(f"rotor-twin {args.command}: error: {exc}", file=out.err, flush=True)

@@ -13,13 +13,13 @@ then the recorder, so the bag is closed complete; if the launcher itself is kill
 nodes get SIGTERM from the kernel (``PR_SET_PDEATHSIG``) and stop the same way.
 A client node in the launcher process (``twin_launcher``, on simulated time) waits until
 the recorder listens to every twin topic, the comparator and steady_state nodes to their
-inputs and the integrator to ``/rotor/hold_until``; the integrator (``wait_for_start``)
+inputs and the integrator to ``hold_until``; the integrator (``wait_for_start``)
 holds simulated time at 0 until then. It then runs a
 :class:`~rotor_twin.nodes.scenario.Scenario` — for each step it lets the integrator run
-up to the step's time (``/rotor/hold_until``), so the step's service call acts at exactly
+up to the step's time (``hold_until``), so the step's service call acts at exactly
 that simulated time — or simply runs for ``duration_s``. Where the integrator stands is
 its own report (``/diagnostics`` "integrator: pacing": simulated time, held at the hold),
-with ``/clock`` as the faster of the two signals.
+with the twin's clock as the faster of the two signals.
 The result is read back from the bag with :mod:`rotor_twin.io.bag_reader`.
 """
 
@@ -56,6 +56,9 @@ NODES = (  # (node name, console script, module)
     ("comparator", "rotor-twin-comparator", "rotor_twin.nodes.comparator"),
     ("recorder", "rotor-twin-recorder", "rotor_twin.nodes.recorder"),
 )
+#: started with ``foxglove=True`` (after the recorder, stopped with it)
+FOXGLOVE_BRIDGE = ("foxglove_bridge", "rotor-twin-foxglove-bridge",
+                   "rotor_twin.nodes.foxglove_bridge")
 N_PRODUCERS = 3  # the first three are stopped first, the recorder after them
 #: Start-up: wall time (s) with no progress at all (no node entered a new phase, no busy
 #: node used CPU time, no part of the graph came up) before the launcher gives up. A node
@@ -140,22 +143,25 @@ def at_hold(clock_s: float, integrator_status: dict[str, str], t_s: float) -> bo
 class _Monitor:
     """The launcher's client node: simulated clock, predictions, fault reports, services."""
 
-    def __init__(self) -> None:
+    def __init__(self, namespace: str = "/") -> None:
         import rclpy
         from diagnostic_msgs.msg import DiagnosticArray
         from rclpy.context import Context
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
-        from std_msgs.msg import Float64
 
         from rotor_twin.nodes import common
-        from rotor_twin_msgs.msg import FaultReport, SteadyStatePrediction
+        from rotor_twin_msgs.msg import FaultReport, HoldUntil, SteadyStatePrediction
         from rotor_twin_msgs.srv import SetFault, SetSpeed
 
         self.ctx = Context()
         rclpy.init(context=self.ctx, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-        self.node = rclpy.create_node("twin_launcher", context=self.ctx, parameter_overrides=[
-            Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        self.node = rclpy.create_node(
+            "twin_launcher", namespace=namespace, context=self.ctx,
+            cli_args=["--ros-args", "-r", common.CLOCK_REMAP] if namespace != "/" else None,
+            parameter_overrides=[Parameter("use_sim_time", Parameter.Type.BOOL, True)])
+        self.machine = namespace.strip("/")  # the hardware_id of this twin's diagnostics
+        self.topic = self.node.resolve_topic_name  # relative name -> this twin's topic
         self.lock = threading.Lock()
         self.predictions: list[tuple[float, float]] = []
         self.flags: list[FaultFlag] = []
@@ -168,8 +174,8 @@ class _Monitor:
         self.recorder_status: dict[str, str] = {}
         self.node.create_subscription(DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                       self._on_diagnostics, common.EVENTS_QOS)
-        self.Float64 = Float64
-        self.hold_pub = self.node.create_publisher(Float64, common.HOLD_UNTIL_TOPIC,
+        self.HoldUntil = HoldUntil
+        self.hold_pub = self.node.create_publisher(HoldUntil, common.HOLD_UNTIL_TOPIC,
                                                    common.LATCHED_QOS)
         self.set_speed = self.node.create_client(SetSpeed, common.SET_SPEED_SERVICE)
         self.set_fault = self.node.create_client(SetFault, common.SET_FAULT_SERVICE)
@@ -198,6 +204,8 @@ class _Monitor:
 
     def _on_diagnostics(self, msg) -> None:
         for st in msg.status:
+            if self.machine and st.hardware_id != self.machine:
+                continue  # another twin's (/diagnostics is global)
             if st.name == "integrator: pacing":
                 with self.lock:
                     self.integrator_status = {kv.key: kv.value for kv in st.values}
@@ -210,7 +218,9 @@ class _Monitor:
 
     def hold_until(self, t_s: float) -> None:
         """Let the integrator step up to simulated time ``t_s`` (s) and hold there."""
-        self.hold_pub.publish(self.Float64(data=float(t_s)))
+        msg = self.HoldUntil(sim_time_s=float(t_s))
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self.hold_pub.publish(msg)
 
     def missing(self, topics: tuple[str, ...]) -> list[tuple[str, str]]:
         """What is still missing for the set to be up, as (node, what) pairs: the
@@ -220,7 +230,7 @@ class _Monitor:
         from rotor_twin.nodes import common
 
         def has(topic: str, node: str) -> bool:
-            return any(s.node_name == node
+            return any(s.node_name == node and s.node_namespace == self.node.get_namespace()
                        for s in self.node.get_subscriptions_info_by_topic(topic))
 
         out = []
@@ -353,15 +363,19 @@ class _Run:
 
 def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | None = None,
            scenario: Scenario | None = None, mode: str | None = None,
+           namespace: str = "rotor", foxglove: bool = False,
            progress: Callable[[str], None] = print) -> LaunchResult:
-    """Run the node set until the scenario ends, ``duration_s`` of simulated time has
-    passed, or SIGINT/SIGTERM; stop it cleanly and return what happened.
+    """Run the node set in ``namespace`` (every topic and service under it, /diagnostics
+    global) until the scenario ends, ``duration_s`` of simulated time has passed, or
+    SIGINT/SIGTERM; stop it cleanly and return what happened. ``foxglove``: also start
+    the Foxglove bridge (stopped with the recorder).
 
     Raises :class:`LaunchError` (a node died: :class:`NodeDied`; or something stopped
     making progress) after stopping the others and closing the bag; its ``result`` holds
     what the run got to."""
     from rotor_twin.nodes import common
 
+    namespace = common.normalize_namespace(namespace)
     stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     out = Path(output_dir or Path("runs") / f"twin_{stamp}")
     logs = out / "logs"
@@ -387,13 +401,14 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
     failure: LaunchError | None = None
     t_wall = time.monotonic()
     try:
-        for name, script, module in NODES:
+        for name, script, module in NODES + ((FOXGLOVE_BRIDGE,) if foxglove else ()):
             cmd = node_command(script, module) + ["--ros-args", "--params-file", str(config)]
+            cmd += common.namespace_args(namespace)
             for k, v in overrides.get(name, {}).items():
                 cmd += ["-p", f"{k}:={_param_text(v)}"]
             nodes.add(NodeProcess(name, cmd, logs / f"{name}.log", env))
         progress(f"started {', '.join(p.name for p in nodes.procs)} (logs: {logs})")
-        monitor = _Monitor()
+        monitor = _Monitor(namespace)
         up = nodes.wait(lambda: monitor.missing(common.TWIN_TOPICS),
                         stall_s=STARTUP_STALL_S, what="the node set did not come up",
                         context="while the node set was starting")
@@ -510,11 +525,12 @@ def _finish(monitor: _Monitor, nodes: NodeSet, result: LaunchResult,
 
     def recorder_blocks() -> int:
         with mon.lock:
-            return int(mon.recorder_status.get(f"count {common.PROBES_TOPIC}", "-1"))
+            return int(mon.recorder_status.get(f"count {mon.topic(common.PROBES_TOPIC)}", "-1"))
 
     def recorder_reports() -> int:
         with mon.lock:
-            return int(mon.recorder_status.get(f"count {common.FAULT_REPORTS_TOPIC}", "0"))
+            key = f"count {mon.topic(common.FAULT_REPORTS_TOPIC)}"
+            return int(mon.recorder_status.get(key, "0"))
 
     # the comparator takes every block (keep-all) and may lag in fast mode: let it finish
     # the blocks published before stopping it; likewise the recorder (keep-all): every
@@ -547,11 +563,14 @@ def _execute(run: _Run, step) -> tuple[bool | None, str]:
         return True, ""
     if step.action == "set_speed":
         req = mon.SetSpeed.Request(target_rad_s=step.args["target_rad_s"],
-                                   ramp_rad_s2=step.args["ramp_rad_s2"])
+                                   ramp_rad_s2=step.args["ramp_rad_s2"],
+                                   source=f"{mon.node.get_fully_qualified_name()}: "
+                                          f"scenario step at {step.at_s:g} s")
         res = run.call(mon.set_speed, req, step.describe())
     else:
         req = mon.SetFault.Request(
-            name=step.args["name"], kind=step.args["kind"], action=step.args["action"],
+            name=step.args["name"], kind=step.args["kind"],
+            action=getattr(mon.SetFault.Request, f"ACTION_{step.args['action'].upper()}"),
             parameters=[KeyValue(key=k, value=v) for k, v in step.args["parameters"].items()])
         res = run.call(mon.set_fault, req, step.describe())
     if res is None:
@@ -562,7 +581,7 @@ def _execute(run: _Run, step) -> tuple[bool | None, str]:
 def _after_failure(result: LaunchResult, nodes: NodeSet) -> str:
     """What a failed run leaves: the others stopped, the bag and what it holds."""
     n = sum(result.topic_counts.values())
-    blocks = result.topic_counts.get("/rotor/probes", 0)
+    blocks = sum(c for t, c in result.topic_counts.items() if t.rsplit("/", 1)[-1] == "probes")
     if result.mcap_files:
         bag = (f"the bag {result.bag_dir} holds {n} messages ({blocks} probe blocks)"
                + (", cut short (truncated)" if result.truncated else
