@@ -87,7 +87,7 @@ def params_file(out: Path, sample_rate_hz: float) -> Path:
         p = node["ros__parameters"]
         if "rotor_file" in p:
             p["rotor_file"] = str(ROOT / "config" / p["rotor_file"])
-    cfg["integrator"]["ros__parameters"]["sample_rate_hz"] = float(sample_rate_hz)
+    cfg["/**/integrator"]["ros__parameters"]["sample_rate_hz"] = float(sample_rate_hz)
     path = out / "twin_soak.yaml"
     path.write_text(yaml.safe_dump(cfg, sort_keys=False))
     return path

@@ -53,7 +53,7 @@ def expected_reports(clone: Path) -> tuple[list[tuple[str, float, float]], float
     sc = load_scenario(clone / "config" / "scenario_default.yaml")
     params = yaml.safe_load((clone / "config" / "twin.yaml").read_text())
     rotor = yaml.safe_load((clone / "config" /
-                            params["integrator"]["ros__parameters"]["rotor_file"]).read_text())
+                            params["/**/integrator"]["ros__parameters"]["rotor_file"]).read_text())
     kinds = {name: spec["kind"] for name, spec in rotor["faults"].items()}
     spans, open_at = [], {}
     for step in sc.steps:

@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any
 
 from rotor_twin.io.bag_reader import open_bag
+from rotor_twin.records import FaultFlag
 
 #: The twin's topics by message type (their names depend on the twin's namespace).
 PROBES = "rotor_twin_msgs/msg/ProbeBlock"
@@ -58,8 +59,11 @@ class RunDigest:
 
 
 def fault_report_key(msg: Any) -> tuple:
-    """A FaultReport as a comparable tuple (all its fields)."""
-    return (round(_s(msg.header.stamp), 9), msg.kind, msg.header.frame_id, bool(msg.active),
+    """A FaultReport as a comparable tuple (all its fields; the plane named as the live
+    flag names it, :meth:`rotor_twin.records.FaultFlag.from_msg`: the frame id is derived
+    from it)."""
+    return (round(_s(msg.header.stamp), 9), msg.kind, FaultFlag.from_msg(msg).plane,
+            bool(msg.active),
             float(msg.confidence), round(_s(msg.onset), 9),
             tuple((kv.key, kv.value) for kv in msg.evidence))
 

@@ -7,8 +7,8 @@ data (hash of every block), the predictions, the speed commands and the fault re
 live. It also prints, per topic of the first run's bag, max |log time - header stamp|.
 ``--burn K`` keeps K busy-looping processes running meanwhile (a loaded machine).
 
-    .venv/bin/python tools/twin_determinism.py --runs 20            # the default scenario
-    .venv/bin/python tools/twin_determinism.py --runs 5 --burn 2 --keep runs/det
+    .venv/bin/python scripts/twin_determinism.py --runs 20            # the default scenario
+    .venv/bin/python scripts/twin_determinism.py --runs 5 --burn 2 --keep runs/det
 
 Exit status 0 when all runs are identical.
 """
