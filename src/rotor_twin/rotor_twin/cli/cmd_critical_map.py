@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from rotor_twin.analysis.critical_map import critical_speed_map
-from rotor_twin.cli.common import add_case_argument, load_case
+from rotor_twin.cli.common import add_case_argument, headless_plots, load_case
 from rotor_twin.cli.output import VerbOutput, add_json_argument
 from rotor_twin.errors import UserError
 
@@ -78,9 +78,7 @@ def run(args: argparse.Namespace) -> int:
                 f"{x['speed_rad_s']:.1f} ({x['bearing']} k{x['direction']}"
                 f" {x['stiffness_n_m']:.3g} N/m)" for x in xs))
     if plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
+        headless_plots()
         cm.plot(path=str(plot))
         out.wrote(plot, "critical speed map")
     out.json(cm.to_dict())

@@ -11,6 +11,7 @@ from rotor_twin.analysis.static import StaticResults, static_analysis
 from rotor_twin.cli.common import (
     add_case_argument,
     add_speed_arguments,
+    headless_plots,
     load_case,
     speed_from_args,
 )
@@ -59,9 +60,7 @@ def run(args: argparse.Namespace) -> int:
     st = static_analysis(model, w)
     out.say(format_table(st))
     if plot:
-        import matplotlib
-
-        matplotlib.use("Agg")
+        headless_plots()
         st.plot(path=str(plot))
         out.wrote(plot, "deflection, shear force and bending moment along the shaft")
     out.json(st.to_dict())
