@@ -207,8 +207,10 @@ def main() -> int:
 
     # a busy machine: kernels load slowly and a step's stretch may take a while; the soak
     # judges the data, not the launcher's patience
-    launch_module.STARTUP_TIMEOUT_S = max(launch_module.STARTUP_TIMEOUT_S, 600.0)
-    launch_module.STEP_TIMEOUT_S = max(launch_module.STEP_TIMEOUT_S, 900.0)
+    # (the launcher's deadlines measure progress: only the stall allowances are widened)
+    for name, floor in (("STARTUP_STALL_S", 600.0), ("RUN_STALL_S", 900.0),
+                        ("SERVICE_STALL_S", 300.0), ("PREDICTION_STALL_S", 300.0)):
+        setattr(launch_module, name, max(getattr(launch_module, name), floor))
 
     from rotor_twin.nodes.domain import claim_free_domain
 
