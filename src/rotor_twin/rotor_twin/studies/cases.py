@@ -70,6 +70,10 @@ def run_case(settings: dict[str, Any], case_id: int, values: np.ndarray) -> dict
         speed = model.default_speed_rad_s if speed is None else speed
         if settings["solver"] == "harmonic_balance":
             row.update(_harmonic_balance(model, speed, settings))
+        elif settings["solver"] == "diagnosis":
+            from rotor_twin.studies.detection import run_detection
+
+            row.update(run_detection(model, speed, settings, case_id))
         else:
             row.update(_newmark(model, speed, settings))
     except (RotorTwinError, ValueError, np.linalg.LinAlgError, FloatingPointError) as exc:
@@ -82,6 +86,10 @@ def run_case(settings: dict[str, Any], case_id: int, values: np.ndarray) -> dict
 
 def output_columns(settings: dict[str, Any]) -> list[str]:
     """The result columns beyond the parameters, in table order."""
+    if settings["solver"] == "diagnosis":
+        from rotor_twin.studies.detection import COLUMNS
+
+        return list(COLUMNS)
     cols = ["converged", "error", "speed_rad_s"]
     for n in settings["nodes"]:
         for h in range(1, settings["harmonics"] + 1):
@@ -92,12 +100,24 @@ def output_columns(settings: dict[str, Any]) -> list[str]:
     return cols
 
 
+def text_columns(settings: dict[str, Any]) -> tuple[str, ...]:
+    """The result columns that hold text (the rest are numbers)."""
+    if settings["solver"] == "diagnosis":
+        from rotor_twin.studies.detection import TEXT_COLUMNS
+
+        return tuple(TEXT_COLUMNS)
+    return ()
+
+
 def _complete(row: dict[str, Any], settings: dict[str, Any]) -> dict[str, Any]:
-    """Fill absent outputs with NaN (a failed case), so every row has every column."""
+    """Fill absent outputs with NaN ('' for text; a failed case), so every row has every
+    column."""
+    text = text_columns(settings)
     for c in output_columns(settings):
         if c not in row:
-            row[c] = np.nan
-    row["stable"] = float(row["stable"]) if row["stable"] is not None else np.nan
+            row[c] = "" if c in text else np.nan
+    if "stable" in row:
+        row["stable"] = float(row["stable"]) if row["stable"] is not None else np.nan
     return row
 
 

@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from rotor_twin.errors import UserError
-from rotor_twin.studies.cases import output_columns, run_case
+from rotor_twin.studies.cases import output_columns, run_case, text_columns
 from rotor_twin.studies.spec import Study, StudyError
 from rotor_twin.studies.store import StudyStore
 
@@ -74,7 +74,8 @@ def run_study(study: Study, out: str | Path, *, scheduler: str | None = None,
     processes, or on the Dask scheduler at ``scheduler`` (``tcp://HOST:8786``).
     ``max_cases``: stop after that many new cases (a partial run; resume later)."""
     settings = study.settings()
-    store = StudyStore(out, study.fingerprint(), study.n_cases, columns(study), fresh=fresh)
+    store = StudyStore(out, study.fingerprint(), study.n_cases, columns(study), fresh=fresh,
+                       text_columns=text_columns(settings))
     done = store.done_cases()
     todo = [i for i in range(study.n_cases) if i not in done]
     if max_cases is not None:

@@ -37,7 +37,7 @@ from rotor_twin.errors import UserError
 from rotor_twin.io.rotor_file import parse_rotor_dict, yaml_load
 from rotor_twin.paths import default_case
 
-SOLVERS = ("harmonic_balance", "newmark")
+SOLVERS = ("harmonic_balance", "newmark", "diagnosis")
 METHODS = ("grid", "lhs", "sobol")
 
 
@@ -95,6 +95,7 @@ class Study:
     seed: int
     parameters: list[Parameter]
     cases: np.ndarray = field(repr=False)  # [n_cases, n_parameters]
+    diagnosis: dict[str, Any] = field(default_factory=dict)
 
     @property
     def n_cases(self) -> int:
@@ -105,6 +106,7 @@ class Study:
         return {"rotor_raw": self.rotor_raw, "rotor_source": self.rotor_source,
                 "solver": self.solver, "faults": self.faults, "harmonics": self.harmonics,
                 "stability": self.stability, "nodes": self.nodes, "newmark": self.newmark,
+                "diagnosis": self.diagnosis,
                 "paths": [p.path for p in self.parameters],
                 "columns": [p.column for p in self.parameters]}
 
@@ -233,7 +235,7 @@ def parse_study(data: Any, source: str = "<study>", base: Path | None = None) ->
     if not isinstance(data, dict):
         raise StudyError(f"{source}: a study file is a mapping (rotor:, parameters:, ...)")
     allowed = {"name", "rotor", "solver", "faults", "harmonics", "stability", "nodes",
-               "newmark", "sampling", "parameters"}
+               "newmark", "diagnosis", "sampling", "parameters"}
     unknown = set(data) - allowed
     if unknown:
         raise StudyError(f"{source}: unknown keys {sorted(unknown)} (allowed: {sorted(allowed)})")
@@ -257,6 +259,7 @@ def parse_study(data: Any, source: str = "<study>", base: Path | None = None) ->
                              f"(faults: {', '.join(file_faults) or 'none'})")
     if solver == "harmonic_balance" and not faults:
         raise StudyError(f"{source}: harmonic balance needs at least one fault (faults:)")
+    diagnosis = _diagnosis_settings(data.get("diagnosis"), solver, faults, source)
     harmonics = data.get("harmonics", 3)
     if isinstance(harmonics, bool) or not isinstance(harmonics, int) or harmonics < 1:
         raise StudyError(f"{source}: harmonics: must be a positive integer")
@@ -289,7 +292,33 @@ def parse_study(data: Any, source: str = "<study>", base: Path | None = None) ->
                  rotor_source=str(rotor_path), rotor_raw=rotor_raw, solver=solver,
                  faults=faults, harmonics=harmonics, stability=bool(data.get("stability", True)),
                  nodes=nodes, newmark=newmark, method=method, n_samples=sampling.get("n"),
-                 seed=seed, parameters=parameters, cases=cases)
+                 seed=seed, parameters=parameters, cases=cases, diagnosis=diagnosis)
+
+
+def _diagnosis_settings(d: Any, solver: str, faults: list[str], source: str) -> dict[str, Any]:
+    """The ``diagnosis:`` settings of a detection study (keys and defaults in
+    :mod:`rotor_twin.studies.detection`)."""
+    from rotor_twin.studies.detection import DEFAULTS
+
+    if solver != "diagnosis":
+        if d:
+            raise StudyError(f"{source}: diagnosis: is for solver: diagnosis")
+        return {}
+    if len(faults) != 1:
+        raise StudyError(f"{source}: solver: diagnosis injects one fault: faults: [NAME]")
+    d = d or {}
+    if not isinstance(d, dict):
+        raise StudyError(f"{source}: diagnosis: must be a mapping")
+    unknown = set(d) - set(DEFAULTS)
+    if unknown:
+        raise StudyError(f"{source}: diagnosis: unknown keys {sorted(unknown)} "
+                         f"(allowed: {sorted(DEFAULTS)})")
+    out = dict(DEFAULTS)
+    for k, v in d.items():
+        out[k] = _num(d, k, f"{source}: diagnosis")
+        if out[k] < 0 or (k not in ("noise_m", "seed") and out[k] == 0):
+            raise StudyError(f"{source}: diagnosis.{k} must be positive, got {v!r}")
+    return out
 
 
 def _check_case(rotor_raw, rotor_path, parameters, values, faults, k):

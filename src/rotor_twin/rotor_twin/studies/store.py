@@ -22,9 +22,10 @@ class StudyStore:
     """Appends result rows to a study folder and tells which cases are done."""
 
     def __init__(self, folder: str | Path, fingerprint: str, n_cases: int, columns: list[str],
-                 *, fresh: bool = False):
+                 *, fresh: bool = False, text_columns: tuple[str, ...] = ()):
         self.folder = Path(folder)
         self.columns = columns
+        self.text_columns = tuple(text_columns)
         meta = self.folder / "study.json"
         if self.folder.exists() and not self.folder.is_dir():
             raise UserError(f"results {self.folder}: exists and is not a folder")
@@ -44,11 +45,13 @@ class StudyStore:
 
     @property
     def schema(self):
-        """Fixed column types (every part alike): case int64, converged bool, error string,
-        every other column float64 (NaN where a failed case has no value)."""
+        """Fixed column types (every part alike): case int64, converged bool, error and the
+        ``text_columns`` string, every other column float64 (NaN where a failed case has no
+        value)."""
         import pyarrow as pa
 
         kinds = {"case": pa.int64(), "converged": pa.bool_(), "error": pa.string()}
+        kinds.update({c: pa.string() for c in self.text_columns})
         cols = ["case"] + [c for c in self.columns if c != "case"]
         return pa.schema([(c, kinds.get(c, pa.float64())) for c in cols])
 
