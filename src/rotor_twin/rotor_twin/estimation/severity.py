@@ -1,11 +1,17 @@
 """Severity estimation: the fault parameters that explain measured order vectors.
 
 The harmonic-balance prediction of every probe's orders at every steady speed is fitted to
-the measured order vectors (weighted by their standard errors) with
-``scipy.optimize.least_squares``; the covariance of the parameters is ``(JᵀJ)⁻¹`` of the
-weighted residual's Jacobian (scaled up by the reduced χ² when the fit is worse than the
-noise), and the intervals are ±1.96 σ (95 %). Positive parameters (clearance, contact
-stiffness) are fitted in their logarithm, so their intervals are multiplicative.
+the measured order vectors with ``scipy.optimize.least_squares``, each weighted by its
+uncertainty: the standard error of the order estimate (the recording's noise) and the
+model's own relative uncertainty ``model_uncertainty`` ε (1σ, default 1 % as the
+comparator's: the twin's 20-mode Craig–Bampton model differs from the full FE model by
+0.1–2 % in 1×; for a real machine set it from the model's validation) in quadrature,
+``σ² = σ_noise² + (ε |V_measured|)²``. Without ε a long, quiet recording claims a precision
+the model does not have (the truth fell outside the intervals of twin recordings). The
+covariance of the parameters is ``(JᵀJ)⁻¹`` of the weighted residual's Jacobian (scaled up
+by the reduced χ² when the fit is worse than that), and the intervals are ±1.96 σ (95 %).
+Positive parameters (clearance, contact stiffness) are fitted in their logarithm, so their
+intervals are multiplicative.
 
 - ``rub``: clearance, contact stiffness, friction of the rotor file's rub (HB);
 - ``crack``: depth ratio of the rotor file's crack (HB);
@@ -25,6 +31,7 @@ from rotor_twin.estimation.orders import OrderVectors
 from rotor_twin.model.assembly import RotorModel
 
 Z95 = 1.959963984540054
+MODEL_UNCERTAINTY = 0.01  # relative 1σ of the model's order predictions
 
 #: fitted parameters per fault kind: (key, fitted in log, lower, upper bound)
 PARAMETERS = {
@@ -68,6 +75,14 @@ class Estimate:
                 "chi2_reduced": self.chi2_reduced, "n_residuals": self.n_residuals,
                 "parameters": {p.name: {"value": p.value, "low_95": p.low, "high_95": p.high}
                                for p in self.parameters}}
+
+
+def _uncertainty(sigma_noise: np.ndarray, measured: np.ndarray, eps: float) -> np.ndarray:
+    """Standard uncertainty (per real and imaginary part) of each order vector: the noise of
+    its estimate and the model's relative uncertainty, in quadrature."""
+    if not 0.0 <= eps < 1.0:
+        raise UserError(f"model_uncertainty must be in [0, 1), got {eps}")
+    return np.sqrt(sigma_noise**2 + 0.5 * (eps * np.abs(measured)) ** 2)
 
 
 def _covariance(J: np.ndarray, chi2_red: float) -> np.ndarray:
@@ -117,10 +132,12 @@ def predict_orders(model: RotorModel, fault: str, values: dict[str, float],
 def estimate_fault(model: RotorModel, measured: OrderVectors, fault: str, *,
                    kind: str | None = None, initial: dict[str, float] | None = None,
                    fit: Sequence[str] | None = None, harmonics: int = 3,
-                   noise_floor_m: float | None = None) -> Estimate:
+                   noise_floor_m: float | None = None,
+                   model_uncertainty: float = MODEL_UNCERTAINTY) -> Estimate:
     """Fit the parameters of the rotor file's fault ``fault`` (kind rub or crack) to the
     measured order vectors. ``fit``: which parameters (default: all of the kind's);
-    ``initial``: starting values (default: the rotor file's)."""
+    ``initial``: starting values (default: the rotor file's); ``model_uncertainty``: the
+    model's relative 1σ per order vector (module docstring)."""
     from scipy.optimize import least_squares
 
     spec = next((s for s in model.fault_specs if s.name == fault), None)
@@ -143,8 +160,8 @@ def estimate_fault(model: RotorModel, measured: OrderVectors, fault: str, *,
     x0 = np.clip(x0, lb + 1e-9, ub - 1e-9)
     floor = noise_floor_m if noise_floor_m is not None else 1e-3 * float(
         np.abs(measured.vectors).max())
-    sig = np.maximum(measured.sigma, floor)
     meas = measured.vectors
+    sig = _uncertainty(np.maximum(measured.sigma, floor), meas, model_uncertainty)
 
     def values(x):
         return {k: float(np.exp(v) if lg else v) for (k, lg, _, _), v in zip(table, x,
@@ -183,16 +200,18 @@ def estimate_fault(model: RotorModel, measured: OrderVectors, fault: str, *,
 
 
 def estimate_unbalance(model: RotorModel, measured: OrderVectors,
-                       planes: Sequence[str | int]) -> Estimate:
+                       planes: Sequence[str | int], *,
+                       model_uncertainty: float = MODEL_UNCERTAINTY) -> Estimate:
     """m·r (kg·m) and phase (deg) per plane from the 1× vectors: weighted linear least
     squares with the model's influence coefficients (the whole unbalance, the rotor file's
-    own left out of the model)."""
+    own left out of the model); weights from the noise and ``model_uncertainty``."""
     from rotor_twin.analysis.balancing import model_influence
 
     V1, s1 = measured.order(1.0)
     A = model_influence(model, planes, measured.speeds_rad_s, measured.probes)  # [S, P, K]
     S, P, K = A.shape
-    w = 1.0 / np.maximum(s1, 1e-3 * np.abs(V1).max()).reshape(S * P)
+    s1 = _uncertainty(np.maximum(s1, 1e-3 * np.abs(V1).max()), V1, model_uncertainty)
+    w = 1.0 / s1.reshape(S * P)
     Af = A.reshape(S * P, K) * w[:, None]
     b = V1.reshape(S * P) * w
     # real form: unknowns [Re W, Im W]
