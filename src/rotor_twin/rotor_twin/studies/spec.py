@@ -3,7 +3,7 @@
 ::
 
     rotor: two_span.yaml            # path (relative to the study file) or a built-in name
-    solver: harmonic_balance        # or newmark
+    solver: harmonic_balance        # or newmark, or diagnosis (rotor_twin.studies.detection)
     faults: [rub]                   # rotor-file faults switched on in every case
     harmonics: 3                    # HB: harmonics per base frequency
     stability: true                 # HB: Floquet stability of each solution
