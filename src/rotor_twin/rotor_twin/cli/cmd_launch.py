@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import argparse
 import math
-from pathlib import Path
 
 from rotor_twin.cli.output import VerbOutput
 from rotor_twin.errors import UserError
@@ -20,7 +19,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
         "scripted scenario (or for --duration seconds of simulated time, or until Ctrl-C), "
         "stop everything cleanly and print a summary read back from the recorded MCAP bag.",
     )
-    p.add_argument("config", nargs="?", default="twin.yaml",
+    p.add_argument("config", nargs="?", default=None,
                    help="ROS 2 params file for the nodes (default: config/twin.yaml)")
     p.add_argument("--duration", type=float, metavar="S",
                    help="stop after S seconds of simulated time (without --scenario)")
@@ -30,13 +29,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="integrator mode (default: the scenario's, else the params file's)")
     p.add_argument("--output", metavar="DIR",
                    help="run directory for the bag and the node logs (default: runs/twin_<UTC>)")
-    p.add_argument("--namespace", metavar="NAME", default="rotor",
+    p.add_argument("--namespace", metavar="NAME",
                    help="ROS namespace of the twin: every topic and service under /NAME "
                    "(default: rotor); twins in different namespaces share one ROS graph "
                    "(/diagnostics is global, hardware_id = NAME)")
     p.add_argument("--foxglove", action="store_true",
                    help="also start the Foxglove bridge (WebSocket on 127.0.0.1:8765 by "
                    "default; open config/foxglove_layout.json in Foxglove)")
+    p.add_argument("--fleet", metavar="FLEET.yaml",
+                   help="run several twins at once in one ROS graph, one per machine of the "
+                   "fleet file (namespace, rotor file, params, scenario each; see "
+                   "config/fleet_two_machines.yaml); each machine's bag and logs in DIR/<machine>; "
+                   "one failing stops the others")
     p.set_defaults(func=run)
 
     d = subparsers.add_parser(
@@ -54,13 +58,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from rotor_twin.nodes.common import normalize_namespace, resolve_config
+    from rotor_twin.nodes.launch import check_params_file
     from rotor_twin.nodes.scenario import ScenarioError, load_scenario
 
+    if getattr(args, "fleet", None):
+        return run_fleet(args)
+    if args.namespace is None:
+        args.namespace = "rotor"
     try:
-        config = resolve_config(args.config, "twin.yaml", "params file")
+        config = resolve_config(args.config or "twin.yaml", "twin.yaml", "params file")
     except FileNotFoundError as exc:
         raise UserError(str(exc)) from None
-    _check_params_file(config)
+    check_params_file(config)
     if args.duration is not None and not (math.isfinite(args.duration) and args.duration > 0):
         raise UserError(f"--duration must be a positive number of seconds, got {args.duration}")
     try:
@@ -96,6 +105,40 @@ def run(args: argparse.Namespace) -> int:
     return 1 if refused else 0
 
 
+def run_fleet(args: argparse.Namespace) -> int:
+    """``launch --fleet FILE``: every machine of the fleet file at once, then a summary
+    per machine."""
+    given = [flag for flag, v in (("a params file", args.config), ("--scenario", args.scenario),
+                                  ("--duration", args.duration)) if v is not None]
+    if args.namespace is not None:
+        given.append("--namespace")
+    if given:
+        raise UserError(f"--fleet: give {' and '.join(given)} in the fleet file (per "
+                        "machine), not on the command line")
+    from rotor_twin.nodes.common import resolve_config
+    from rotor_twin.nodes.fleet import load_fleet
+    from rotor_twin.nodes.fleet import run_fleet as run_machines
+
+    try:
+        path = resolve_config(args.fleet, args.fleet, "fleet file")
+    except FileNotFoundError as exc:
+        raise UserError(str(exc)) from None
+    machines = load_fleet(path, foxglove=args.foxglove)
+    out = VerbOutput(args.command)
+    run_dir = out.folder(args.output, "--output") if args.output else None
+    out.progress(f"fleet {path}: " + ", ".join(
+        f"{m.name} ({m.rotor_file.name if m.rotor_file else 'params file rotor'})"
+        for m in machines))
+    result = run_machines(machines, output_dir=run_dir, mode=args.mode,
+                          foxglove=args.foxglove, progress=out.progress)
+    text = result.summary(lambda r: _summary(r, "launch"))
+    if result.errors:  # a machine failed: its message (node, log) on stderr too
+        print(f"rotor-twin {args.command}: error: machine {result.failed_first} failed "
+              f"(the others were stopped)", file=out.err, flush=True)
+    out.say(text)
+    return result.status
+
+
 def _summary(result, command: str) -> str:
     """The launcher's summary headed by the verb (``demo`` is the twin's main job, ``twin
     run``), the wall time split into start-up and run when the launcher measured both."""
@@ -109,24 +152,3 @@ def _summary(result, command: str) -> str:
     else:
         first = first.replace("twin run:", f"{label}:", 1)
     return first + ("\n" + rest if rest else "")
-
-
-def _check_params_file(path: Path) -> None:
-    """The params file is a readable YAML mapping of node names (UserError otherwise):
-    refused here in one line rather than by every node's ROS argument parser."""
-    import yaml
-
-    from rotor_twin.io.yaml_reader import TextFileError, describe_yaml_error, load_yaml, read_text
-
-    try:
-        data = load_yaml(read_text(path, what="params file"))
-    except TextFileError as exc:
-        raise UserError(str(exc)) from None
-    except yaml.YAMLError as exc:
-        where, problem = describe_yaml_error(exc)
-        raise UserError(f"{path}: {where}: {problem}") from None
-    if not isinstance(data, dict) or not all(
-            isinstance(v, dict) and isinstance(v.get("ros__parameters", {}), dict)
-            for v in data.values()):
-        raise UserError(f"{path}: not a ROS 2 params file (node name -> ros__parameters: "
-                        "{name: value})")

@@ -48,7 +48,8 @@ from rotor_twin.nodes.supervisor import (
 from rotor_twin.records import FaultFlag
 
 __all__ = ["NODES", "FaultFlag", "LaunchError", "LaunchResult", "NodeDied", "NodeProcess",
-           "at_hold", "child_env", "launch", "node_command"]
+           "at_hold", "check_params_file", "child_env", "launch", "node_command",
+           "rotor_file_parameters"]
 
 NODES = (  # (node name, console script, module)
     ("integrator", "rotor-twin-integrator", "rotor_twin.nodes.integrator"),
@@ -60,6 +61,8 @@ NODES = (  # (node name, console script, module)
 FOXGLOVE_BRIDGE = ("foxglove_bridge", "rotor-twin-foxglove-bridge",
                    "rotor_twin.nodes.foxglove_bridge")
 N_PRODUCERS = 3  # the first three are stopped first, the recorder after them
+#: The nodes with a ``rotor_file`` parameter (the recorder records whatever it is).
+ROTOR_FILE_NODES = ("integrator", "steady_state", "comparator", "foxglove_bridge")
 #: Start-up: wall time (s) with no progress at all (no node entered a new phase, no busy
 #: node used CPU time, no part of the graph came up) before the launcher gives up. A node
 #: that compiles is busy and uses CPU time: it is never cut off, however long it takes.
@@ -138,6 +141,15 @@ def at_hold(clock_s: float, integrator_status: dict[str, str], t_s: float) -> bo
         return True
     return integrator_status.get("held") == "True" and \
         _float(integrator_status, "hold_until_s") >= t_s - 1e-9
+
+
+def rotor_file_parameters(rotor_file: Path) -> dict[str, dict[str, object]]:
+    """Parameters (for :func:`launch`) that point every node of a set at ``rotor_file``."""
+    return {name: {"rotor_file": str(rotor_file)} for name in ROTOR_FILE_NODES}
+
+
+#: One monitor's rclpy context is set up at a time (a fleet starts its twins in threads).
+_MONITOR_INIT = threading.Lock()
 
 
 class _Monitor:
@@ -364,11 +376,16 @@ class _Run:
 def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | None = None,
            scenario: Scenario | None = None, mode: str | None = None,
            namespace: str = "rotor", foxglove: bool = False,
+           parameters: dict[str, dict[str, object]] | None = None,
+           stop: threading.Event | None = None,
            progress: Callable[[str], None] = print) -> LaunchResult:
     """Run the node set in ``namespace`` (every topic and service under it, /diagnostics
     global) until the scenario ends, ``duration_s`` of simulated time has passed, or
     SIGINT/SIGTERM; stop it cleanly and return what happened. ``foxglove``: also start
-    the Foxglove bridge (stopped with the recorder).
+    the Foxglove bridge (stopped with the recorder). ``parameters``: node name ->
+    parameters set over the params file's (e.g. :func:`rotor_file_parameters`).
+    ``stop``: the caller's stop request (a fleet's supervisor, :mod:`rotor_twin.nodes.fleet`,
+    which then owns SIGINT/SIGTERM); without it the launcher installs its own handlers.
 
     Raises :class:`LaunchError` (a node died: :class:`NodeDied`; or something stopped
     making progress) after stopping the others and closing the bag; its ``result`` holds
@@ -385,6 +402,8 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
     mode = mode or (scenario.mode if scenario else None)
     overrides = {"integrator": {"wait_for_subscribers": 2, "wait_for_start": True},
                  "recorder": {"bag_dir": str(bag_dir)}}
+    for name, params in (parameters or {}).items():
+        overrides.setdefault(name, {}).update(params)
     if mode:
         overrides["integrator"]["mode"] = mode
     if scenario:
@@ -392,9 +411,11 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
         if scenario.initial_speed_rad_s is not None:
             overrides["integrator"]["initial_speed_rad_s"] = scenario.initial_speed_rad_s
 
-    stop = threading.Event()
-    previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT,
-                                                                     signal.SIGTERM)}
+    previous = {}
+    if stop is None:
+        stop = threading.Event()
+        previous = {s: signal.signal(s, lambda *_: stop.set()) for s in (signal.SIGINT,
+                                                                         signal.SIGTERM)}
     env = child_env(logs)
     nodes = NodeSet([], say=progress, stop=stop)
     monitor: _Monitor | None = None
@@ -408,7 +429,8 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
                 cmd += ["-p", f"{k}:={_param_text(v)}"]
             nodes.add(NodeProcess(name, cmd, logs / f"{name}.log", env))
         progress(f"started {', '.join(p.name for p in nodes.procs)} (logs: {logs})")
-        monitor = _Monitor(namespace)
+        with _MONITOR_INIT:
+            monitor = _Monitor(namespace)
         up = nodes.wait(lambda: monitor.missing(common.TWIN_TOPICS),
                         stall_s=STARTUP_STALL_S, what="the node set did not come up",
                         context="while the node set was starting")
@@ -615,3 +637,25 @@ def _read_back(result: LaunchResult, quiet: bool = False) -> None:
         if not quiet:
             print(f"rotor-twin launch: warning: cannot read the bag back: {exc}",
                   file=sys.stderr)
+
+
+def check_params_file(path: Path) -> None:
+    """The params file is a readable YAML mapping of node names (UserError otherwise):
+    refused here in one line rather than by every node's ROS argument parser."""
+    import yaml
+
+    from rotor_twin.errors import UserError
+    from rotor_twin.io.yaml_reader import TextFileError, describe_yaml_error, load_yaml, read_text
+
+    try:
+        data = load_yaml(read_text(path, what="params file"))
+    except TextFileError as exc:
+        raise UserError(str(exc)) from None
+    except yaml.YAMLError as exc:
+        where, problem = describe_yaml_error(exc)
+        raise UserError(f"{path}: {where}: {problem}") from None
+    if not isinstance(data, dict) or not all(
+            isinstance(v, dict) and isinstance(v.get("ros__parameters", {}), dict)
+            for v in data.values()):
+        raise UserError(f"{path}: not a ROS 2 params file (node name -> ros__parameters: "
+                        "{name: value})")
