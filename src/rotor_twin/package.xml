@@ -20,6 +20,8 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numba</exec_depend>
+  <!-- numba's compiler back end: the dense-solve kernels register LAPACK symbols in it -->
+  <exec_depend>python3-llvmlite</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <!-- MCAP bags: writer/reader (mcap), ROS 2 decoding of foreign types (mcap-ros2-support),
        chunk compression (zstandard, lz4); rosdep has no keys for the first two: pip -->
@@ -28,6 +30,9 @@
   <exec_depend>python3-zstandard</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- parameter studies: Dask distributed (workers, scheduler), Parquet result stores -->
+  <exec_depend>python3-distributed</exec_depend>
+  <exec_depend>python3-pyarrow</exec_depend>
   <!-- the Foxglove bridge node: foxglove-sdk from PyPI (no rosdep key) -->
   <exec_depend>python3-foxglove-sdk</exec_depend>
 

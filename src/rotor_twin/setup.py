@@ -36,6 +36,7 @@ setup(
         "numpy",
         "scipy",
         "numba",
+        "llvmlite",
         "matplotlib",
         "pyyaml",
         "tqdm",
@@ -44,6 +45,8 @@ setup(
         "zstandard",
         "lz4",
         "foxglove-sdk",
+        "distributed",  # dask[distributed]: parameter studies on workers
+        "pyarrow",  # parameter studies' Parquet store
     ],
     zip_safe=False,
     # colcon runs pytest for packages that declare it as their test dependency
