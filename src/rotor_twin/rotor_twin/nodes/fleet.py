@@ -205,6 +205,10 @@ def load_fleet(path: str | Path, foxglove: bool = False) -> list[Machine]:
     return machines
 
 
+def _n(k: int, noun: str) -> str:
+    return f"{k} {noun}" + ("" if k == 1 else "s")
+
+
 def _keys(d: dict, where: str, allowed: set[str]) -> None:
     unknown = sorted(str(k) for k in d if k not in allowed)
     if unknown:
@@ -274,8 +278,8 @@ class FleetResult:
             return f"stopped ({why}) at t = {res.sim_time_s:.2f} s simulated; {bag}"
         refused = sum(1 for s in res.steps if not s[2])
         raised = sum(1 for f in res.fault_flags if f.active)
-        return (f"ok: {res.sim_time_s:.2f} s simulated, {len(res.predictions)} predictions, "
-                f"{raised} fault flags raised"
+        return (f"ok: {res.sim_time_s:.2f} s simulated, {_n(len(res.predictions), 'prediction')}"
+                f", {_n(raised, 'fault flag')} raised"
                 + (f", {refused} steps REFUSED" if refused else "") + f"; {bag}")
 
     @property
