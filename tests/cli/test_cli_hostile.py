@@ -159,3 +159,80 @@ def test_bad_scenario_files(tmp_path):
     problems = [_problem(["launch", "--scenario", path], word)
                 for path, word in _bad_scenarios(tmp_path)]
     assert not [p for p in problems if p], "\n".join(p for p in problems if p)
+
+
+def _chatter_bag(folder: Path, n: int = 2000) -> tuple[Path, list[tuple[int, int]]]:
+    """A complete one-file bag of ``n`` String messages ``seq i``, in small chunks; its
+    file and the (offset, length) of each chunk, from the file's own summary."""
+    from mcap.reader import SeekingReader
+    from rclpy.serialization import serialize_message
+    from rotor_twin.io.bag_writer import BagWriter
+    from std_msgs.msg import String
+
+    with BagWriter(folder, chunk_size=2048) as w:
+        w.add_topic("/chatter", "std_msgs/msg/String")
+        for i in range(n):
+            w.write("/chatter", serialize_message(String(data=f"seq {i}")), 1_000 + i)
+    mcap = next(folder.glob("*.mcap"))
+    with open(mcap, "rb") as fh:
+        chunks = SeekingReader(fh).get_summary().chunk_indexes
+    return mcap, sorted((c.chunk_start_offset, c.chunk_length) for c in chunks)
+
+
+def _messages_in_chunk(data: bytes, offset: int, length: int) -> int:
+    """Messages in the chunk record at ``offset``, decoded by the mcap library itself."""
+    import io
+
+    from mcap.data_stream import ReadDataStream
+    from mcap.records import Chunk, Message
+    from mcap.stream_reader import breakup_chunk
+
+    chunk = Chunk.read(ReadDataStream(io.BytesIO(data[offset + 9:offset + length])))
+    return sum(isinstance(r, Message) for r in breakup_chunk(chunk))
+
+
+def test_truncated_bags_nothing_recoverable_is_refused_the_first_chunk_recovered(tmp_path):
+    """A bag cut off before its first message was whole (0 bytes, inside the magic, 15
+    bytes, inside the header record, just before the end of the first chunk) is not a
+    recording: analyze, reindex and replay refuse it with one line (exit 2) and leave the
+    file as it was; cut just after its first chunk, the chunk's messages are recovered."""
+    from rotor_twin.io.bag_reader import open_bag
+
+    data_mcap, chunks = _chatter_bag(tmp_path / "full")
+    data = data_mcap.read_bytes()
+    first_end = sum(chunks[0])
+    header_len = 8 + 9 + int.from_bytes(data[9:17], "little")  # magic + Header record
+    cuts = {"empty": 0, "in_magic": 5, "15_bytes": 15, "in_header": header_len - 3,
+            "in_first_chunk": first_end - 1}
+    problems = []
+    for name, cut in cuts.items():
+        for layout in ("file", "folder"):
+            where = tmp_path / f"{name}_{layout}"
+            where.mkdir()
+            target = where / "bag_0.mcap"
+            target.write_bytes(data[:cut])
+            bag = target if layout == "file" else where
+            if layout == "file" and cut < 8:  # not even the magic: not an MCAP file
+                word = "not an MCAP file"
+            else:
+                word = "not a bag, nothing recoverable"
+            for argv in (["analyze", str(bag), "--out", str(where / "report")],
+                         ["replay", str(bag)]):
+                problems.append(_problem(argv, word))
+            problems.append(_problem(["reindex", str(bag), "--force"],
+                                     "not a bag, nothing recoverable"))
+            assert target.read_bytes() == data[:cut], (name, layout)  # untouched
+            assert sorted(p.name for p in where.iterdir()) == ["bag_0.mcap"], (name, layout)
+    assert not [p for p in problems if p], "\n".join(p for p in problems if p)
+
+    # cut just after the first chunk: its messages, in order, and reindex makes it whole
+    in_first = _messages_in_chunk(data, *chunks[0])
+    cut_dir = tmp_path / "after_first_chunk"
+    cut_dir.mkdir()
+    (cut_dir / "bag_0.mcap").write_bytes(data[:first_end])
+    run = run_cli(["reindex", str(cut_dir), "--force"], 60.0)
+    assert run.rc == 0, run.stderr
+    with open_bag(cut_dir) as bag:
+        assert not bag.truncated
+        seqs = [int(bag.decode(r).data.split()[1]) for r in bag.records()]
+    assert seqs == list(range(in_first)) and in_first > 0

@@ -19,9 +19,14 @@ import pytest
 import yaml
 from mcap.reader import SeekingReader
 from rclpy.serialization import serialize_message
-from rotor_twin.io.bag_reader import open_bag
+from rotor_twin.io.bag_reader import BagError, open_bag
 from rotor_twin.io.bag_writer import BagWriter
-from rotor_twin.io.reindex import ReindexError, needs_reindex, reindex_bag
+from rotor_twin.io.reindex import (
+    NothingRecoverableError,
+    ReindexError,
+    needs_reindex,
+    reindex_bag,
+)
 from std_msgs.msg import String
 
 PKG_ROOT = Path(__file__).resolve().parents[2] / "src" / "rotor_twin"
@@ -184,14 +189,31 @@ def _complete_bag(tmp_path: Path, n: int = 3000) -> Path:
     return bag
 
 
+def _chunk_spans(mcap: Path) -> list[tuple[int, int]]:
+    """(offset, length) of each chunk record, in file order, from the file's own summary."""
+    with open(mcap, "rb") as fh:
+        summary = SeekingReader(fh).get_summary()
+    return sorted((c.chunk_start_offset, c.chunk_length) for c in summary.chunk_indexes)
+
+
 def test_cut_anywhere_keeps_every_complete_chunk(tmp_path: Path) -> None:
     data = (_complete_bag(tmp_path) / "full_0.mcap").read_bytes()
-    cuts = sorted({3, 8, 20, 200, len(data) // 3 + 7, len(data) // 2, len(data) - 200,
-                   len(data) - 40, len(data) - 9, len(data) - 1})
+    first_chunk = _chunk_spans(tmp_path / "full" / "full_0.mcap")[0]
+    after_first = sum(first_chunk)  # the first chunk whole, nothing after it
+    cuts = sorted({3, 8, 20, 200, after_first - 1, after_first, len(data) // 3 + 7,
+                   len(data) // 2, len(data) - 200, len(data) - 40, len(data) - 9,
+                   len(data) - 1})
     for cut in cuts:
         f = tmp_path / f"cut_{cut}" / "cut_0.mcap"  # a bag directory without metadata.yaml
         f.parent.mkdir()
         f.write_bytes(data[:cut])
+        if cut < sum(first_chunk):  # before the first chunk is whole: nothing to recover
+            with pytest.raises(BagError, match="not a bag, nothing recoverable"):
+                open_bag(f.parent)
+            with pytest.raises(NothingRecoverableError, match="nothing recoverable"):
+                reindex_bag(f.parent, quiet_s=0)
+            assert f.read_bytes() == data[:cut] and not (f.parent / "metadata.yaml").exists()
+            continue
         with open_bag(f.parent) as b:
             assert b.truncated
             readable = [int(b.decode(m).data.split()[1]) for m in b]
@@ -199,7 +221,7 @@ def test_cut_anywhere_keeps_every_complete_chunk(tmp_path: Path) -> None:
         assert report.files[0].status == "repaired", cut
         got = seeking_read([f]).get("/chatter", [])
         assert got == readable == list(range(len(readable))), cut
-        assert report.message_count == len(readable)
+        assert report.message_count == len(readable) > 0
     # the cut inside the summary loses no message at all
     assert report.message_count == 3000
 

@@ -245,6 +245,12 @@ class Bag:
         try:
             for p in paths:
                 self._files.append(_open_file(p, part_of_bag=self.path.is_dir()))
+            if all(f.truncated for f in self._files) and self.message_count == 0:
+                # cut off before a single chunk or message was complete: nothing in it
+                # is data, and reading it as an empty recording would be an answer
+                raise BagError(f"{self.path}: not a bag, nothing recoverable: "
+                               f"{self._files[0].problem.split(';')[0]} (no complete "
+                               "chunk or message in it)")
         except BaseException:
             self.close()
             raise
@@ -399,8 +405,9 @@ class Bag:
 def open_bag(path: str | os.PathLike[str]) -> Bag:
     """Open a bag directory (with or without metadata.yaml) or a single ``.mcap`` file.
 
-    Raises :class:`BagError` naming the path when it is not a bag; a cut-off file is
-    not an error (see :attr:`Bag.truncated`).
+    Raises :class:`BagError` naming the path when it is not a bag, or when it was cut
+    off before any message was complete (nothing recoverable); a cut-off file is
+    otherwise not an error (see :attr:`Bag.truncated`).
     """
     return Bag(path)
 

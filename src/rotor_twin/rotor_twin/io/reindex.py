@@ -56,10 +56,12 @@ from rotor_twin.io.mcap_scan import (
 
 __all__ = [
     "FileRepair",
+    "NothingRecoverableError",
     "ReindexError",
     "ReindexReport",
     "bag_files",
     "needs_reindex",
+    "nothing_recoverable",
     "reindex_bag",
     "repair_for_tools",
 ]
@@ -70,6 +72,22 @@ _WRITER_RESERVE = ".rotor_twin_reserve"  # bag_writer's disk-space reserve
 
 class ReindexError(UserError):
     """A bag could not be repaired; the message says which file and why (nothing changed)."""
+
+
+class NothingRecoverableError(ReindexError):
+    """Every file of the bag was cut off before a single message was complete (an empty
+    file, a cut inside the magic bytes or the header): there is nothing to index, and
+    indexing it would turn nothing into an empty bag."""
+
+
+def nothing_recoverable(path: Path, scans: list[FileScan]) -> str:
+    """Why the bag at ``path`` holds nothing recoverable ('' when it holds something, or
+    is complete): every file cut off, none with a complete message."""
+    if not scans or any(s.complete or s.message_count for s in scans):
+        return ""
+    first = scans[0]
+    return (f"{path}: not a bag, nothing recoverable: {first.path.name}: {first.problem} "
+            "(no complete chunk or message in it)")
 
 
 # ------------------------------------------------------------------ bags
@@ -327,7 +345,8 @@ def reindex_bag(path: str | os.PathLike[str], *, in_place: bool = False,
     live rotor_twin writer holds, or (another tool's) one whose cut-off files changed less
     than ``quiet_s`` ago (0 skips that test). Raises :class:`ReindexError` (nothing
     changed in the file it names) when a file is not MCAP, cannot be written, or space
-    runs out.
+    runs out; :class:`NothingRecoverableError` when no file holds a complete message
+    (an empty file, or one cut inside its magic bytes or header).
     """
     from rotor_twin.io.bag_writer import LIBRARY, dump_yaml
 
@@ -339,6 +358,8 @@ def reindex_bag(path: str | os.PathLike[str], *, in_place: bool = False,
     files, old = bag_files(path)
     ours = _check_not_being_written(path)
     scans = [(summary_scan(f) if has_valid_summary(f) else _scan(f)) for f in files]
+    if why := nothing_recoverable(path, scans):
+        raise NothingRecoverableError(why)
     cut = [s.path for s in scans if not (s.complete and s.data_end == s.size)]
     if cut and not ours and quiet_s > 0:
         age = time.time() - max(f.stat().st_mtime for f in cut)
@@ -432,6 +453,8 @@ def repair_for_tools(path: str | os.PathLike[str],
         return None
     try:
         report = reindex_bag(path, quiet_s=30.0)
+    except NothingRecoverableError:
+        return None  # the reader refuses it, saying so in its one line
     except (ReindexError, OSError) as exc:
         reason = str(exc).removeprefix(f"{path}: ")
         say(f"note: {path}: {why}; not repaired ({reason}); reading it as it is")
