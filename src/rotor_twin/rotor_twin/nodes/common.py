@@ -128,6 +128,11 @@ CLOCK_ALL_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                            history=HistoryPolicy.KEEP_ALL)
 #: Progress reports (small, frequent; a newer one supersedes the older).
 PROGRESS_QOS = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE)
+#: The twin's services (set_speed, set_fault): reliable, keep all. The default services
+#: profile keeps 10 requests: calls sent faster than the node answers them (a burst while
+#: it steps) would be dropped unanswered, the callers left waiting for ever.
+SERVICES_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
+                          history=HistoryPolicy.KEEP_ALL)
 
 
 # ---------------------------------------------------------------- conversions

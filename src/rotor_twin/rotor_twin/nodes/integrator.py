@@ -36,8 +36,9 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 
 from rotor_twin.io.rotor_file import load_model
+from rotor_twin.io.yaml_reader import clip
 from rotor_twin.nodes import common, status
-from rotor_twin.nodes.simulation import ProbeBlockData, TwinSimulation
+from rotor_twin.nodes.simulation import CommandResult, ProbeBlockData, TwinSimulation
 from rotor_twin_msgs.msg import HoldUntil, ProbeBlock, Progress, SpeedCommand
 from rotor_twin_msgs.srv import SetFault, SetSpeed
 
@@ -73,6 +74,8 @@ PARAMETERS = {
     "pace_timeout_s": P(30.0, "wall time without progress after which a paced consumer "
                         "is no longer waited for", "s", (0.0, 1e6), live=True),
 }
+#: SetSpeed.source is copied into the SpeedCommand (latched, recorded): at most this long
+MAX_SOURCE_CHARS = 200
 #: SetFault.action constants -> TwinSimulation.command_fault's action
 FAULT_ACTIONS = {SetFault.Request.ACTION_INJECT: "inject", SetFault.Request.ACTION_CHANGE: "change",
                  SetFault.Request.ACTION_CLEAR: "clear"}
@@ -130,6 +133,7 @@ class Integrator(Node):
         self.batch_checkpoint: tuple | None = None
         self.batch_published = 0
         self.published_samples = 0  # samples published
+        self.published_speed_rad_s = self.sim.speed_rad_s  # at the last sample published
         self.clock_samples = 0  # the simulated clock (samples): see update_clock
         self.last_sequence = -1  # sequence of the last block published
         # blocks published, not yet taken by the slowest paced consumer: (sequence or
@@ -153,8 +157,10 @@ class Integrator(Node):
         self.diag_pub = self.create_publisher(common.DiagnosticArray, common.DIAGNOSTICS_TOPIC,
                                               common.EVENTS_QOS)
         self.twin_services = [
-            self.create_service(SetSpeed, common.SET_SPEED_SERVICE, self.on_set_speed),
-            self.create_service(SetFault, common.SET_FAULT_SERVICE, self.on_set_fault),
+            self.create_service(SetSpeed, common.SET_SPEED_SERVICE, self.on_set_speed,
+                                qos_profile=common.SERVICES_QOS),
+            self.create_service(SetFault, common.SET_FAULT_SERVICE, self.on_set_fault,
+                                qos_profile=common.SERVICES_QOS),
         ]
         self.create_subscription(HoldUntil, common.HOLD_UNTIL_TOPIC, self.on_hold_until,
                                  common.LATCHED_SUB_QOS)
@@ -338,6 +344,7 @@ class Integrator(Node):
         self.inflight.append((None if block is None else block.sequence, samples))
         self.update_clock()
         if block is not None:
+            self.published_speed_rad_s = float(block.speed_rad_s[-1])
             self.publish_block(self.to_msg(block))
             self.blocks_published += 1
             self.last_sequence = block.sequence
@@ -489,6 +496,14 @@ class Integrator(Node):
 
     # ------------------------------------------------------------------ services
     def on_set_speed(self, request: SetSpeed.Request, response: SetSpeed.Response):
+        reason = self.sim.speed_command_problem(request.target_rad_s, request.ramp_rad_s2)
+        if reason:  # refused as it stands: blocks stepped ahead stay valid (a flood of
+            # bad calls does not make the twin step the same blocks again and again)
+            response.accepted, response.reason = False, CommandResult(False, reason).reason
+            response.current_rad_s = (self.published_speed_rad_s if self.pending
+                                      else self.sim.speed_rad_s)
+            self.get_logger().warning(f"speed command refused: {response.reason}")
+            return response
         self.discard_pending()  # the command acts from the first block not yet published
         response.current_rad_s = self.sim.speed_rad_s
         old_target = self.sim.target_rad_s
@@ -499,7 +514,7 @@ class Integrator(Node):
                                    f"(ramp {request.ramp_rad_s2 or self.sim.default_ramp_rad_s2:g}"
                                    " rad/s^2)")
             if self.sim.target_rad_s != old_target:
-                self.command_source = request.source
+                self.command_source = clip(request.source, MAX_SOURCE_CHARS)
                 self.publish_clock()  # the time it acts at, fresh for the steady-state node
                 self.publish_speed_command()
         else:

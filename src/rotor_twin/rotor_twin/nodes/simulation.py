@@ -382,10 +382,15 @@ class TwinSimulation:
         return self.ramp.target
 
     # ------------------------------------------------------------------ commands
+    def speed_command_problem(self, target_rad_s: float, ramp_rad_s2: float = 0.0) -> str:
+        """Why :meth:`command_speed` refuses this command ('' = it accepts it); depends
+        on the model only, not on the state, and changes nothing."""
+        return (check_speed_command(target_rad_s, ramp_rad_s2, self.max_speed_rad_s)
+                or check_bearing_tables(self.model, target_rad_s))
+
     def command_speed(self, target_rad_s: float, ramp_rad_s2: float = 0.0) -> CommandResult:
         """Ramp the reference speed to ``target_rad_s`` (``ramp_rad_s2`` 0 = default)."""
-        reason = (check_speed_command(target_rad_s, ramp_rad_s2, self.max_speed_rad_s)
-                  or check_bearing_tables(self.model, target_rad_s))
+        reason = self.speed_command_problem(target_rad_s, ramp_rad_s2)
         if reason:
             return CommandResult(False, reason)
         self.ramp.command(target_rad_s, ramp_rad_s2 or self.default_ramp_rad_s2)
