@@ -34,6 +34,7 @@ NS = "/rotor"
 _SPEED = yaml.safe_load((ROOT / "config" / "two_span.yaml").read_text())["speed"]
 MAX_SPEED, DEFAULT_SPEED = float(_SPEED["max_rad_s"]), float(_SPEED["default_rad_s"])
 BURST = 1200  # calls in flight at once (half set_speed, half set_fault)
+PREDICT_BURST = 100  # steady_state's ~/predict calls in flight with them
 
 
 def _service_qos():
@@ -149,6 +150,7 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
     from rotor_twin.io.bag_reader import open_bag
+    from std_srvs.srv import Trigger
 
     from rotor_twin_msgs.srv import SetFault, SetSpeed
 
@@ -161,6 +163,8 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
     speed = ros_node.create_client(SetSpeed, f"{NS}/set_speed", qos_profile=_service_qos())
     fault = ros_node.create_client(SetFault, f"{NS}/set_fault", qos_profile=_service_qos())
     params = AsyncParameterClient(ros_node, f"{NS}/integrator")
+    predict = ros_node.create_client(Trigger, f"{NS}/steady_state/predict",
+                                     qos_profile=_service_qos())
 
     def answer(future, what):
         _wait(lambda: future.done() or run.proc.poll() is not None, 120, what)
@@ -187,6 +191,7 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
         assert run.proc.poll() is None, run.output()
         assert speed.wait_for_service(timeout_sec=60) and fault.wait_for_service(timeout_sec=60)
         assert params.wait_for_services(timeout_sec=60)
+        assert predict.wait_for_service(timeout_sec=60)
         pids = run.node_pids()
         assert sorted(pids) == sorted(NODE_NAMES)
 
@@ -228,8 +233,11 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
         # the burst: every request in flight at once, answered in any order
         burst = _burst(SetSpeed, SetFault, KeyValue)
         t_burst = time.monotonic()
-        futures = [((speed if kind == "speed" else fault).call_async(req), kind, req, ok)
-                   for kind, req, ok in burst]
+        futures = []
+        for i, (kind, req, ok) in enumerate(burst):
+            futures.append(((speed if kind == "speed" else fault).call_async(req), kind, req, ok))
+            if i % (BURST // PREDICT_BURST) == 0:
+                futures.append((predict.call_async(Trigger.Request()), "predict", None, True))
         counts["calls"] = len(futures)
         # waited on as long as answers keep coming: 120 s without one fails
         answered, last_change = 0, time.monotonic()
@@ -244,7 +252,12 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
         for i, (f, kind, req, ok) in enumerate(futures):
             res = f.result()
             counts["answered"] += 1
-            counts["accepted" if res.accepted else "refused"] += 1
+            accepted = res.success if kind == "predict" else res.accepted
+            counts["accepted" if accepted else "refused"] += 1
+            if kind == "predict":  # a prediction published, or a wait that says so
+                if not (res.success or "no prediction" in res.message):
+                    problems.append(f"burst {i}: predict: {res.success}, {res.message!r}")
+                continue
             if kind == "speed":
                 what = f"burst {i}: set_speed({req.target_rad_s}, {req.ramp_rad_s2})"
             else:
@@ -273,7 +286,7 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
     finally:
         run.kill_all()
     assert not problems, "\n".join(problems[:40]) + f"\n({len(problems)} problems)"
-    assert counts["answered"] == counts["calls"] == BURST
+    assert counts["answered"] == counts["calls"] == BURST + PREDICT_BURST
     assert rc == 130, run.output()  # interrupted, as asked
     for n in NODE_NAMES:
         assert run.status(n).phase.startswith("stopped"), (n, run.status(n))

@@ -71,6 +71,7 @@ class SteadyState(Node):
         self.create_subscription(SpeedCommand, common.SPEED_COMMAND_TOPIC, self.on_speed_command,
                                  common.LATCHED_SUB_QOS)
         self.create_service(Trigger, "~/predict", self.on_predict,
+                            qos_profile=common.SERVICES_QOS,
                             callback_group=MutuallyExclusiveCallbackGroup())
 
         self.cv = threading.Condition()
