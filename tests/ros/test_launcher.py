@@ -179,6 +179,10 @@ def test_killed_node_ends_the_run_with_a_clear_message(tmp_path, ros_domain_id, 
         assert _gone(run.status(n).pid)
     assert not _tracebacks(run.logs, others), _tracebacks(run.logs, others)
     assert ("cut short" if victim == "recorder" else "closed complete") in err
+    from rotor_twin.io.bag_reader import open_bag
+
+    with open_bag(run.out / "bag") as bag:  # closed, or (the recorder killed) reindexed
+        assert not bag.truncated, bag.truncation_message
     seqs = _probe_sequences(run.out / "bag")
     assert len(seqs) > 50 and seqs == list(range(len(seqs)))
 
