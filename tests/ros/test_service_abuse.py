@@ -202,8 +202,7 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
                          f"set_speed({target}, {ramp})")
             judge(f"set_speed({target}, {ramp})", res.accepted, res.reason, expected)
             # before the first acceptance the rotor runs at the rotor file's speed
-            now = accepted_targets[-1] if accepted_targets else DEFAULT_SPEED
-            if not accepted_targets and res.current_rad_s != now \
+            if (not accepted_targets and res.current_rad_s != DEFAULT_SPEED) \
                     or not 0.0 <= res.current_rad_s <= MAX_SPEED:
                 problems.append(f"set_speed({target}, {ramp}): current {res.current_rad_s}")
             if res.accepted:
@@ -273,7 +272,7 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
         assert run.proc.poll() is None and not run.said("error:"), run.output()
         assert all(not _gone(p) for p in pids.values()), run.node_pids()
         assert run.node_pids() == pids
-        # and the twin still works: a last command is taken and acted on (a block at it)
+        # and the twin still works: a last command is taken and acted on (blocks at it)
         res = answer(speed.call_async(SetSpeed.Request(target_rad_s=455.0, ramp_rad_s2=1e6)),
                      "the last set_speed")
         assert res.accepted, res.reason
@@ -305,6 +304,7 @@ def test_services_under_abuse_answer_each_call_and_lose_nothing(tmp_path, ros_no
     t0 = np.array([b.header.stamp.sec + 1e-9 * b.header.stamp.nanosec for b in blocks])
     block_s = blocks[0].samples_per_probe / blocks[0].sample_rate_hz
     assert np.allclose(np.diff(t0), block_s, rtol=0, atol=1e-6), "a gap in simulated time"
+    assert blocks[-1].target_speed_rad_s == 455.0 and blocks[-1].speed_rad_s[-1] == 455.0
     # the speed commands recorded: the initial one, then one per accepted change
     expected, last = [], commands[0].target_rad_s
     for t in accepted_targets:
