@@ -106,6 +106,38 @@ def test_unknown_fault_is_refused_with_a_reason(model):
     assert not res.accepted and "inject, change or clear" in res.reason
 
 
+def test_request_checks_agree_with_the_commands_and_change_nothing(model):
+    """The checks the integrator makes before undoing blocks stepped ahead: whatever they
+    refuse, the command refuses with the same reason; what they pass, the command (with
+    the fault library) decides; a refusal leaves every fault as it was."""
+    sim = TwinSimulation(model, initial_speed_rad_s=300.0)
+    assert sim.command_fault("rub", "", "inject", {}).accepted
+    faults = [("rub", "", "explode", {}), ("", "", "inject", {}), ("ghost", "", "clear", {}),
+              ("ghost", "", "change", {"clearance_m": "1e-4"}), ("ghost", "", "inject", {}),
+              ("rub", "crack", "change", {}), ("crack", "rub", "inject", {}),
+              ("rub", "", "change", {"clearance_m": "0x10"}),
+              ("rub", "", "change", {"clearance_m": "1" * 200}),
+              ("rub", "", "change", {"clearance_m": "nan"}),  # the library refuses it
+              ("rub", "", "change", {"no_such_key": "1"}),  # likewise
+              ("rub", "crack", "clear", {}),  # a clear does not look at the kind
+              ("rub", "", "change", {"clearance_m": "9e-5"})]
+    refused_first = 0
+    for args in faults:
+        before = {n: (f.active, dict(f.values)) for n, f in sim.faults.items()}
+        problem = sim.fault_command_problem(*args)
+        res = sim.command_fault(*args)
+        if problem:
+            refused_first += 1
+            assert not res.accepted and res.reason == problem, (args, res)
+        if not res.accepted:
+            assert {n: (f.active, dict(f.values)) for n, f in sim.faults.items()} == before
+    assert refused_first == 9
+    assert sim.faults["rub"].values["clearance_m"] == 9e-5 and not sim.faults["rub"].active
+    for target, ramp in ((math.nan, 0.0), (-1.0, 0.0), (2e3, 0.0), (400.0, -1.0)):
+        assert sim.speed_command_problem(target, ramp) == sim.command_speed(target, ramp).reason
+    assert sim.speed_command_problem(400.0, 0.0) == "" and sim.command_speed(400.0).accepted
+
+
 def test_default_scenario_loads_and_bad_ones_are_named(tmp_path):
     sc = load_scenario(ROOT / "config" / "scenario_default.yaml")
     assert sc.mode == "fast" and sc.steps[-1].action == "stop"

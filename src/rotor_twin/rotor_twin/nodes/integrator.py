@@ -530,6 +530,11 @@ class Integrator(Node):
                                f"ACTION_CHANGE (2), ACTION_CLEAR (3); got {request.action}")
             self.get_logger().warning(f"fault command refused: {response.reason}")
             return response
+        reason = self.sim.fault_command_problem(request.name, request.kind, action, params)
+        if reason:  # refused as it stands: blocks stepped ahead stay valid
+            response.accepted, response.reason = False, CommandResult(False, reason).reason
+            self.get_logger().warning(f"fault command refused: {response.reason}")
+            return response
         self.discard_pending()  # the command acts from the first block not yet published
         result = self.sim.command_fault(request.name, request.kind, action, params)
         response.accepted, response.reason = result.accepted, result.reason

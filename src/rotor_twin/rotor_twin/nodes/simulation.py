@@ -396,44 +396,57 @@ class TwinSimulation:
         self.ramp.command(target_rad_s, ramp_rad_s2 or self.default_ramp_rad_s2)
         return CommandResult(True)
 
+    def fault_command_problem(self, name: str, kind: str, action: str,
+                              parameters: Mapping[str, str]) -> str:
+        """Why :meth:`command_fault` refuses this command before the fault library judges
+        its values ('' = it goes on to the library): an unknown action or fault, a kind
+        that is not the fault's, a value that is not a number or a name. Depends on the
+        request and the faults known only, and changes nothing."""
+        if action not in ("inject", "change", "clear"):
+            return f"action must be inject, change or clear, got {action!r}"
+        if not name:
+            return "fault name is empty"
+        try:
+            for value in parameters.values():
+                parse_value(value)
+        except ValueError as exc:
+            return str(exc)
+        if name in self.faults:
+            if action != "clear" and kind and kind != self.faults[name].kind:
+                return (f"fault {name!r} is a {self.faults[name].kind}, not a {kind}; "
+                        "choose another name")
+        elif name in self.fault_kinds:
+            if action != "clear" and kind and kind != self.fault_kinds[name]:
+                return (f"fault {name!r} is a {self.fault_kinds[name]} in the rotor file, "
+                        f"not a {kind}")
+        elif action != "inject":
+            return (f"no fault named {name!r} (rotor file faults: "
+                    f"{', '.join(self.fault_kinds) or 'none'}; injected: "
+                    f"{', '.join(sorted(self.faults)) or 'none'})")
+        elif not kind:
+            return f"fault {name!r} is not in the rotor file: give its kind and parameters"
+        return ""
+
     def command_fault(self, name: str, kind: str, action: str,
                       parameters: Mapping[str, str]) -> CommandResult:
         """Inject, change or clear a fault by name: one from the rotor file, or a new one
         (``kind`` + ``parameters``). Parameter values are YAML scalars given as text;
         the fault library validates them and its message is the refusal reason."""
-        if action not in ("inject", "change", "clear"):
-            return CommandResult(False, f"action must be inject, change or clear, got {action!r}")
-        if not name:
-            return CommandResult(False, "fault name is empty")
-        try:
-            values = {str(k): parse_value(v) for k, v in parameters.items()}
-        except ValueError as exc:
-            return CommandResult(False, str(exc))
-        known = name in self.faults or name in self.fault_kinds
-        if action != "inject" and not known:
-            return CommandResult(False, f"no fault named {name!r} (rotor file faults: "
-                                 f"{', '.join(self.fault_kinds) or 'none'}; injected: "
-                                 f"{', '.join(sorted(self.faults)) or 'none'})")
+        reason = self.fault_command_problem(name, kind, action, parameters)
+        if reason:
+            return CommandResult(False, reason)
+        values = {str(k): parse_value(v) for k, v in parameters.items()}
         try:
             if action == "clear":
                 if name in self.faults:
                     self.faults[name].set_params(active=False)
             elif name in self.faults:
-                if kind and kind != self.faults[name].kind:
-                    return CommandResult(False, f"fault {name!r} is a {self.faults[name].kind}"
-                                         f", not a {kind}; choose another name")
                 self.faults[name].set_params(**values, **({"active": True}
                                                           if action == "inject" else {}))
             elif name in self.fault_kinds:
-                if kind and kind != self.fault_kinds[name]:
-                    return CommandResult(False, f"fault {name!r} is a {self.fault_kinds[name]}"
-                                         f" in the rotor file, not a {kind}")
                 over = {**values, "active": action == "inject"}
                 self.faults[name] = registry.build_faults(self.model, [name], {name: over})[0]
             else:
-                if not kind:
-                    return CommandResult(False, f"fault {name!r} is not in the rotor file: "
-                                         "give its kind and parameters")
                 self.faults[name] = registry.make_fault(self.model, name, kind,
                                                         {**values, "active": True})
             self.stepper.set_faults(list(self.faults.values()))
