@@ -20,10 +20,18 @@ refactored when |Ω − Ω_f| exceeds a tolerance. A step whose Newton loop
 fails is retried with 4 and then 16 substeps before giving up.
 
 One compiled loop, :func:`run_block`, runs this scheme; the step is written
-out once in it and serves both the steps and the substeps of a retry (a numba
-call with ~40 array arguments costs about as much as the arithmetic of a
-22-DOF step). It is checked against the readable full-order reference
-``solvers/newmark.py``.
+out once in it and serves both the steps and the substeps of a retry. It is
+checked against the readable full-order reference ``solvers/newmark.py``.
+
+Its arguments are named tuples of arrays grouped by meaning: :class:`Schedule`
+(speed, angle, acceleration per step), :class:`Matrices` (the reduced model),
+:class:`Prepared` (the step matrices for one speed), :class:`StepState`,
+:class:`FaultData` (the faults packed), :class:`Outputs` (recording buffers and
+counters) and :class:`Options` (scalars). The caller (``solvers.stepper``) builds
+them once. :func:`run_block` hands them to the compiled loop as plain tuples,
+which numba's dispatcher types in C; a named tuple it types in Python, about
+1 µs per array, 30 µs for the 40 arrays of a call on this machine (a 100-step
+block of the 22-DOF model takes some 300 µs). The compiled loop names them again.
 
 Fault forces come from ``rotor_twin.faults.kernels.fault_eval(kind_code,
 params, q, qd, theta, speed, f, J, Jd)`` (the same compiled function the
@@ -33,6 +41,7 @@ faults' ``evaluate`` wraps), inlined by LLVM.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -57,8 +66,110 @@ def newmark_coefficients(dt: float, beta: float = 0.25, gamma: float = 0.5) -> n
                      0.5 * dt * (gamma / beta - 2.0)])
 
 
+class Schedule(NamedTuple):
+    """Reference speed (rad/s), angle (rad) and angular acceleration (rad/s²) at the
+    end of each step of a block."""
+
+    omega: np.ndarray
+    theta: np.ndarray
+    alpha: np.ndarray
+
+
+class Matrices(NamedTuple):
+    """The (reduced) model: ``M, C, G_s = Σ r_j G_j, K`` (n × n), the unbalance
+    shapes ``A = Re U``, ``B = −Im U`` (one row per rotor), the rotors' speed
+    ratios and the interface coordinates' positions ``pos`` (P u = u[pos])."""
+
+    M: np.ndarray
+    C: np.ndarray
+    Gs: np.ndarray
+    K: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    ratios: np.ndarray
+    pos: np.ndarray
+
+
+class Prepared(NamedTuple):
+    """The step matrices of :func:`prepare` for the speed ``speed[0]`` (NaN: none)."""
+
+    T2: np.ndarray  # [(S⁻¹M)ᵀ; (S⁻¹C_f)ᵀ]  (2n × n)
+    HT: np.ndarray  # (S⁻¹G_s)ᵀ  (n × n)
+    W: np.ndarray  # P S⁻¹ Pᵀ  (m × m)
+    YT: np.ndarray  # (S⁻¹Pᵀ)ᵀ  (m × n)
+    SinvA: np.ndarray  # (S⁻¹A_j)_j  (n_rotors × n)
+    SinvB: np.ndarray
+    speed: np.ndarray  # [1]
+
+
+class StepState(NamedTuple):
+    """What a step advances: ``clock = [t, Ω, θ]``, u, u', u'' and the interface
+    fault force of the last step (the next step's Newton predictor)."""
+
+    clock: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    fault_force: np.ndarray
+
+
+class FaultData(NamedTuple):
+    """The faults packed: kind codes, parameters (fault k's are
+    ``params[par_off[k]:par_off[k + 1]]``), local DOFs as indices into the interface
+    coordinates (``loc[loc_off[k]:loc_off[k + 1]]``), driving rotor, active flags."""
+
+    kinds: np.ndarray
+    params: np.ndarray
+    par_off: np.ndarray
+    loc: np.ndarray
+    loc_off: np.ndarray
+    rotor: np.ndarray
+    active: np.ndarray
+
+
+class Outputs(NamedTuple):
+    """Recording: ``RT`` (n × n_out) maps u to the outputs written into ``out``
+    (one row per recorded step), the fault contact flags into ``contact``; ``diag``
+    the state of a failed step; ``stats`` += [Newton iterations, steps, substep
+    retries, refactorisations of S]."""
+
+    RT: np.ndarray
+    out: np.ndarray
+    contact: np.ndarray
+    diag: np.ndarray
+    stats: np.ndarray
+
+
+class Options(NamedTuple):
+    """Step size (s), Newmark β and γ, Newton tolerance and iterations, the relative
+    speed change that refactors S, record every n-th step."""
+
+    dt: float
+    beta: float
+    gamma: float
+    rtol: float
+    max_iter: int
+    speed_tol: float
+    record_every: int
+
+
+def empty_prepared(n: int, m: int, n_rotors: int) -> Prepared:
+    """Buffers for the step matrices of an n-coordinate model with m interface
+    coordinates, prepared for no speed yet."""
+    return Prepared(np.empty((2 * n, n)), np.empty((n, n)), np.empty((m, m)), np.empty((m, n)),
+                    np.empty((n_rotors, n)), np.empty((n_rotors, n)), np.array([np.nan]))
+
+
+def prepare(matrices: Matrices, omega: float, a0: float, a1: float,
+            prepared: Prepared) -> None:
+    """:func:`_prepare` for the speed ``omega`` (rad/s) with the Newmark coefficients
+    ``a0 = 1/(β h²)``, ``a1 = γ/(β h)``; ``prepared.speed`` is left as it is (the
+    caller sets it once the matrices are made)."""
+    _prepare(tuple(matrices), omega, a0, a1, tuple(prepared))
+
+
 @njit(cache=True)
-def prepare(M, C, Gs, K, omega, a0, a1, pos, A, B, T2, HT, W, YT, SinvA, SinvB):
+def _prepare(matrices, omega, a0, a1, prepared):
     """Factor S at speed ``omega`` and form the products a step uses, in place,
     stored transposed so that every mat-vec of the step is contiguous axpy
     updates: ``T2 = [(S⁻¹M)ᵀ; (S⁻¹C_f)ᵀ]`` (2n × n), ``HT = (S⁻¹G_s)ᵀ``,
@@ -66,7 +177,10 @@ def prepare(M, C, Gs, K, omega, a0, a1, pos, A, B, T2, HT, W, YT, SinvA, SinvB):
     one LU factorisation and one solve with all these right-hand sides
     (:func:`rotor_twin.dense_solve.lu_solve_columns`: LAPACK, whose Fortran order holds
     exactly these transposes). Raises LinAlgError if S
-    is singular or not finite."""
+    is singular or not finite. ``matrices``, ``prepared``: :class:`Matrices`,
+    :class:`Prepared` as plain tuples."""
+    M, C, Gs, K, A, B, _ratios, pos = matrices
+    T2, HT, W, YT, SinvA, SinvB, _speed = prepared
     n = M.shape[0]
     m = pos.size
     nr = A.shape[0]
@@ -106,19 +220,24 @@ def prepare(M, C, Gs, K, omega, a0, a1, pos, A, B, T2, HT, W, YT, SinvA, SinvB):
             SinvB[j, i] = X[3 * n + m + nr + j, i]
 
 
+def run_block(n_steps: int, schedule: Schedule, matrices: Matrices, prepared: Prepared,
+              state: StepState, faults: FaultData, outputs: Outputs,
+              options: Options) -> tuple[int, int]:
+    """Advance ``n_steps`` steps of size ``options.dt`` with the reference speed,
+    angle and angular acceleration at the end of each step given in ``schedule``.
+    Writes every ``record_every``-th output ``u @ RT`` into ``outputs.out`` and the
+    fault contact flags into ``outputs.contact``. ``state`` and ``prepared`` are
+    updated in place (``state.clock`` = [t, Ω, θ]); ``outputs.stats`` += [Newton
+    iterations, steps, substep retries, refactorisations of S]. Returns (status, step):
+    :data:`STATUS_OK` and ``n_steps``, or the failure and the failed step (the state
+    is then that at its start, ``outputs.diag`` the residual and interface state)."""
+    return _run_block(n_steps, tuple(schedule), tuple(matrices), tuple(prepared),
+                      tuple(state), tuple(faults), tuple(outputs), tuple(options))
+
+
 @njit(cache=True)
-def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
-              M, C, Gs, K, A, B, ratios, pos, prep_omega, T2, HT, W, YT, SinvA, SinvB,
-              kinds, par, par_off, loc, loc_off, frotor, active, Fprev,
-              RT, rec_every, out, contact_out, rtol, max_iter, speed_tol, diag, stats):
-    """Advance ``n_steps`` steps of size ``dt`` with the reference speed, angle and
-    angular acceleration at the end of each step given in ``omega``, ``theta``,
-    ``alpha``. Writes every ``rec_every``-th ``Rᵀ``-output ``q @ RT`` into ``out``
-    and the fault contact flags into ``contact_out``. State (q, qd, qdd, Fprev,
-    the prepared matrices of :func:`prepare` and ``prep_omega[0]``, the speed they
-    are for) is updated in place; ``state`` = [t, omega, theta] at entry, updated.
-    ``stats`` += [Newton iterations, steps, substep retries, refactorisations of S].
-    Returns (status, step).
+def _run_block(n_steps, schedule, matrices, prepared, state, faults, outputs, options):
+    """The compiled loop of :func:`run_block` (the named tuples as plain tuples).
 
     ``u0 = S⁻¹M (a0 q + a2 q' + a3 q'') + S⁻¹C_f (a1 q + a4 q' + a5 q'') + S⁻¹F_u``
     is one pass over ``T2``; the interface Newton starts from the lagged-force
@@ -126,6 +245,13 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
     as 4, then 16 substeps (speed linear, angle quadratic in time, S prepared at
     the step's end speed) by the same step code on substep matrices.
     """
+    omega, theta, alpha = schedule
+    M, C, Gs, K, A, B, ratios, pos = matrices
+    T2, HT, W, YT, SinvA, SinvB, prep_omega = prepared
+    clock, q, qd, qdd, Fprev = state
+    kinds, par, par_off, loc, loc_off, frotor, active = faults
+    RT, out, contact_out, diag, stats = outputs
+    dt, beta, gamma, rtol, max_iter, speed_tol, rec_every = options
     n = q.size
     m = pos.size
     nr = ratios.size
@@ -170,8 +296,7 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
         theta1 = theta[k]
         pw = prep_omega[0]
         if np.isnan(pw) or abs(w1 - pw) > speed_tol * max(abs(pw), 1.0):
-            prepare(M, C, Gs, K, w1, 1.0 / (beta * dt * dt), gamma / (beta * dt), pos, A, B,
-                    T2, HT, W, YT, SinvA, SinvB)
+            _prepare(matrices, w1, 1.0 / (beta * dt * dt), gamma / (beta * dt), prepared)
             prep_omega[0] = w1  # after: a failed prepare leaves no speed for its matrices
             stats[3] += 1
         st = STATUS_OK
@@ -194,8 +319,8 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
                     sB = np.empty((nr, n))
                 hs = dt / nsub
                 omega_f = w1
-                prepare(M, C, Gs, K, w1, 1.0 / (beta * hs * hs), gamma / (beta * hs), pos, A,
-                        B, sT2, sHT, sW, sYT, sA, sB)
+                _prepare(matrices, w1, 1.0 / (beta * hs * hs), gamma / (beta * hs),
+                         (sT2, sHT, sW, sYT, sA, sB, prep_omega))
                 mT2, mHT, mW, mYT, mA, mB = sT2, sHT, sW, sYT, sA, sB
                 qa[:] = q
                 qda[:] = qd
@@ -209,8 +334,8 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
             a3 = 1.0 / (2.0 * beta) - 1.0
             a4 = gamma / beta - 1.0
             a5 = 0.5 * h * (gamma / beta - 2.0)
-            w0 = state[1]
-            th0 = state[2]
+            w0 = clock[1]
+            th0 = clock[2]
             alpha_s = (w1 - w0) / dt
             for s in range(nsub):
                 if nsub == 1:
@@ -376,9 +501,9 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
             q[i] = q1[i]
             qd[i] = qd1[i]
             qdd[i] = qdd1[i]
-        state[0] += dt
-        state[1] = w1
-        state[2] = theta1
+        clock[0] += dt
+        clock[1] = w1
+        clock[2] = theta1
         if (k + 1) % rec_every == 0:
             for r in range(n_out):
                 out[irec, r] = 0.0
@@ -394,4 +519,4 @@ def run_block(n_steps, dt, beta, gamma, omega, theta, alpha, state, q, qd, qdd,
 
 # numba's on-disk cache keys on this file only; the fault kernels and the LU
 # solve are compiled into it: drop the cache when those files change
-drop_stale(__file__, run_block, [_fk.__file__, _dense.__file__])
+drop_stale(__file__, _run_block, [_fk.__file__, _dense.__file__])

@@ -110,28 +110,22 @@ class NewmarkIntegrator:
         self.frotor = np.array([int(getattr(f, "rotor", 0)) for f in self.faults], dtype=np.int64)
 
         # matrices
-        self.M = np.ascontiguousarray(reduced.Mr)
-        self.K = np.ascontiguousarray(reduced.Kr)
-        self.C = np.ascontiguousarray(reduced.Cr)
-        self.ratios = np.asarray(reduced.speed_ratios, dtype=float)
-        self.Gs = np.ascontiguousarray(np.tensordot(self.ratios, reduced.Gr, axes=1))
-        self.A = np.ascontiguousarray(reduced.Ur.real)
-        self.B = np.ascontiguousarray(-reduced.Ur.imag)
+        ratios = np.asarray(reduced.speed_ratios, dtype=float)
+        self.matrices = kn.Matrices(
+            M=np.ascontiguousarray(reduced.Mr), C=np.ascontiguousarray(reduced.Cr),
+            Gs=np.ascontiguousarray(np.tensordot(ratios, reduced.Gr, axes=1)),
+            K=np.ascontiguousarray(reduced.Kr), A=np.ascontiguousarray(reduced.Ur.real),
+            B=np.ascontiguousarray(-reduced.Ur.imag), ratios=ratios, pos=self.pos)
+        self.ratios = ratios
         if output_matrix is None:
             output_matrix = np.zeros((0, reduced.Psi.shape[0]))
         self.R = np.ascontiguousarray(np.atleast_2d(output_matrix) @ reduced.Psi)
         self.output_names = list(output_names or [f"out{i}" for i in range(self.R.shape[0])])
 
-        m, nr = self.pos.size, self.ratios.size
-        self._W = np.empty((m, m))
-        self._SinvA = np.empty((nr, n))
-        self._SinvB = np.empty((nr, n))
-        self._T2 = np.empty((2 * n, n))
-        self._HT = np.empty((n, n))
-        self._YT = np.empty((m, n))
+        m = self.pos.size
+        self.prepared = kn.empty_prepared(n, m, ratios.size)
         self._RT = np.ascontiguousarray(self.R.T)
         self.stats = np.zeros(4, dtype=np.int64)
-        self._prep_omega = np.array([np.nan])
         self._Fprev = np.zeros(max(m, 1))
         self._diag = np.zeros(1 + 2 * max(m, 1))
 
@@ -146,6 +140,21 @@ class NewmarkIntegrator:
         self.qdd = self._initial_acceleration()
 
     # ------------------------------------------------------------------ state
+    @property
+    def M(self) -> np.ndarray:
+        """Reduced mass matrix (kg)."""
+        return self.matrices.M
+
+    @property
+    def C(self) -> np.ndarray:
+        """Reduced damping matrix (N s/m), as of :meth:`set_matrices`."""
+        return self.matrices.C
+
+    @property
+    def K(self) -> np.ndarray:
+        """Reduced stiffness matrix (N/m), as of :meth:`set_matrices`."""
+        return self.matrices.K
+
     @property
     def thetas(self) -> np.ndarray:
         """Shaft angle of every rotor (rad)."""
@@ -162,7 +171,7 @@ class NewmarkIntegrator:
     def _unbalance(self, omega: float, theta: float, alpha: float) -> np.ndarray:
         w, th, al = self.ratios * omega, self.ratios * theta, self.ratios * alpha
         c, s = np.cos(th), np.sin(th)
-        return (w**2 * c + al * s) @ self.A + (w**2 * s - al * c) @ self.B
+        return (w**2 * c + al * s) @ self.matrices.A + (w**2 * s - al * c) @ self.matrices.B
 
     def _fault_force_reduced(self) -> np.ndarray:
         f = np.zeros(self.rm.n)
@@ -178,16 +187,17 @@ class NewmarkIntegrator:
         return f
 
     def _initial_acceleration(self) -> np.ndarray:
+        mx = self.matrices
         rhs = (self._unbalance(self.omega, self.theta, 0.0)
-               - (self.C + self.omega * self.Gs) @ self.qd - self.K @ self.q
+               - (mx.C + self.omega * mx.Gs) @ self.qd - mx.K @ self.q
                - self._fault_force_reduced())
-        return np.linalg.solve(self.M, rhs)
+        return np.linalg.solve(mx.M, rhs)
 
     def snapshot(self) -> IntegratorState:
         """The state now (copies): :meth:`restore` returns to it."""
         return IntegratorState(self.t, self.omega, self.theta, self.target, self.ramp_rate,
                                self.q.copy(), self.qd.copy(), self.qdd.copy(),
-                               self._Fprev.copy(), float(self._prep_omega[0]))
+                               self._Fprev.copy(), float(self.prepared.speed[0]))
 
     def restore(self, state: IntegratorState) -> None:
         """Back to a :meth:`snapshot` of this integrator: stepping on repeats the
@@ -202,26 +212,21 @@ class NewmarkIntegrator:
         self.q[:], self.qd[:], self.qdd[:] = state.q, state.qd, state.qdd
         self._Fprev[:] = state.fault_force
         w = state.prepared_speed
-        if not (w == self._prep_omega[0] or (np.isnan(w) and np.isnan(self._prep_omega[0]))):
-            self._prep_omega[0] = np.nan
+        speed = self.prepared.speed
+        if not (w == speed[0] or (np.isnan(w) and np.isnan(speed[0]))):
+            speed[0] = np.nan
             if not np.isnan(w):
-                kn.prepare(self.M, self.C, self.Gs, self.K, w,
-                           1.0 / (self.beta * self.dt * self.dt),
-                           self.gamma / (self.beta * self.dt),
-                           self.pos, self.A, self.B, *self._prepared())
-                self._prep_omega[0] = w
+                kn.prepare(self.matrices, w, 1.0 / (self.beta * self.dt * self.dt),
+                           self.gamma / (self.beta * self.dt), self.prepared)
+                speed[0] = w
 
     def set_matrices(self, K: np.ndarray, C: np.ndarray) -> None:
         """New reduced stiffness and damping (N/m, N s/m; e.g. speed-dependent bearings
         taken at another speed), kept as given when contiguous (a saved ``K`` stays
         its own); the step matrices are prepared again at the next step."""
-        self.K = np.ascontiguousarray(K, dtype=float)
-        self.C = np.ascontiguousarray(C, dtype=float)
-        self._prep_omega[0] = np.nan
-
-    def _prepared(self) -> tuple[np.ndarray, ...]:
-        """The step matrices of :func:`kernel.prepare` (T2, HT, W, YT, S⁻¹A, S⁻¹B)."""
-        return self._T2, self._HT, self._W, self._YT, self._SinvA, self._SinvB
+        self.matrices = self.matrices._replace(K=np.ascontiguousarray(K, dtype=float),
+                                               C=np.ascontiguousarray(C, dtype=float))
+        self.prepared.speed[0] = np.nan
 
     # --------------------------------------------------------------- controls
     def set_speed(self, target: float, ramp_rate: float | None = None) -> None:
@@ -272,15 +277,16 @@ class NewmarkIntegrator:
         params = [np.asarray(f.params, dtype=float).ravel() for f in self.faults]
         par = np.concatenate(params) if params else np.zeros(0)
         par_off = np.cumsum([0] + [p.size for p in params]).astype(np.int64)
-        state = np.array([self.t, self.omega, self.theta])
+        clock = np.array([self.t, self.omega, self.theta])
         t_start = self.t
         status, k = kn.run_block(
-            n_steps, self.dt, self.beta, self.gamma, w, th, al, state, self.q, self.qd,
-            self.qdd, self.M, self.C, self.Gs, self.K, self.A, self.B, self.ratios, self.pos,
-            self._prep_omega, *self._prepared(), self.kinds, par, par_off, self.loc,
-            self.loc_off, self.frotor, active, self._Fprev, self._RT, self.record_every, out,
-            contact, self.rtol, self.max_iter, self.speed_tol, self._diag, self.stats)
-        self.t, self.omega, self.theta = state
+            n_steps, kn.Schedule(w, th, al), self.matrices, self.prepared,
+            kn.StepState(clock, self.q, self.qd, self.qdd, self._Fprev),
+            kn.FaultData(self.kinds, par, par_off, self.loc, self.loc_off, self.frotor, active),
+            kn.Outputs(self._RT, out, contact, self._diag, self.stats),
+            kn.Options(self.dt, self.beta, self.gamma, self.rtol, self.max_iter,
+                       self.speed_tol, self.record_every))
+        self.t, self.omega, self.theta = clock
         if status != kn.STATUS_OK:
             raise self._failure(k, w, status)
         idx = slice(self.record_every - 1, n_steps, self.record_every)
