@@ -10,7 +10,9 @@ import pytest
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.nodes.scenario import ScenarioError, load_scenario
-from rotor_twin.nodes.simulation import SpeedRamp, TwinSimulation, keyphasor_times
+from rotor_twin.nodes.simulation import TwinSimulation
+from rotor_twin.signals.order_tracking import keyphasor_marks
+from rotor_twin.solvers.speed_profile import SpeedRamp
 
 ROOT = Path(__file__).resolve().parents[2]
 TWO_SPAN = ROOT / "config" / "two_span.yaml"
@@ -78,7 +80,7 @@ def test_keyphasor_marks_at_whole_revolutions():
     w = 37.0
     t = np.arange(1, 2001) * 1e-3
     th = w * t
-    kp = keyphasor_times(t, th, 0.0 - 1e-15)
+    kp = keyphasor_marks(t, th, 0.0 - 1e-15)[0]
     expect = 2 * math.pi * np.arange(0, 12) / w
     expect = expect[(expect >= 0) & (expect <= t[-1])]
     assert np.allclose(kp, expect[-len(kp):], atol=1e-12)

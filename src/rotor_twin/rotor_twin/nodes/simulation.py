@@ -20,8 +20,8 @@ from rotor_twin.faults import registry
 from rotor_twin.io.yaml_reader import clip, parse_parameter
 from rotor_twin.model.assembly import RotorModel
 from rotor_twin.model.bearings import SpeedFollower, SpeedOutOfRangeError
-
-TWO_PI = 2.0 * math.pi
+from rotor_twin.signals.order_tracking import keyphasor_marks
+from rotor_twin.solvers.speed_profile import SpeedRamp
 
 
 @dataclass(frozen=True)
@@ -82,85 +82,10 @@ def check_bearing_tables(model: RotorModel, target_rad_s: float) -> str:
     return ""
 
 
-class SpeedRamp:
-    """Reference spin speed moving toward a setpoint at a constant rate (rad/s, rad/s²).
-
-    The speed at a sample is a function of the samples elapsed since the command only,
-    not of how they are split into calls, so stepping in blocks of any size (the
-    integrator's fast mode) gives bitwise the same speeds."""
-
-    def __init__(self, speed_rad_s: float, ramp_rad_s2: float) -> None:
-        self.speed = float(speed_rad_s)
-        self.target = float(speed_rad_s)
-        self.ramp = float(ramp_rad_s2)
-        self._from = self.speed  # speed when the command was given
-        self._elapsed = 0  # samples stepped since
-
-    def command(self, target_rad_s: float, ramp_rad_s2: float) -> None:
-        self.target = float(target_rad_s)
-        self.ramp = float(ramp_rad_s2)
-        self._from, self._elapsed = self.speed, 0
-
-    def state(self) -> tuple:
-        """Everything the ramp's future depends on (for :meth:`restore`)."""
-        return self.speed, self.target, self.ramp, self._from, self._elapsed
-
-    def restore(self, state: tuple) -> None:
-        self.speed, self.target, self.ramp, self._from, self._elapsed = state
-
-    def advance(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
-        """Speeds at the next ``n`` samples (the first is the current speed), their
-        accelerations, and the speed at the sample after them (the new current speed)."""
-        s = self._profile(n, dt)
-        accel = np.diff(s) / dt
-        return s[:-1], accel, float(s[-1])
-
-    def step_end_speeds(self, n: int, dt: float) -> np.ndarray:
-        """Speeds at the ends of the next ``n`` steps (the last is the new current speed);
-        the same as ``advance``'s samples shifted by one, without the accelerations."""
-        return self._profile(n, dt)[1:]
-
-    def _profile(self, n: int, dt: float) -> np.ndarray:
-        """Speeds at the current sample and the ``n`` after it; moves the ramp on by n."""
-        gap = self.target - self._from
-        if gap == 0.0:
-            s = np.full(n + 1, self.target)
-        else:
-            ramped = self.ramp * ((self._elapsed + np.arange(n + 1)) * dt)
-            s = np.where(ramped >= abs(gap), self.target,
-                         self._from + math.copysign(1.0, gap) * ramped)
-        self._elapsed += n
-        self.speed = float(s[-1])
-        return s
-
-
 def parse_value(text: str) -> object:
     """A parameter value given as text, read as a user writes it (``1e9``, ``1.0e-4``,
     ``true``, a name; hex and other surprises refused): :func:`parse_parameter`."""
     return parse_parameter(text)
-
-
-def keyphasor_times(t: np.ndarray, angle: np.ndarray, angle_before: float) -> np.ndarray:
-    """Times at which the unwrapped shaft angle crosses a multiple of 2π (linear interp.)."""
-    return keyphasor_marks(t, angle, angle_before)[0]
-
-
-def keyphasor_marks(t: np.ndarray, angle: np.ndarray, angle_before: float,
-                    dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Keyphasor times and, for each, the sample index ``i`` whose interval
-    (sample i-1, sample i] holds the crossing (so marks can be split into blocks);
-    ``dt``: the sample interval (default: from ``t``)."""
-    a = np.concatenate(([angle_before], angle))
-    if dt is None:
-        dt = t[1] - t[0] if len(t) > 1 else 0.0
-    rev = np.floor(a / TWO_PI)
-    idx = np.flatnonzero(rev[1:] > rev[:-1])
-    if idx.size == 0:
-        return np.zeros(0), idx
-    mark = (rev[idx] + 1.0) * TWO_PI
-    frac = (mark - a[idx]) / (a[idx + 1] - a[idx])
-    t_before = t[idx] - dt  # time of the sample before the crossing interval's end
-    return t_before + frac * dt, idx
 
 
 class CraigBamptonStepper:

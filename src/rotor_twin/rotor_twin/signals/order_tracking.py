@@ -53,6 +53,28 @@ def keyphasor_times_from_angle(t: np.ndarray, theta: np.ndarray) -> np.ndarray:
     return np.interp(marks, theta, t)
 
 
+def keyphasor_marks(t: np.ndarray, angle: np.ndarray, angle_before: float,
+                    dt: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Keyphasor times of a block of samples: the times at which the unwrapped shaft
+    angle crosses a multiple of 2π (linear interpolation) and, for each, the sample
+    index ``i`` whose interval (sample i-1, sample i] holds the crossing, counting from
+    ``angle_before``, the angle at the sample before the block (so a signal split into
+    blocks gives the same marks as a whole, each in one block); ``dt``: the sample
+    interval (default: from ``t``). :func:`keyphasor_times_from_angle` is the
+    whole-signal form."""
+    a = np.concatenate(([angle_before], angle))
+    if dt is None:
+        dt = t[1] - t[0] if len(t) > 1 else 0.0
+    rev = np.floor(a / TWO_PI)
+    idx = np.flatnonzero(rev[1:] > rev[:-1])
+    if idx.size == 0:
+        return np.zeros(0), idx
+    mark = (rev[idx] + 1.0) * TWO_PI
+    frac = (mark - a[idx]) / (a[idx + 1] - a[idx])
+    t_before = t[idx] - dt  # time of the sample before the crossing interval's end
+    return t_before + frac * dt, idx
+
+
 def probes_to_xy(
     r1: np.ndarray, r2: np.ndarray, angle1_rad: float, angle2_rad: float
 ) -> tuple[np.ndarray, np.ndarray]:

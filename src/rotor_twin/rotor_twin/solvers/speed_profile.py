@@ -3,11 +3,13 @@
 Every profile gives, at the end of each time step, the reference speed Ω,
 the reference shaft angle θ = ∫ Ω dt (integrated exactly for piecewise-linear
 speed) and the angular acceleration Ω'. Rotor j turns at ``r_j Ω`` with
-angle ``r_j θ`` (its speed ratio).
+angle ``r_j θ`` (its speed ratio). :class:`SpeedRamp` is the stateful form the live
+twin steps in blocks (speeds independent of how the samples are split).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -60,3 +62,55 @@ def from_samples(w: np.ndarray, omega0: float, theta0: float,
     if inc.size:
         inc[0] += theta0
     return w, np.cumsum(inc), (w - w_prev) / dt
+
+
+class SpeedRamp:
+    """Reference spin speed moving toward a setpoint at a constant rate (rad/s, rad/s²).
+
+    The speed at a sample is a function of the samples elapsed since the command only,
+    not of how they are split into calls, so stepping in blocks of any size (the
+    integrator's fast mode) gives bitwise the same speeds."""
+
+    def __init__(self, speed_rad_s: float, ramp_rad_s2: float) -> None:
+        self.speed = float(speed_rad_s)
+        self.target = float(speed_rad_s)
+        self.ramp = float(ramp_rad_s2)
+        self._from = self.speed  # speed when the command was given
+        self._elapsed = 0  # samples stepped since
+
+    def command(self, target_rad_s: float, ramp_rad_s2: float) -> None:
+        self.target = float(target_rad_s)
+        self.ramp = float(ramp_rad_s2)
+        self._from, self._elapsed = self.speed, 0
+
+    def state(self) -> tuple:
+        """Everything the ramp's future depends on (for :meth:`restore`)."""
+        return self.speed, self.target, self.ramp, self._from, self._elapsed
+
+    def restore(self, state: tuple) -> None:
+        self.speed, self.target, self.ramp, self._from, self._elapsed = state
+
+    def advance(self, n: int, dt: float) -> tuple[np.ndarray, np.ndarray, float]:
+        """Speeds at the next ``n`` samples (the first is the current speed), their
+        accelerations, and the speed at the sample after them (the new current speed)."""
+        s = self._profile(n, dt)
+        accel = np.diff(s) / dt
+        return s[:-1], accel, float(s[-1])
+
+    def step_end_speeds(self, n: int, dt: float) -> np.ndarray:
+        """Speeds at the ends of the next ``n`` steps (the last is the new current speed);
+        the same as ``advance``'s samples shifted by one, without the accelerations."""
+        return self._profile(n, dt)[1:]
+
+    def _profile(self, n: int, dt: float) -> np.ndarray:
+        """Speeds at the current sample and the ``n`` after it; moves the ramp on by n."""
+        gap = self.target - self._from
+        if gap == 0.0:
+            s = np.full(n + 1, self.target)
+        else:
+            ramped = self.ramp * ((self._elapsed + np.arange(n + 1)) * dt)
+            s = np.where(ramped >= abs(gap), self.target,
+                         self._from + math.copysign(1.0, gap) * ramped)
+        self._elapsed += n
+        self.speed = float(s[-1])
+        return s

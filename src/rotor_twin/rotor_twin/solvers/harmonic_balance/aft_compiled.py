@@ -94,6 +94,7 @@ class CompiledResidual:
         self.thetas, self.spin_ratio = cf.thetas, cf.spin_ratio
         self._ratios = hset.frequency_ratios()  # ν_l / Ω_ref
         self.pair_rows, self.pair_signs = spectral_pair_tables(self.n1, self.n_samples)
+        self._speed_state: tuple | None = None  # (speed, what _at_speed gives there)
 
     @staticmethod
     def applicable(problem) -> bool:
@@ -104,7 +105,7 @@ class CompiledResidual:
     def _at_speed(self, speed: float):
         """Harmonic frequencies, kernel parameters (cell duration) and spin speeds
         at ``speed``, kept for the last speed (Newton calls many times per speed)."""
-        hit = getattr(self, "_speed_state", None)
+        hit = self._speed_state
         if hit is not None and hit[0] == speed:
             return hit[1]
         nu = self._ratios * speed  # hset.frequencies(speed)
