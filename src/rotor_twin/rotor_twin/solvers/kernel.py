@@ -23,15 +23,17 @@ One compiled loop, :func:`run_block`, runs this scheme; the step is written
 out once in it and serves both the steps and the substeps of a retry. It is
 checked against the readable full-order reference ``solvers/newmark.py``.
 
-Its arguments are named tuples of arrays grouped by meaning: :class:`Schedule`
-(speed, angle, acceleration per step), :class:`Matrices` (the reduced model),
-:class:`Prepared` (the step matrices for one speed), :class:`StepState`,
-:class:`FaultData` (the faults packed), :class:`Outputs` (recording buffers and
-counters) and :class:`Options` (scalars). The caller (``solvers.stepper``) builds
-them once. :func:`run_block` hands them to the compiled loop as plain tuples,
-which numba's dispatcher types in C; a named tuple it types in Python, about
-1 µs per array, 30 µs for the 40 arrays of a call on this machine (a 100-step
-block of the 22-DOF model takes some 300 µs). The compiled loop names them again.
+Its arguments are tuples of arrays grouped by meaning, laid out as the named
+tuples :class:`Schedule` (speed, angle, acceleration per step), :class:`Matrices`
+(the reduced model), :class:`Prepared` (the step matrices for one speed),
+:class:`StepState`, :class:`FaultData` (the faults packed), :class:`Outputs`
+(recording buffers and counters) and :class:`Options` (scalars); the compiled
+loop unpacks them into these names. Callers pass them as plain tuples
+(``tuple(named)``, or built in that order): numba's dispatcher types a plain tuple
+of arrays in C but a named tuple in Python, which cost about 2 µs more per call
+than the 44 positional arrays this replaced, some 3 % of a 100-step block of the
+healthy 12-coordinate model (``solvers.stepper`` keeps the plain forms of the
+groups that do not change between blocks; benchmarks/ab_compare.py).
 
 Fault forces come from ``rotor_twin.faults.kernels.fault_eval(kind_code,
 params, q, qd, theta, speed, f, J, Jd)`` (the same compiled function the
@@ -160,17 +162,10 @@ def empty_prepared(n: int, m: int, n_rotors: int) -> Prepared:
                     np.empty((n_rotors, n)), np.empty((n_rotors, n)), np.array([np.nan]))
 
 
-def prepare(matrices: Matrices, omega: float, a0: float, a1: float,
-            prepared: Prepared) -> None:
-    """:func:`_prepare` for the speed ``omega`` (rad/s) with the Newmark coefficients
-    ``a0 = 1/(β h²)``, ``a1 = γ/(β h)``; ``prepared.speed`` is left as it is (the
-    caller sets it once the matrices are made)."""
-    _prepare(tuple(matrices), omega, a0, a1, tuple(prepared))
-
-
 @njit(cache=True)
-def _prepare(matrices, omega, a0, a1, prepared):
-    """Factor S at speed ``omega`` and form the products a step uses, in place,
+def prepare(matrices, omega, a0, a1, prepared):
+    """Factor S at speed ``omega`` (rad/s) with the Newmark coefficients
+    ``a0 = 1/(β h²)``, ``a1 = γ/(β h)`` and form the products a step uses, in place,
     stored transposed so that every mat-vec of the step is contiguous axpy
     updates: ``T2 = [(S⁻¹M)ᵀ; (S⁻¹C_f)ᵀ]`` (2n × n), ``HT = (S⁻¹G_s)ᵀ``,
     ``W = P S⁻¹ Pᵀ``, ``YT = (S⁻¹Pᵀ)ᵀ`` (m × n), ``SinvA = (S⁻¹ A_j)_j``, ``SinvB``:
@@ -178,7 +173,8 @@ def _prepare(matrices, omega, a0, a1, prepared):
     (:func:`rotor_twin.dense_solve.lu_solve_columns`: LAPACK, whose Fortran order holds
     exactly these transposes). Raises LinAlgError if S
     is singular or not finite. ``matrices``, ``prepared``: :class:`Matrices`,
-    :class:`Prepared` as plain tuples."""
+    :class:`Prepared` as plain tuples; ``prepared.speed`` is left as it is (the
+    caller sets it once the matrices are made)."""
     M, C, Gs, K, A, B, _ratios, pos = matrices
     T2, HT, W, YT, SinvA, SinvB, _speed = prepared
     n = M.shape[0]
@@ -220,9 +216,8 @@ def _prepare(matrices, omega, a0, a1, prepared):
             SinvB[j, i] = X[3 * n + m + nr + j, i]
 
 
-def run_block(n_steps: int, schedule: Schedule, matrices: Matrices, prepared: Prepared,
-              state: StepState, faults: FaultData, outputs: Outputs,
-              options: Options) -> tuple[int, int]:
+@njit(cache=True)
+def run_block(n_steps, schedule, matrices, prepared, state, faults, outputs, options):
     """Advance ``n_steps`` steps of size ``options.dt`` with the reference speed,
     angle and angular acceleration at the end of each step given in ``schedule``.
     Writes every ``record_every``-th output ``u @ RT`` into ``outputs.out`` and the
@@ -230,14 +225,10 @@ def run_block(n_steps: int, schedule: Schedule, matrices: Matrices, prepared: Pr
     updated in place (``state.clock`` = [t, Ω, θ]); ``outputs.stats`` += [Newton
     iterations, steps, substep retries, refactorisations of S]. Returns (status, step):
     :data:`STATUS_OK` and ``n_steps``, or the failure and the failed step (the state
-    is then that at its start, ``outputs.diag`` the residual and interface state)."""
-    return _run_block(n_steps, tuple(schedule), tuple(matrices), tuple(prepared),
-                      tuple(state), tuple(faults), tuple(outputs), tuple(options))
-
-
-@njit(cache=True)
-def _run_block(n_steps, schedule, matrices, prepared, state, faults, outputs, options):
-    """The compiled loop of :func:`run_block` (the named tuples as plain tuples).
+    is then that at its start, ``outputs.diag`` the residual and interface state).
+    The groups are plain tuples laid out as :class:`Schedule`, :class:`Matrices`,
+    :class:`Prepared`, :class:`StepState`, :class:`FaultData`, :class:`Outputs`,
+    :class:`Options`.
 
     ``u0 = S⁻¹M (a0 q + a2 q' + a3 q'') + S⁻¹C_f (a1 q + a4 q' + a5 q'') + S⁻¹F_u``
     is one pass over ``T2``; the interface Newton starts from the lagged-force
@@ -296,7 +287,7 @@ def _run_block(n_steps, schedule, matrices, prepared, state, faults, outputs, op
         theta1 = theta[k]
         pw = prep_omega[0]
         if np.isnan(pw) or abs(w1 - pw) > speed_tol * max(abs(pw), 1.0):
-            _prepare(matrices, w1, 1.0 / (beta * dt * dt), gamma / (beta * dt), prepared)
+            prepare(matrices, w1, 1.0 / (beta * dt * dt), gamma / (beta * dt), prepared)
             prep_omega[0] = w1  # after: a failed prepare leaves no speed for its matrices
             stats[3] += 1
         st = STATUS_OK
@@ -319,8 +310,8 @@ def _run_block(n_steps, schedule, matrices, prepared, state, faults, outputs, op
                     sB = np.empty((nr, n))
                 hs = dt / nsub
                 omega_f = w1
-                _prepare(matrices, w1, 1.0 / (beta * hs * hs), gamma / (beta * hs),
-                         (sT2, sHT, sW, sYT, sA, sB, prep_omega))
+                prepare(matrices, w1, 1.0 / (beta * hs * hs), gamma / (beta * hs),
+                        (sT2, sHT, sW, sYT, sA, sB, prep_omega))
                 mT2, mHT, mW, mYT, mA, mB = sT2, sHT, sW, sYT, sA, sB
                 qa[:] = q
                 qda[:] = qd
@@ -519,4 +510,4 @@ def _run_block(n_steps, schedule, matrices, prepared, state, faults, outputs, op
 
 # numba's on-disk cache keys on this file only; the fault kernels and the LU
 # solve are compiled into it: drop the cache when those files change
-drop_stale(__file__, _run_block, [_fk.__file__, _dense.__file__])
+drop_stale(__file__, run_block, [_fk.__file__, _dense.__file__])

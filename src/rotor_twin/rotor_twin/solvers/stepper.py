@@ -128,6 +128,12 @@ class NewmarkIntegrator:
         self.stats = np.zeros(4, dtype=np.int64)
         self._Fprev = np.zeros(max(m, 1))
         self._diag = np.zeros(1 + 2 * max(m, 1))
+        # the kernel's groups that stay between blocks, as the plain tuples it takes
+        self._plain = (tuple(self.matrices), tuple(self.prepared))
+        self._no_faults = tuple(kn.FaultData(
+            kinds=self.kinds, params=np.zeros(0), par_off=np.zeros(1, dtype=np.int64),
+            loc=self.loc, loc_off=self.loc_off, rotor=self.frotor,
+            active=np.zeros(0, dtype=np.bool_)))
 
         # state
         self.t = 0.0
@@ -216,8 +222,8 @@ class NewmarkIntegrator:
         if not (w == speed[0] or (np.isnan(w) and np.isnan(speed[0]))):
             speed[0] = np.nan
             if not np.isnan(w):
-                kn.prepare(self.matrices, w, 1.0 / (self.beta * self.dt * self.dt),
-                           self.gamma / (self.beta * self.dt), self.prepared)
+                kn.prepare(self._plain[0], w, 1.0 / (self.beta * self.dt * self.dt),
+                           self.gamma / (self.beta * self.dt), self._plain[1])
                 speed[0] = w
 
     def set_matrices(self, K: np.ndarray, C: np.ndarray) -> None:
@@ -226,6 +232,7 @@ class NewmarkIntegrator:
         its own); the step matrices are prepared again at the next step."""
         self.matrices = self.matrices._replace(K=np.ascontiguousarray(K, dtype=float),
                                                C=np.ascontiguousarray(C, dtype=float))
+        self._plain = (tuple(self.matrices), self._plain[1])
         self.prepared.speed[0] = np.nan
 
     # --------------------------------------------------------------- controls
@@ -273,19 +280,25 @@ class NewmarkIntegrator:
         n_rec = n_steps // self.record_every
         out = np.zeros((n_rec, self.R.shape[0]))
         contact = np.zeros((n_rec, len(self.faults)), dtype=np.uint8)
-        active = np.array([bool(f.active) for f in self.faults], dtype=np.bool_)
-        params = [np.asarray(f.params, dtype=float).ravel() for f in self.faults]
-        par = np.concatenate(params) if params else np.zeros(0)
-        par_off = np.cumsum([0] + [p.size for p in params]).astype(np.int64)
+        if self.faults:
+            params = [np.asarray(f.params, dtype=float).ravel() for f in self.faults]
+            faults = (self.kinds, np.concatenate(params),
+                      np.cumsum([0] + [p.size for p in params]).astype(np.int64), self.loc,
+                      self.loc_off, self.frotor,
+                      np.array([bool(f.active) for f in self.faults], dtype=np.bool_))
+        else:
+            faults = self._no_faults
         clock = np.array([self.t, self.omega, self.theta])
         t_start = self.t
+        matrices, prepared = self._plain
+        # the groups as plain tuples in the layouts of kn.Schedule, Matrices, Prepared,
+        # StepState, FaultData, Outputs, Options (plain: typed in C, kernel module doc)
         status, k = kn.run_block(
-            n_steps, kn.Schedule(w, th, al), self.matrices, self.prepared,
-            kn.StepState(clock, self.q, self.qd, self.qdd, self._Fprev),
-            kn.FaultData(self.kinds, par, par_off, self.loc, self.loc_off, self.frotor, active),
-            kn.Outputs(self._RT, out, contact, self._diag, self.stats),
-            kn.Options(self.dt, self.beta, self.gamma, self.rtol, self.max_iter,
-                       self.speed_tol, self.record_every))
+            n_steps, (w, th, al), matrices, prepared,
+            (clock, self.q, self.qd, self.qdd, self._Fprev), faults,
+            (self._RT, out, contact, self._diag, self.stats),
+            (self.dt, self.beta, self.gamma, self.rtol, self.max_iter, self.speed_tol,
+             self.record_every))
         self.t, self.omega, self.theta = clock
         if status != kn.STATUS_OK:
             raise self._failure(k, w, status)
