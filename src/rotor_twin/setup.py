@@ -36,6 +36,7 @@ setup(
         "numpy",
         "scipy",
         "numba",
+        "rocket-fft",
         "matplotlib",
         "pyyaml",
         "tqdm",
