@@ -12,8 +12,9 @@ ones, so that the load of the shared machine falls on both alike. Times are CPU
 seconds of the worker (``time.process_time``: a descheduled worker is not charged)
 with one BLAS thread. Prints the median (and min) per benchmark, the ratio of the
 medians B / A and the median of the per-round ratios (each round's B over its A,
-run back to back: robust to the load drifting over the run); > 1: B slower,
-flagged when both say B is more than 5 % slower.
+run back to back: robust to the load drifting over the run) and the ratio of the
+minima (the least disturbed runs); > 1: B slower, flagged when the median and the
+paired ratio both say B is more than 5 % slower.
 
 Benchmarks (the same inputs in both):
 
@@ -26,6 +27,8 @@ Benchmarks (the same inputs in both):
 - ``HB point``: a cold harmonic-balance steady state of the dual rotor with the
   partial rub (25 terms, 256 AFT samples, CMS-10: condensation + compiled Newton,
   no stability; ms per point, speeds 100 to 320 rad/s);
+- ``HB Newton``: the compiled Newton alone at those speeds, from the linear response
+  (the condensation done before; µs per solve);
 - ``comparator``: the model-based comparator over 3 s of noisy probe data of the
   two-span rotor with the rub (order tracker + ``Comparator.update``; CPU ms per
   second of data).
@@ -83,6 +86,14 @@ _, objs = resolve_faults(dual, ["partial_rub"], {"partial_rub": {"contact_stiffn
 prob = problem_for(dual, objs, collapse_to_one_frequency(box((3, 3), (1.0, 1.4))), 10)
 prob.solve(99.0, stability=False)
 hb_k = [0]
+from rotor_twin.solvers.harmonic_balance.solve import NewtonOptions
+newton_opt = NewtonOptions()
+newton_at = []  # (speed, condensed linear part, start) at 12 speeds
+for i in range(12):
+    ws = 100.0 + 20.0 * i + 1e-3
+    prob.solve(ws, stability=False)
+    lin = prob.cache.get(ws)
+    newton_at.append((ws, lin, prob.pack(lin.Q_lin_nl)))
 planes = measurement_planes(two_span)
 record = np.load(data_path) if data_path != "-" else None
 
@@ -98,11 +109,16 @@ def run(name):
             sim.step_block(100)
         return (time.process_time() - c) / 3000 * 1e6
     if name == "HB point":
-        n = 12
-        for i in range(n):
-            hb_k[0] += 1
-            prob.solve(100.0 + 220.0 * i / (n - 1) + 1e-6 * hb_k[0], stability=False)
-        return (time.process_time() - c) / n * 1e3
+        for _ in range(5):  # 12 speeds (each a new one: cold), 5 times
+            for i in range(12):
+                hb_k[0] += 1
+                prob.solve(100.0 + 20.0 * i + 1e-6 * hb_k[0], stability=False)
+        return (time.process_time() - c) / 60 * 1e3
+    if name == "HB Newton":
+        for _ in range(5):
+            for ws, lin, z0 in newton_at:
+                prob.newton(z0, ws, lin, newton_opt)
+        return (time.process_time() - c) / 60 * 1e6
     if name == "comparator":
         comp = Comparator(two_span, planes)
         tracker = OrderTracker(planes, n_revs=32, step_revs=16)
@@ -144,7 +160,7 @@ for line in sys.stdin:
 '''
 
 BENCHES = {"kernel healthy": "µs/step", "kernel rub": "µs/step", "twin block": "µs/sample",
-           "HB point": "ms/point", "comparator": "ms per s of data"}
+           "HB point": "ms/point", "HB Newton": "µs/solve", "comparator": "ms per s of data"}
 
 
 class Worker:
@@ -211,7 +227,8 @@ def main() -> None:
         for w in workers.values():
             w.close()
     print(f"\n{args.rounds} interleaved rounds, median (min) CPU time per unit")
-    print(f"{'benchmark':<16}{'unit':<17}{'A':>16}{'B':>16}{'B/A':>8}{'paired':>8}")
+    print(f"{'benchmark':<16}{'unit':<17}{'A':>16}{'B':>16}{'B/A':>8}{'paired':>8}"
+          f"{'min':>8}")
     worst = 0.0
     for name in names:
         ta, tb = np.array(res["A"][name]), np.array(res["B"][name])
@@ -220,7 +237,8 @@ def main() -> None:
         worst = max(worst, min(ratio, paired))
         flag = "  > 5 % slower" if min(ratio, paired) > 1.05 else ""
         print(f"{name:<16}{BENCHES[name]:<17}{ma:>8.2f} ({ta.min():5.2f})"
-              f"{mb:>8.2f} ({tb.min():5.2f}){ratio:>8.3f}{paired:>8.3f}{flag}")
+              f"{mb:>8.2f} ({tb.min():5.2f}){ratio:>8.3f}{paired:>8.3f}"
+              f"{tb.min() / ta.min():>8.3f}{flag}")
     print(f"worst B/A: {worst:.3f}")
 
 

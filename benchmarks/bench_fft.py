@@ -8,12 +8,16 @@ coordinate (m + 1 of them), forward every residual and Jacobian and inverse for 
 synthesis. Both ways run here on the same arrays, in one process, interleaved
 (rounds alternate which goes first), each timed inside a compiled loop so that no
 Python call is counted: the own FFT two real columns per complex transform
-(``radix2_fft.rfft_two`` / ``irfft_two``, the module it was, kept beside this
-benchmark), rocket-fft
+(:func:`fft_compiled.rfft_two` / :func:`irfft_two`), rocket-fft
 ``np.fft.rfft(fields, axis=0)`` / ``np.fft.irfft(spec, n, axis=0)`` on the whole
-block (what replaced it in the HB Newton). Prints µs per block and the ratio rocket / own
-(< 1: rocket-fft faster). Results agree to 1e-12 first (else it stops).
-The decision and its figures are in docs/architecture.md.
+block (what would replace it in the HB Newton); and the synthesis, one unnormalised inverse
+complex transform per fault DOF (``fft_inplace`` a row; ``np.fft.ifft(S, axis=1,
+norm="forward")``), rows = fault DOFs. Columns 2 and 8 are the dual rotor's partial rub
+(m = 2 fault DOFs: 2 force columns, 2 m² = 8 Jacobian columns). Prints µs per block
+and the ratio rocket / own (< 1: rocket-fft faster). Results agree to 1e-12 first (else it stops).
+The decision and its figures are in docs/architecture.md: the own FFT stays (faster
+on the HB's few-DOF synthesis; benchmarks/ab_compare.py's ``HB Newton`` was 5-7 %
+slower with rocket-fft in its place).
 """
 
 from __future__ import annotations
@@ -24,7 +28,12 @@ import time
 import numpy as np
 import rocket_fft  # noqa: F401  (registers numpy.fft for numba; pinned in requirements.lock)
 from numba import njit
-from radix2_fft import fft_tables, irfft_two, rfft_two
+from rotor_twin.solvers.harmonic_balance.fft_compiled import (
+    fft_inplace,
+    fft_tables,
+    irfft_two,
+    rfft_two,
+)
 
 
 @njit(cache=True)
@@ -48,6 +57,25 @@ def own_inverse(spec, x, tables, work, reps):
         if c % 2:
             irfft_two(spec[:, c - 2], spec[:, c - 1], tables, x[:, c - 2], x[:, c - 1], work)
     return x
+
+
+@njit(cache=True)
+def own_synthesis(S, xr, xi, tables, reps):
+    for _ in range(reps):
+        for i in range(S.shape[0]):
+            for t in range(S.shape[1]):
+                xr[i, t] = S[i, t].real
+                xi[i, t] = S[i, t].imag
+            fft_inplace(xr[i], xi[i], tables, 1.0)
+    return xr
+
+
+@njit(cache=True)
+def rocket_synthesis(S, reps):
+    out = np.fft.ifft(S, axis=1, norm="forward")
+    for _ in range(reps - 1):
+        out = np.fft.ifft(S, axis=1, norm="forward")
+    return out
 
 
 @njit(cache=True)
@@ -85,8 +113,8 @@ def main() -> None:
     rng = np.random.default_rng(1)
     print(f"FFT of {n}-point real columns, {rounds} interleaved rounds of {reps} blocks; "
           "median µs per block")
-    print(f"{'columns':>8}{'':>10}{'own':>10}{'rocket':>10}{'rocket/own':>12}")
-    for c in (3, 5, 9):
+    print(f"{'columns':>8}{'':>11}{'own':>10}{'rocket':>10}{'rocket/own':>12}")
+    for c in (2, 3, 8, 9):
         fields = rng.standard_normal((n, c))
         spec = np.empty((n // 2 + 1, c), dtype=np.complex128)
         x = np.empty((n, c))
@@ -99,19 +127,27 @@ def main() -> None:
         back = rocket_inverse(ref, n, 1)
         if not (np.allclose(x, fields, atol=1e-12) and np.allclose(back, fields, atol=1e-12)):
             raise SystemExit("bench_fft: the inverse transforms disagree with numpy")
-        res = {k: [] for k in ("own_f", "rocket_f", "own_i", "rocket_i")}
+        S = rng.standard_normal((c, n)) + 1j * rng.standard_normal((c, n))
+        xr, xi = np.empty((c, n)), np.empty((c, n))
+        own_synthesis(S, xr, xi, tables, 1)
+        if not np.allclose(xr + 1j * xi, rocket_synthesis(S, 1), atol=1e-12 * n):
+            raise SystemExit("bench_fft: the synthesis transforms disagree")
+        res = {k: [] for k in ("own_f", "rocket_f", "own_i", "rocket_i", "own_s", "rocket_s")}
         runs = {"own_f": lambda r, f=fields, s=spec: own_forward(f, s, tables, work, r),
                 "rocket_f": lambda r, f=fields: rocket_forward(f, r),
                 "own_i": lambda r, s=ref, o=x: own_inverse(s, o, tables, work, r),
-                "rocket_i": lambda r, s=ref: rocket_inverse(s, n, r)}
+                "rocket_i": lambda r, s=ref: rocket_inverse(s, n, r),
+                "own_s": lambda r, s=S, a=xr, b=xi: own_synthesis(s, a, b, tables, r),
+                "rocket_s": lambda r, s=S: rocket_synthesis(s, r)}
         for k in range(rounds):
             order = list(runs) if k % 2 == 0 else list(runs)[::-1]
             for key in order:
                 res[key].append(timed(runs[key], reps))
         med = {k: float(np.median(v)) for k, v in res.items()}
         for what, o, r in (("forward", med["own_f"], med["rocket_f"]),
-                           ("inverse", med["own_i"], med["rocket_i"])):
-            print(f"{c:>8}{what:>10}{o:>10.2f}{r:>10.2f}{r / o:>12.2f}")
+                           ("inverse", med["own_i"], med["rocket_i"]),
+                           ("synthesis", med["own_s"], med["rocket_s"])):
+            print(f"{c:>8}{what:>11}{o:>10.2f}{r:>10.2f}{r / o:>12.2f}")
 
 
 if __name__ == "__main__":

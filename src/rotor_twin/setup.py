@@ -36,7 +36,6 @@ setup(
         "numpy",
         "scipy",
         "numba",
-        "rocket-fft",
         "matplotlib",
         "pyyaml",
         "tqdm",

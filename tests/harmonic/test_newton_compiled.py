@@ -1,7 +1,7 @@
 """The compiled one-frequency Newton loop (newton_compiled) against the Python
 loop of ``HarmonicBalanceProblem.newton`` (the reference) on the dual rotor's
 partial rub (kc = 1e6 N/m, 25 terms on ω1/5, Craig–Bampton 10 modes), and its
-LU solve against numpy."""
+pieces against numpy: the compiled real FFT and the LU solve."""
 
 import dataclasses
 
@@ -10,6 +10,12 @@ import pytest
 from rotor_twin.dense_solve import lu_factor, lu_solve
 from rotor_twin.errors import HarmonicBalanceConvergenceError
 from rotor_twin.solvers.harmonic_balance.api import linear_structure, resolve_faults
+from rotor_twin.solvers.harmonic_balance.fft_compiled import (
+    fft_inplace,
+    fft_tables,
+    irfft_two,
+    rfft_two,
+)
 from rotor_twin.solvers.harmonic_balance.harmonics import (
     HarmonicSet,
     box,
@@ -21,6 +27,35 @@ from rotor_twin.solvers.harmonic_balance.solve import (
 )
 
 SOFT = {"partial_rub": {"contact_stiffness_n_per_m": 1e6}}
+
+
+@pytest.mark.parametrize("n", [4, 8, 32, 256])
+def test_compiled_fft_matches_numpy(n):
+    rng = np.random.default_rng(n)
+    tables, work = fft_tables(n), np.empty((2, n))
+    x = rng.standard_normal(n) + 1j * rng.standard_normal(n)
+    for sign, ref in ((-1.0, np.fft.fft(x)), (1.0, n * np.fft.ifft(x))):
+        xr, xi = x.real.copy(), x.imag.copy()
+        fft_inplace(xr, xi, tables, sign)
+        assert np.abs(xr + 1j * xi - ref).max() < 1e-13 * np.abs(ref).max()
+    a, b = rng.standard_normal(n), rng.standard_normal(n)
+    ha, hb = np.empty(n // 2 + 1, complex), np.empty(n // 2 + 1, complex)
+    rfft_two(a, b, tables, ha, hb, work)
+    for got, sig in ((ha, a), (hb, b)):
+        ref = np.fft.rfft(sig)
+        assert np.abs(got - ref).max() < 1e-13 * np.abs(ref).max()
+    # inverse, with non-real mean and Nyquist lines (ignored, as by numpy)
+    sa, sb = np.fft.rfft(a) * (1 + 0.5j), np.fft.rfft(b) + 0.3j
+    out_a, out_b = np.empty(n), np.empty(n)
+    irfft_two(sa, sb, tables, out_a, out_b, work)
+    for got, spec in ((out_a, sa), (out_b, sb)):
+        ref = np.fft.irfft(spec, n)
+        assert np.abs(got - ref).max() < 1e-13 * np.abs(ref).max()
+
+
+def test_fft_tables_reject_other_lengths():
+    with pytest.raises(ValueError, match="power of two"):
+        fft_tables(96)
 
 
 def test_lu_solve_matches_numpy_and_flags_singular():

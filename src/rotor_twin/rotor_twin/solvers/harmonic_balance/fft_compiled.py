@@ -1,9 +1,8 @@
-"""The own radix-2 FFT the compiled HB Newton used before rocket-fft (kept for
-benchmarks/bench_fft.py, the measurement that replaced it; not part of the package).
+"""Real FFTs of power-of-two length inside compiled (numba nopython) code.
 
-Real FFTs of power-of-two length inside compiled (numba nopython) code: an iterative
-radix-2 complex FFT (two stages per pass, radix 2²) on split real/imaginary arrays
-with precomputed
+numpy's FFT cannot be called from nopython code, so a compiled Newton loop for
+the harmonic balance needs its own: an iterative radix-2 complex FFT (two
+stages per pass, radix 2²) on split real/imaginary arrays with precomputed
 bit-reversal and per-stage twiddle tables (:func:`fft_tables`, built once per
 problem), and two real signals per complex transform (``x = a + i b``; the
 half spectra of ``a`` and ``b`` are the Hermitian and anti-Hermitian parts of
@@ -17,8 +16,9 @@ in a loop allocate it once). 256 points: about 1 µs per complex transform.
 from __future__ import annotations
 
 import numpy as np
-import rotor_twin.numba_cache  # noqa: F401  (one cache directory; before any @njit)
 from numba import njit
+
+import rotor_twin.numba_cache  # noqa: F401  (one cache directory; before any @njit)
 
 
 @njit(cache=True)
