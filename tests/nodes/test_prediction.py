@@ -67,7 +67,7 @@ def test_dual_rotor_prediction_indexes_harmonics_on_the_rotor_speeds(dual_rotor)
                                p.harmonic_indices @ p.speeds_rad_s, atol=1e-9)
     rows = {tuple(r): h for h, r in enumerate(p.harmonic_indices)}
     assert {(0, 0), (1, 0), (0, 1), (2, -1)} <= set(rows)
-    # the ω2 (outer rotor) line is the largest, as on the torus (tests/harmonic)
+    # the ω2 (outer rotor) line is the largest, as on the torus (tests/solvers/harmonic_balance)
     assert np.argmax(np.abs(p.amplitudes[0])) == rows[(0, 1)]
 
 

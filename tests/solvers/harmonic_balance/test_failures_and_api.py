@@ -16,7 +16,7 @@ from rotor_twin.solvers.harmonic_balance.solve import (
     NewtonOptions,
 )
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 def test_convergence_error_carries_speed_and_residual(two_span):

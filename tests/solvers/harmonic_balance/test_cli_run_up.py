@@ -12,7 +12,7 @@ from rotor_twin.cli.main import main
 from rotor_twin.solvers.harmonic_balance.api import resolve_faults, stability_steps, steady_state
 from rotor_twin.solvers.harmonic_balance.harmonics import for_model
 
-ROOT = Path(__file__).resolve().parents[2]
+ROOT = Path(__file__).resolve().parents[3]
 
 
 @pytest.fixture(scope="module")

@@ -23,7 +23,7 @@ from rotor_twin.solvers.harmonic_balance.condensation import (
 from rotor_twin.solvers.harmonic_balance.harmonics import for_model
 from rotor_twin.solvers.harmonic_balance.solve import HarmonicBalanceProblem
 
-sys.path.insert(0, str(Path(__file__).parents[1] / "analysis"))
+sys.path.insert(0, str(Path(__file__).parents[2] / "analysis"))
 from test_speed_dependent import rebuilt_at, table_case  # noqa: E402
 
 

@@ -204,7 +204,7 @@ def test_cli_steady_and_sweep_with_modes(two_span, tmp_path, capsys):
 
     from rotor_twin.cli.main import main
 
-    case = str(Path(__file__).resolve().parents[2] / "config" / "two_span.yaml")
+    case = str(Path(__file__).resolve().parents[3] / "config" / "two_span.yaml")
     out = tmp_path / "s.json"
     assert main(["steady", case, "--speed", "450", "--fault", "rub", "--nodes", "24,10",
                  "--modes", "10", "--json", str(out)]) == 0

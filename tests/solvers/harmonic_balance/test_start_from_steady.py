@@ -9,7 +9,7 @@ from rotor_twin.cli.main import main as cli
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.solvers.harmonic_balance import steady_state
 
-CASE = str(Path(__file__).resolve().parents[2] / "config" / "two_span.yaml")
+CASE = str(Path(__file__).resolve().parents[3] / "config" / "two_span.yaml")
 
 
 def _run(tmp_path, *extra):
