@@ -30,10 +30,11 @@ tuples :class:`Schedule` (speed, angle, acceleration per step), :class:`Matrices
 (recording buffers and counters) and :class:`Options` (scalars); the compiled
 loop unpacks them into these names. Callers pass them as plain tuples
 (``tuple(named)``, or built in that order): numba's dispatcher types a plain tuple
-of arrays in C but a named tuple in Python, which cost about 2 µs more per call
-than the 44 positional arrays this replaced, some 3 % of a 100-step block of the
-healthy 12-coordinate model (``solvers.stepper`` keeps the plain forms of the
-groups that do not change between blocks; benchmarks/ab_compare.py).
+of arrays in C but a named tuple in Python: a call with plain tuples measured
+4.2-4.5 µs, with named ones 7.2 µs, with the 44 positional arrays this replaced
+3.5 µs, against some 75 µs for a 100-step block of the healthy 12-coordinate model
+(``solvers.stepper`` keeps the plain forms of the groups that do not change between
+blocks; docs/architecture.md, benchmarks/ab_compare.py).
 
 Fault forces come from ``rotor_twin.faults.kernels.fault_eval(kind_code,
 params, q, qd, theta, speed, f, J, Jd)`` (the same compiled function the
