@@ -56,7 +56,7 @@ from rotor_twin.io.rotor_file import load_model
 from rotor_twin.faults import build_faults
 from rotor_twin.solvers.stepper import NewmarkIntegrator
 from rotor_twin.solvers.time_response import reduce_model
-from rotor_twin.nodes.simulation import TwinSimulation
+from rotor_twin.solvers.twin_simulation import TwinSimulation
 from rotor_twin.solvers.harmonic_balance.api import problem_for, resolve_faults
 from rotor_twin.solvers.harmonic_balance.harmonics import box, collapse_to_one_frequency
 from rotor_twin.diagnosis.candidates import measurement_planes

@@ -35,7 +35,7 @@ BLOCK = 100
 def make_data(path: Path) -> float:
     """Simulate the benchmark record into ``path`` (npz); the stepper's CPU seconds."""
     from rotor_twin.io.rotor_file import load_model
-    from rotor_twin.nodes.simulation import TwinSimulation
+    from rotor_twin.solvers.twin_simulation import TwinSimulation
 
     model = load_model(ROOT / "config" / "two_span.yaml")
     sim = TwinSimulation(model, n_modes=20, sample_rate_hz=10_000.0, initial_speed_rad_s=450.0)

@@ -49,8 +49,8 @@ def _stepper(file, fault=None):
     """The integrator node's path: TwinSimulation (CMS-20, 10 kHz) healthy, then
     with ``fault`` injected; multi-block calls as in fast mode; then ``simulate``
     (the CLI's ``rotor-twin simulate``) with the same fault."""
-    from rotor_twin.nodes.simulation import TwinSimulation
     from rotor_twin.solvers.time_response import simulate
+    from rotor_twin.solvers.twin_simulation import TwinSimulation
 
     m = _model(file)
     sim = TwinSimulation(m, n_modes=20)
@@ -140,10 +140,10 @@ def child(groups: list[str]) -> None:
     t0, c0 = time.perf_counter(), time.process_time()
     import numpy  # noqa: F401
     import rotor_twin.faults.kernels  # noqa: F401
-    import rotor_twin.nodes.simulation  # noqa: F401
     import rotor_twin.solvers.harmonic_balance.api  # noqa: F401
     import rotor_twin.solvers.stepper  # noqa: F401
     import rotor_twin.solvers.time_response  # noqa: F401
+    import rotor_twin.solvers.twin_simulation  # noqa: F401
     laps = {"import": (time.perf_counter() - t0, time.process_time() - c0)}
     for g in groups:
         t0, c0 = time.perf_counter(), time.process_time()

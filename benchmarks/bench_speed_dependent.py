@@ -55,7 +55,7 @@ def rub_sweep(model, n_modes=None):
 def twin_ramp(model):
     """The running twin's stepper (CMS-20 + compiled Newmark) through a 100 rad/s² ramp,
     in 10 blocks of 1000 samples: with tables the bearings are taken anew every 0.5 %."""
-    from rotor_twin.nodes.simulation import TwinSimulation
+    from rotor_twin.solvers.twin_simulation import TwinSimulation
 
     sim = TwinSimulation(model, initial_speed_rad_s=400.0, sample_rate_hz=10_000.0)
     sim.command_speed(500.0, 100.0)

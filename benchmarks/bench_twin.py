@@ -27,7 +27,7 @@ def bench_stepper() -> None:
     (Craig–Bampton 20 modes + the active faults' DOFs, compiled Newmark)."""
     import numpy as np
     from rotor_twin.io.rotor_file import load_model
-    from rotor_twin.nodes.simulation import TwinSimulation
+    from rotor_twin.solvers.twin_simulation import TwinSimulation
 
     model = load_model(ROOT / "config" / "two_span.yaml")
     for speed, fault in ((450.0, None), (450.0, "rub"), (215.0, "crack")):

@@ -258,7 +258,7 @@ def simulate(model, speed0: float, events: list, duration: float, seed: int, *,
     probe noise rms, 0 for the node set's noise-free probes)."""
     from rotor_twin.diagnosis.comparator import Comparator
     from rotor_twin.diagnosis.tracker import OrderTracker
-    from rotor_twin.nodes.simulation import TwinSimulation
+    from rotor_twin.solvers.twin_simulation import TwinSimulation
 
     active = ["oil_whirl"] if film else []
     sim = TwinSimulation(model, n_modes=N_MODES, sample_rate_hz=SAMPLE_RATE,

@@ -28,7 +28,7 @@ warnings.simplefilter("ignore")
 from numba.core.registry import CPUDispatcher
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.paths import default_case
-from rotor_twin.nodes.simulation import TwinSimulation
+from rotor_twin.solvers.twin_simulation import TwinSimulation
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.solvers.time_response import simulate
 from rotor_twin.solvers.harmonic_balance.api import steady_state, sweep

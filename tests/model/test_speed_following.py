@@ -13,7 +13,7 @@ import pytest
 from rotor_twin.io.rotor_file import parse_rotor_dict
 from rotor_twin.model.assembly import build_model
 from rotor_twin.model.bearings import FOLLOW_BAND
-from rotor_twin.nodes.simulation import TwinSimulation
+from rotor_twin.solvers.twin_simulation import TwinSimulation
 
 E, NU, L, D = 2.0e11, 0.3, 1.0, 0.08
 MD, ECC = 40.0, 1e-4

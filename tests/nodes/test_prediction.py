@@ -7,7 +7,7 @@ import pytest
 from rotor_twin.faults import registry
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes.prediction import SteadyStatePredictor
-from rotor_twin.nodes.simulation import TwinSimulation
+from rotor_twin.solvers.twin_simulation import TwinSimulation
 
 CONFIG = Path(__file__).resolve().parents[2] / "config" / "two_span.yaml"
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.nodes.simulation import TwinSimulation
+from rotor_twin.solvers.twin_simulation import TwinSimulation
 
 ROOT = Path(__file__).resolve().parents[2]
 N, COUNT = 50, 4  # blocks of 50 samples, 4 per call

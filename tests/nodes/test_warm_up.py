@@ -7,7 +7,7 @@ from __future__ import annotations
 import sys
 
 import numpy as np
-from rotor_twin.nodes.simulation import CraigBamptonStepper, TwinSimulation
+from rotor_twin.solvers.twin_simulation import CraigBamptonStepper, TwinSimulation
 
 
 def _compiled_signatures() -> dict[str, int]:

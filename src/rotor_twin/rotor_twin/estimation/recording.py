@@ -1,5 +1,5 @@
 """Recordings of the time-domain twin for estimation studies: the integrator's own stepper
-(:class:`~rotor_twin.nodes.simulation.TwinSimulation`, Craig–Bampton + Newmark with the
+(:class:`~rotor_twin.solvers.twin_simulation.TwinSimulation`, Craig–Bampton + Newmark with the
 fault forces) held at a few steady speeds, with white probe noise added.
 
 The fault is injected with the *machine's* parameters through the twin's fault command, so a
@@ -37,7 +37,7 @@ def twin_recording(model: RotorModel, speeds_rad_s: Sequence[float], *,
     """Run the twin on ``model`` with the rotor file's fault ``fault`` injected with
     ``values`` (the rest of its parameters from the file), hold ``speeds_rad_s`` in turn and
     return the probe series with ``noise_m`` rms noise per sample."""
-    from rotor_twin.nodes.simulation import TwinSimulation
+    from rotor_twin.solvers.twin_simulation import TwinSimulation
 
     speeds = [float(w) for w in speeds_rad_s]
     sim = TwinSimulation(model, n_modes=n_modes, sample_rate_hz=sample_rate_hz,

@@ -22,7 +22,7 @@ publishes within one block of the simulated time of its data, whatever the CPU l
 (a consumer silent for ``pace_timeout_s`` of wall time is no longer waited for until it
 catches up). ``max_real_time_factor`` caps the pace. A command (service call) acts from
 the first block not yet published: blocks stepped ahead are stepped again after it. All
-decisions about the rotor are in :class:`rotor_twin.nodes.simulation.TwinSimulation`.
+decisions about the rotor are in :class:`rotor_twin.solvers.twin_simulation.TwinSimulation`.
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ from rosgraph_msgs.msg import Clock
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.io.yaml_reader import clip
 from rotor_twin.nodes import common, status
-from rotor_twin.nodes.simulation import CommandResult, ProbeBlockData, TwinSimulation
+from rotor_twin.solvers.twin_simulation import CommandResult, ProbeBlockData, TwinSimulation
 from rotor_twin_msgs.msg import HoldUntil, ProbeBlock, Progress, SpeedCommand
 from rotor_twin_msgs.srv import SetFault, SetSpeed
 

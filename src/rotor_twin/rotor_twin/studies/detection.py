@@ -1,7 +1,7 @@
 """A detection case of a study: the twin's chain on one fault, scored against the truth.
 
 ``solver: diagnosis``: the integrator's Craig–Bampton stepper
-(:class:`~rotor_twin.nodes.simulation.TwinSimulation`) runs healthy at the case's speed for
+(:class:`~rotor_twin.solvers.twin_simulation.TwinSimulation`) runs healthy at the case's speed for
 ``settle_s``, the study's fault (``faults: [name]``, with the case's values) is injected and
 the machine runs ``fault_s`` more; probe noise (``noise_m`` rms per sample) goes on every
 block, and the blocks go through the order tracker and the model-based comparator — the
@@ -61,7 +61,7 @@ def run_detection(model: RotorModel, speed: float, settings: dict[str, Any], cas
     from rotor_twin.diagnosis.candidates import measurement_planes
     from rotor_twin.diagnosis.comparator import Comparator
     from rotor_twin.diagnosis.tracker import OrderTracker
-    from rotor_twin.nodes.simulation import TwinSimulation
+    from rotor_twin.solvers.twin_simulation import TwinSimulation
 
     cfg = {**DEFAULTS, **(settings.get("diagnosis") or {})}
     (name,) = settings["faults"]

@@ -5,8 +5,7 @@ from __future__ import annotations
 import pytest
 from rotor_twin.io.bag_reader import BagError
 from rotor_twin.io.replay import ReplayPlan
-
-from .synthetic import BLOCK, FS, probe_blocks, write_bag
+from synthetic_bags import BLOCK, FS, probe_blocks, write_bag
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,7 @@ import threading
 import time
 
 import pytest
-
-from .synthetic import BLOCK, FS, probe_blocks, write_bag
+from synthetic_bags import BLOCK, FS, probe_blocks, write_bag
 
 pytestmark = pytest.mark.ros
 

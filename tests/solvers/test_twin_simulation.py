@@ -10,9 +10,9 @@ import pytest
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes.prediction import SteadyStatePredictor
 from rotor_twin.nodes.scenario import ScenarioError, load_scenario
-from rotor_twin.nodes.simulation import TwinSimulation
 from rotor_twin.signals.order_tracking import keyphasor_marks
 from rotor_twin.solvers.speed_profile import SpeedRamp
+from rotor_twin.solvers.twin_simulation import TwinSimulation
 
 ROOT = Path(__file__).resolve().parents[2]
 TWO_SPAN = ROOT / "config" / "two_span.yaml"

@@ -13,8 +13,7 @@ from rotor_twin.analysis.unbalance import unbalance_response
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.paths import default_case
 from rotor_twin.solvers.time_response import simulate
-
-from .synthetic import write_bag
+from synthetic_bags import write_bag
 
 RAMP = 40.0  # rad/s²: slow enough that the response follows the steady one closely
 

@@ -123,8 +123,7 @@ def test_report_of_a_synthetic_run_up_renders_in_chromium(tmp_path, capsys, monk
     every figure of the page loads, the page opens with the verdict, no NaN."""
     browser = chromium()
     from rotor_twin.cli.main import main
-
-    from .synthetic import probe_blocks, write_bag
+    from synthetic_bags import probe_blocks, write_bag
 
     msgs, _ = probe_blocks(duration_s=4.0, speed0=100.0, speed1=300.0)
     write_bag(tmp_path / "bag", msgs)

@@ -1,10 +1,12 @@
-"""ROS-free core of the integrator node: speed commands, fault commands, block stepping.
+"""The twin's simulation: speed commands, fault commands, block stepping.
 
-The integrator node only moves messages; what a command means (is it valid, how the speed
-ramps, which fault changes, what happens when the solver fails) is decided here, so it is
-tested without DDS. The time stepping itself is the library's block stepper
-(:class:`rotor_twin.solvers.stepper.NewmarkIntegrator`: Craig–Bampton reduction + compiled
-Newmark kernel with the fault forces).
+The ROS-free core of the integrator node, and the twin that the detection studies and
+the estimation's twin recordings run without ROS. The integrator node only moves
+messages; what a command means (is it valid, how the speed ramps, which fault changes,
+what happens when the solver fails) is decided here, so it is tested without DDS. The
+time stepping itself is the library's block stepper
+(:class:`rotor_twin.solvers.stepper.NewmarkIntegrator`: Craig–Bampton reduction +
+compiled Newmark kernel with the fault forces).
 """
 
 from __future__ import annotations

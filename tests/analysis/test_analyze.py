@@ -7,8 +7,7 @@ import numpy as np
 from rotor_twin.analysis.recording import load_recording
 from rotor_twin.analysis.report import write_report
 from rotor_twin.cli.main import main as cli
-
-from .synthetic import FS, probe_blocks, run, write_bag
+from synthetic_bags import FS, probe_blocks, run, write_bag
 
 ROOT_MSG = "src/rotor_twin_msgs/msg"
 
