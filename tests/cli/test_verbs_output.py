@@ -197,7 +197,7 @@ def test_sweep(capsys, outside):
 
 
 def _twin_bag(here: Path) -> Path:
-    from replay.synthetic import probe_blocks, write_bag
+    from synthetic_bags import probe_blocks, write_bag
 
     msgs, _ = probe_blocks(duration_s=2.0, speed0=150.0, speed1=250.0)
     write_bag(here / "bag", msgs)
