@@ -17,6 +17,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ProbeBlock.msg"
   "msg/HarmonicAmplitude.msg"
   "msg/SteadyStatePrediction.msg"
+  "msg/SeverityEstimate.msg"
   "msg/FaultReport.msg"
   "msg/Progress.msg"
   "msg/SpeedCommand.msg"

@@ -15,17 +15,54 @@ ROS; the other direction builds message classes and lives with the nodes
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
 #: Fault levels, as diagnostic_msgs/DiagnosticStatus.
 OK, WARN, ERROR = 0, 1, 2
 
+#: Severity estimate status, as rotor_twin_msgs/SeverityEstimate.
+SEVERITY_NONE, SEVERITY_ESTIMATED, SEVERITY_FAILED = 0, 1, 2
+
 
 def time_s(t) -> float:
     """Seconds of a builtin_interfaces/Time (``sec``, ``nanosec``)."""
     return float(t.sec) + 1e-9 * float(t.nanosec)
+
+
+@dataclass
+class Severity:
+    """How large a flagged fault is: the fitted parameters of the rotor file's fault with
+    their 95 % intervals (SI; ``units[i]`` the unit of ``names[i]``), from the order
+    vectors at ``speeds_rad_s``. ``status``: SEVERITY_NONE (not estimated),
+    SEVERITY_ESTIMATED, SEVERITY_FAILED (``reason`` says why); ``reason`` may also carry
+    a note on an estimate (e.g. why an interval is wide)."""
+
+    status: int = SEVERITY_NONE
+    fault: str = ""
+    names: list[str] = field(default_factory=list)
+    units: list[str] = field(default_factory=list)
+    values: list[float] = field(default_factory=list)
+    low: list[float] = field(default_factory=list)
+    high: list[float] = field(default_factory=list)
+    speeds_rad_s: list[float] = field(default_factory=list)
+    chi2_reduced: float = math.nan
+    reason: str = ""
+
+    def interval(self, name: str) -> tuple[float, float, float]:
+        """(value, low, high) of parameter ``name``."""
+        i = self.names.index(name)
+        return self.values[i], self.low[i], self.high[i]
+
+    @classmethod
+    def from_msg(cls, msg) -> Severity:
+        return cls(status=int(msg.status), fault=str(msg.fault),
+                   names=[str(v) for v in msg.names], units=[str(v) for v in msg.units],
+                   values=[float(v) for v in msg.values],
+                   low=[float(v) for v in msg.lower], high=[float(v) for v in msg.upper],
+                   speeds_rad_s=[float(v) for v in msg.speeds_rad_s],
+                   chi2_reduced=float(msg.chi2_reduced), reason=str(msg.reason))
 
 
 @dataclass
@@ -36,7 +73,9 @@ class FaultFlag:
     report (the end of the window that raised or cleared it; NaN until reported).
     ``level`` (OK/WARN/ERROR) and ``message`` are the comparator's; a FaultReport does
     not carry them, so a flag read from a message has ``level`` None and no message.
-    ``evidence``: feature values as text, as they go into the report.
+    ``evidence``: feature values as text, as they go into the report; ``severity``: the
+    estimate of how large the fault is (None: not estimated; bags recorded before the
+    field read as None).
     """
 
     kind: str
@@ -48,6 +87,7 @@ class FaultFlag:
     onset_s: float
     active: bool = True
     stamp_s: float = math.nan
+    severity: Severity | None = None
 
     @classmethod
     def from_msg(cls, msg) -> FaultFlag:
@@ -58,7 +98,8 @@ class FaultFlag:
                    level=None, confidence=float(msg.confidence), message="",
                    evidence=evidence,
                    onset_s=time_s(msg.onset), active=bool(msg.active),
-                   stamp_s=time_s(msg.header.stamp))
+                   stamp_s=time_s(msg.header.stamp),
+                   severity=_severity(getattr(msg, "severity", None)))
 
 
 @dataclass
@@ -104,6 +145,13 @@ class Prediction:
                    orbit_y=np.asarray(msg.orbit_y, float), stable=_stability(msg),
                    converged=bool(msg.converged), solve_time_s=float(msg.solve_time_s),
                    message=str(msg.message), stamp_s=time_s(msg.header.stamp))
+
+
+def _severity(msg) -> Severity | None:
+    """The severity of a FaultReport; None when not estimated or the bag predates it."""
+    if msg is None or int(msg.status) == SEVERITY_NONE:
+        return None
+    return Severity.from_msg(msg)
 
 
 def _stability(msg) -> bool | None:

@@ -27,3 +27,7 @@ builtin_interfaces/Time onset
 
 # True while the fault is still detected.
 bool active
+
+# How large the fault is (status STATUS_NONE when it was not estimated, e.g. in a
+# cleared report or for oil whirl): the fitted parameters with their intervals.
+SeverityEstimate severity

@@ -44,6 +44,7 @@ from rotor_twin.diagnosis.candidates import (
 from rotor_twin.diagnosis.features import TRACKED_ORDERS, FeatureSet, SyncPrediction
 from rotor_twin.diagnosis.reference import HealthyReference
 from rotor_twin.diagnosis.residuals import Residual, window_residual
+from rotor_twin.diagnosis.severity import SeverityEstimator, SeverityRequest
 from rotor_twin.diagnosis.signatures import (
     CRACK_ORDERS,
     SignatureBank,
@@ -182,6 +183,11 @@ class Comparator:
         # the uncertainties right that is MONITOR_LEVEL per group per healthy window
         self.windows_scored = 0
         self.monitor_exceedances = 0
+        # severity of raised rub / crack flags (diagnosis.severity): the requests the last
+        # update registered (new raises) and those it made due (run them: SeverityRequest.run)
+        self.severity = SeverityEstimator(model, self.planes)
+        self.severity_requested: list[SeverityRequest] = []
+        self.severity_due: list[SeverityRequest] = []
 
     # ------------------------------------------------------------------ public
     @property
@@ -218,6 +224,7 @@ class Comparator:
         the node's interface and not needed: the healthy model is evaluated here."""
         feats = features if isinstance(features, list) else [features]
         out: list[FaultFlag] = []
+        self.severity_requested, self.severity_due = [], []
         for f in feats:
             key = round(f.t_start_s, 6)
             slot = self._pending.setdefault(key, {})
@@ -266,9 +273,15 @@ class Comparator:
         self.last_evidence = a.evidence
         out = []
         for kind in KINDS:
+            was = self._state[kind].flag is not None and self._state[kind].flag.active
             fl = self._hysteresis(kind, a)
             if fl is not None:
                 out.append(fl)
+                if fl.active and not was:
+                    req = self.severity.request(fl, a.t_end_s)
+                    if req is not None:
+                        self.severity_requested.append(req)
+        self.severity_due = self.severity.add(features, [f for f in out if not f.active])
         return out
 
     # ------------------------------------------------------------------ scoring

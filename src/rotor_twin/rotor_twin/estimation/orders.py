@@ -98,3 +98,62 @@ def order_vectors(t: np.ndarray, theta: np.ndarray, speed: np.ndarray, data: np.
                          f"({settle_revolutions} + {min_windows} x {R} revolutions)")
     return OrderVectors(np.array(speeds), list(probes), orders, np.array(V), np.array(S),
                         np.array(W))
+
+
+def order_vectors_from_windows(windows: Sequence[Sequence], probes: Sequence[tuple[str, int,
+                                                                                 float]],
+                               orders: Sequence[float] = (1.0, 2.0, 3.0), *,
+                               rel_tol: float = 2e-3, min_windows: int = 2) -> OrderVectors:
+    """Order vectors from the comparator's tracked windows instead of a recording.
+
+    ``windows``: complete windows, each a sequence of per-plane features (objects with
+    ``plane``, ``t_start_s``, ``t_end_s``, ``speed_rad_s``, ``speed_min_rad_s``,
+    ``speed_max_rad_s``, ``orders`` and the x/y complex amplitudes ``x``, ``y`` in the
+    convention ``x = Re(X e^{ikθ})``, as :class:`rotor_twin.diagnosis.features.FeatureSet`);
+    ``probes``: (probe name, index of its plane in a window, probe angle rad) — a probe at
+    angle α reads ``cos α X + sin α Y``. Only steady windows (speed spread ≤ ``rel_tol``)
+    that do not overlap each other are used; they are grouped by speed, and a speed with
+    fewer than ``min_windows`` of them is left out. Mean and standard error as
+    :func:`order_vectors`."""
+    orders = np.asarray(orders, dtype=float)
+    steady = sorted((w for w in windows
+                     if (w[0].speed_max_rad_s - w[0].speed_min_rad_s)
+                     <= rel_tol * max(abs(w[0].speed_rad_s), 1e-9)),
+                    key=lambda w: w[0].t_start_s)
+    groups: list[list] = []
+    t_free = -np.inf
+    for w in steady:
+        if w[0].t_start_s < t_free - 1e-9:
+            continue  # overlaps the last window taken: not independent
+        t_free = w[0].t_end_s
+        g = next((g for g in groups if abs(g[0][0].speed_rad_s - w[0].speed_rad_s)
+                  <= rel_tol * abs(g[0][0].speed_rad_s)), None)
+        if g is None:
+            groups.append([w])
+        else:
+            g.append(w)
+    speeds, V, S, W = [], [], [], []
+    for g in groups:
+        if len(g) < min_windows:
+            continue
+        est = np.zeros((len(g), len(probes), len(orders)), dtype=complex)
+        for i, w in enumerate(g):
+            for p, (_, plane, ang) in enumerate(probes):
+                f = w[plane]
+                idx = [int(np.argmin(np.abs(np.asarray(f.orders) - k))) for k in orders]
+                if any(abs(f.orders[j] - k) > 1e-9 for j, k in zip(idx, orders, strict=True)):
+                    raise KeyError(f"orders {list(orders)} not all tracked "
+                                   f"({list(f.orders)})")
+                est[i, p] = np.cos(ang) * f.x[idx] + np.sin(ang) * f.y[idx]
+        n = len(g)
+        mean = est.mean(axis=0)
+        spread = np.sqrt(0.5 * np.sum(np.abs(est - mean) ** 2, axis=0) / max(n - 1, 1))
+        speeds.append(float(np.mean([w[0].speed_rad_s for w in g])))
+        V.append(mean)
+        S.append(spread / np.sqrt(n))
+        W.append(n)
+    if not speeds:
+        raise ValueError(f"no steady speed with {min_windows} non-overlapping windows "
+                         f"({len(steady)} steady windows of {len(windows)})")
+    return OrderVectors(np.array(speeds), [p[0] for p in probes], orders, np.array(V),
+                        np.array(S), np.array(W))

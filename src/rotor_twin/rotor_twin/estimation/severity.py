@@ -86,8 +86,18 @@ def _uncertainty(sigma_noise: np.ndarray, measured: np.ndarray, eps: float) -> n
 
 
 def _covariance(J: np.ndarray, chi2_red: float) -> np.ndarray:
+    """``(JᵀJ)⁻¹`` (scaled by the reduced χ² when above 1), by eigen-decomposition with the
+    eigenvalues floored at machine precision × the largest. A direction the data hardly
+    constrain (e.g. a rub's clearance and contact stiffness from one speed) then gets the
+    huge variance it has: a pseudo-inverse would drop it and claim a precision the fit
+    does not have."""
     JtJ = J.T @ J
-    cov = np.linalg.pinv(JtJ)
+    w, V = np.linalg.eigh(JtJ)
+    top = float(w.max()) if w.size else 0.0
+    if top <= 0:
+        return np.full(JtJ.shape, np.inf)
+    w = np.maximum(w, np.finfo(float).eps * top)
+    cov = (V / w) @ V.T
     return cov * max(1.0, chi2_red)
 
 
@@ -185,15 +195,18 @@ def estimate_fault(model: RotorModel, measured: OrderVectors, fault: str, *,
     chi2 = float(2 * res.cost / max(m - n, 1))
     cov = _covariance(res.jac, chi2)
     out = []
-    for i, (k, lg, _, _) in enumerate(table):
-        s = float(np.sqrt(max(cov[i, i], 0.0)))
+    for i, (k, lg, lo, hi) in enumerate(table):
+        c = cov[i, i]
+        s = float(np.sqrt(c)) if c >= 0 else 0.0  # inf: not constrained by the data
         v = res.x[i]
+        # the interval is clipped to the parameter's admissible range (PARAMETERS): an
+        # unconstrained parameter reports that whole range
         if lg:
-            out.append(ParameterEstimate(k, float(np.exp(v)), float(np.exp(v - Z95 * s)),
-                                         float(np.exp(v + Z95 * s)), s, True))
+            out.append(ParameterEstimate(k, float(np.exp(v)), max(float(np.exp(v - Z95 * s)), lo),
+                                         min(float(np.exp(v + Z95 * s)), hi), s, True))
         else:
-            out.append(ParameterEstimate(k, float(v), float(v - Z95 * s), float(v + Z95 * s),
-                                         s, False))
+            out.append(ParameterEstimate(k, float(v), max(float(v - Z95 * s), lo),
+                                         min(float(v + Z95 * s), hi), s, False))
     return Estimate(fault=fault, parameters=out, chi2_reduced=chi2, n_residuals=m,
                     converged=bool(res.success), message=str(res.message),
                     extra={"nfev": int(res.nfev)})

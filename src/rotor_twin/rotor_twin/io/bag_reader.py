@@ -447,6 +447,20 @@ def _dynamic_decoder(type_name: str, schema_text: str) -> Any:
     return decoder
 
 
+@lru_cache(maxsize=64)
+def _same_schema(type_name: str, schema_text: str | None) -> bool:
+    """Without a type hash: whether the bag's schema is the installed definition (an older
+    definition of the type, e.g. a FaultReport recorded before its ``severity`` field, is
+    decoded by its own schema, not by the installed class)."""
+    if not schema_text:
+        return True
+    try:
+        local = msgdef.full_text(type_name)
+    except msgdef.MessageDefinitionError:
+        return True
+    return local.split() == schema_text.split()
+
+
 def decode(
     type_name: str,
     cdr: bytes,
@@ -464,7 +478,8 @@ def decode(
     the local ``.msg`` files. Raises :class:`DecodeError` when neither works.
     """
     cls = _rclpy_type(type_name)
-    if cls is not None and (not type_hash or _local_hash(type_name) in (None, type_hash)):
+    if cls is not None and (_local_hash(type_name) in (None, type_hash) if type_hash
+                            else _same_schema(type_name, schema_text)):
         from rclpy.serialization import deserialize_message
 
         return deserialize_message(cdr, cls)

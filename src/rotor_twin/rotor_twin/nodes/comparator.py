@@ -28,6 +28,7 @@ from __future__ import annotations
 import math
 import time
 from collections import deque
+from concurrent.futures import Future, ThreadPoolExecutor
 
 import numpy as np
 from rclpy.clock import Clock, ClockType
@@ -41,6 +42,7 @@ from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common, status
 from rotor_twin.nodes.messages import fault_flag_to_msg
+from rotor_twin.records import SEVERITY_ESTIMATED, SEVERITY_FAILED, Severity
 from rotor_twin_msgs.msg import FaultReport, ProbeBlock, Progress, SteadyStatePrediction
 
 P = common.Param
@@ -134,6 +136,14 @@ class ComparatorNode(Node):
         self.take_s = 0.0  # wall time per block taken (moving average)
         self.create_timer(float(p["status_period_s"]), self.status_tick, clock=steady)
         self.create_timer(0.5, self.take_blocks, clock=steady)  # prediction wait limit
+        # severity fits (worker thread) and the reports waiting for them, in order:
+        # [flag, stamp, request or None, future or None]
+        self.fits = ThreadPoolExecutor(max_workers=1, thread_name_prefix="severity")
+        self.outbox: deque[list] = deque()
+        self.held: deque[Progress] = deque()  # progress held while a fit runs
+        self.released: Progress | None = None  # the last progress published
+        self.heartbeat_wall = 0.0
+        self.create_timer(0.05, self.flush_reports, clock=steady)
         self.get_logger().info("planes: " + ", ".join(pl.name for pl in self.planes))
 
     def apply_parameter(self, name: str, value) -> str:
@@ -195,7 +205,35 @@ class ComparatorNode(Node):
             progress = Progress(node=self.get_fully_qualified_name(),
                                 sequence=int(msg.sequence))
             progress.header.stamp = msg.header.stamp
-            self.progress_pub.publish(progress)
+            self.held.append(progress)
+            self.flush_reports()
+
+    def fitting(self) -> bool:
+        """Whether a severity fit has been started and is not done."""
+        return any(e[3] is not None and not e[3].done() for e in self.outbox)
+
+    def flush_reports(self) -> None:
+        """Publish the reports whose severity is in (in order), then the progress held
+        while a fit ran; while one runs, repeat the last progress released now and then."""
+        while self.outbox:
+            flag, t_s, req, fut = self.outbox[0]
+            if req is not None:
+                if fut is None or not fut.done():
+                    break
+                flag.severity = _result(fut)
+                self.get_logger().info(f"{flag.kind} at {flag.plane} severity: "
+                                       f"{_describe(flag.severity)}")
+            self.outbox.popleft()
+            self.report_pub.publish(fault_flag_to_msg(flag, t_s, self.machine))
+        if self.fitting():
+            wall = time.monotonic()
+            if self.released is not None and wall - self.heartbeat_wall > 2.0:
+                self.heartbeat_wall = wall
+                self.progress_pub.publish(self.released)
+            return
+        while self.held:
+            self.released = self.held.popleft()
+            self.progress_pub.publish(self.released)
 
     def take(self, msg: ProbeBlock, msg_pred: SteadyStatePrediction | None) -> None:
         """Track one block; compare the windows it completes with the healthy model
@@ -222,6 +260,10 @@ class ComparatorNode(Node):
             self.windows += 1
             for flag in self.comparator.update(f):
                 changed |= self.track_flag(flag, f.t_end_s)
+            for req in self.comparator.severity_due:
+                for entry in self.outbox:
+                    if entry[2] is req:
+                        entry[3] = self.fits.submit(req.run)
         if changed:
             self.publish_diagnostics()
 
@@ -236,7 +278,9 @@ class ComparatorNode(Node):
             del self.active[key]
         else:
             return False
-        self.report_pub.publish(fault_flag_to_msg(flag, t_s, self.machine))
+        req = next((r for r in self.comparator.severity_requested if r.flag.kind == flag.kind
+                    and flag.active), None)
+        self.outbox.append([flag, t_s, req, None])  # published by flush_reports
         self.get_logger().info(f"{flag.kind} at {flag.plane} "
                                f"{'RAISED' if flag.active else 'cleared'} "
                                f"(confidence {flag.confidence:.2f}, onset "
@@ -286,6 +330,26 @@ class ComparatorNode(Node):
              "predictions_missing": ",".join(f"{k:g}" for k in sorted(self.given_up))},
             self.hardware_id))
         self.diag_pub.publish(common.diagnostic_array(self, statuses, stamp_s=self.data_time_s))
+
+
+    def destroy_node(self) -> None:
+        self.fits.shutdown(wait=False, cancel_futures=True)
+        super().destroy_node()
+
+
+def _result(fut: Future) -> Severity:
+    """A fit's severity; a fit that raised is a FAILED estimate with the error."""
+    try:
+        return fut.result()
+    except Exception as exc:  # noqa: BLE001 - reported in the message, not raised
+        return Severity(SEVERITY_FAILED, reason=f"{type(exc).__name__}: {exc}")
+
+
+def _describe(sev: Severity) -> str:
+    if sev.status != SEVERITY_ESTIMATED:
+        return f"not estimated ({sev.reason})"
+    return ", ".join(f"{n} {v:.3g} [{lo:.3g}, {hi:.3g}] {u}" for n, u, v, lo, hi in
+                     zip(sev.names, sev.units, sev.values, sev.low, sev.high, strict=True))
 
 
 def main(args: list[str] | None = None) -> int:

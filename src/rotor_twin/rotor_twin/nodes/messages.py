@@ -6,8 +6,13 @@ from __future__ import annotations
 from builtin_interfaces.msg import Time
 
 from rotor_twin.nodes import common
-from rotor_twin.records import FaultFlag, Prediction
-from rotor_twin_msgs.msg import FaultReport, HarmonicAmplitude, SteadyStatePrediction
+from rotor_twin.records import FaultFlag, Prediction, Severity
+from rotor_twin_msgs.msg import (
+    FaultReport,
+    HarmonicAmplitude,
+    SeverityEstimate,
+    SteadyStatePrediction,
+)
 
 
 def plane_frame(plane: str) -> str:
@@ -22,12 +27,24 @@ STABILITY = {True: SteadyStatePrediction.STABILITY_STABLE,
              None: SteadyStatePrediction.STABILITY_UNKNOWN}
 
 
+def severity_to_msg(sev: Severity | None) -> SeverityEstimate:
+    """A SeverityEstimate (STATUS_NONE, chi2 NaN, for None)."""
+    if sev is None:
+        return SeverityEstimate(status=SeverityEstimate.STATUS_NONE, chi2_reduced=float("nan"))
+    return SeverityEstimate(status=int(sev.status), fault=sev.fault, names=list(sev.names),
+                            units=list(sev.units), values=common.doubles(sev.values),
+                            lower=common.doubles(sev.low), upper=common.doubles(sev.high),
+                            speeds_rad_s=common.doubles(sev.speeds_rad_s),
+                            chi2_reduced=float(sev.chi2_reduced), reason=sev.reason)
+
+
 def fault_flag_to_msg(flag: FaultFlag, stamp_s: float, machine: str = "") -> FaultReport:
-    """A FaultReport stamped ``stamp_s`` (simulated s), the plane's frame as frame id and
-    the plane's name in the evidence."""
+    """A FaultReport stamped ``stamp_s`` (simulated s), the plane's frame as frame id, the
+    plane's name in the evidence and the flag's severity (STATUS_NONE when it has none)."""
     report = FaultReport(machine=machine, kind=flag.kind, confidence=float(flag.confidence),
                          evidence=common.key_values({"plane": flag.plane, **flag.evidence}),
-                         onset=common.stamp(max(flag.onset_s, 0.0)), active=bool(flag.active))
+                         onset=common.stamp(max(flag.onset_s, 0.0)), active=bool(flag.active),
+                         severity=severity_to_msg(flag.severity))
     report.header.stamp = common.stamp(stamp_s)
     report.header.frame_id = plane_frame(flag.plane)
     return report
