@@ -54,7 +54,40 @@ def _run(model, speed, values, t_inject, duration, seed=5, fault="rub"):
     return comp, flags, requested, due
 
 
-def test_raised_rub_flag_carries_a_severity_whose_interval_holds_the_truth():
+def test_raised_crack_flag_carries_a_severity_whose_interval_holds_the_truth():
+    """The rotor file's crack (element 21-22, a/D 0.4 in the file) injected at a/D 0.3, at
+    one steady speed: its 2×/3× fix the depth."""
+    model = load_model(default_case("two_span.yaml"))
+    truth = 0.3
+    comp, flags, requested, due = _run(model, 380.0, {"depth_ratio": truth}, 1.0, 6.0,
+                                       fault="crack")
+    crack = [f for f in flags if f.kind == "crack" and f.active]
+    assert crack and crack[0].plane == "element 21-22", [(f.kind, f.plane) for f in flags]
+    assert [r.flag.kind for r in requested] == ["crack"] and due == requested
+    req = due[0]
+    assert req.fault == "crack" and req.reason == ""
+    assert all(w[0].t_start_s >= crack[0].onset_s for w in req.windows)
+    sev = req.run()
+    assert sev.status == SEVERITY_ESTIMATED, sev.reason
+    assert sev.names == ["depth_ratio"] and sev.units == ["1"]
+    assert sev.speeds_rad_s == pytest.approx([380.0], rel=1e-3)
+    value, low, high = sev.interval("depth_ratio")
+    print(f"depth_ratio: truth {truth}, file's 0.4, estimate {value:.4g} [{low:.4g}, "
+          f"{high:.4g}] chi2/dof {sev.chi2_reduced:.3g}")
+    assert low <= truth <= high
+    assert high - low < 0.1 and abs(value - truth) < 0.2 * abs(0.4 - truth)
+    assert "not constrained" not in sev.reason
+
+
+def test_raised_rub_flag_at_one_speed_reports_honest_intervals():
+    """At one steady speed the full annular rub's orbit is a synchronous circle: its 1×
+    fixes two combinations of clearance, contact stiffness and friction, not three. The
+    estimate must not claim more (a pseudo-inverse covariance once gave the clearance ±1 %,
+    10 % off the truth): the truth inside every interval, the unconstrained parameters
+    named — and the fitted values and the truth predict the same 1×, so the wide interval
+    is the physics, not the fit."""
+    from rotor_twin.estimation.severity import predict_orders
+
     model = load_model(default_case("two_span.yaml"))
     comp, flags, requested, due = _run(model, 450.0, TRUTH, 1.0, 6.0)
     rub = [f for f in flags if f.kind == "rub" and f.active]
@@ -62,20 +95,21 @@ def test_raised_rub_flag_carries_a_severity_whose_interval_holds_the_truth():
     assert [r.flag.kind for r in requested] == ["rub"] and due == requested
     req = due[0]
     assert req.fault == "rub" and req.reason == ""
-    # the windows it fits: steady, from the flag's onset on, at least 2 independent ones
-    assert all(w[0].t_start_s >= rub[0].onset_s for w in req.windows)
     sev = req.run()
     assert sev.status == SEVERITY_ESTIMATED, sev.reason
     assert sev.names == list(TRUTH) and sev.units == ["m", "N/m", "1"]
-    assert sev.speeds_rad_s == pytest.approx([450.0], rel=1e-3)
-    assert "one steady speed" in sev.reason
     for name, truth in TRUTH.items():
         value, low, high = sev.interval(name)
         print(f"{name}: truth {truth:.4g}, estimate {value:.4g} [{low:.4g}, {high:.4g}]")
         assert low <= truth <= high, (name, truth, value, low, high)
-    # the interval is honest, and it says something: the clearance within a factor of 2
-    value, low, high = sev.interval("clearance_m")
-    assert high / low < 4.0
+    assert "clearance and contact stiffness are not separable" in sev.reason
+    assert "clearance_m" in sev.reason.split("not separable")[1]
+    fitted = dict(zip(sev.names, sev.values, strict=True))
+    probes = [p[0] for p in req.probes]
+    a, b = (predict_orders(model, "rub", v, np.array([450.0]), probes, np.array([1.0]))
+            for v in (fitted, TRUTH))
+    assert np.abs(a - b).max() < 0.01 * np.abs(b).max()
+    assert abs(fitted["clearance_m"] - TRUTH["clearance_m"]) > 0.05 * TRUTH["clearance_m"]
 
 
 def test_a_flag_at_a_location_without_a_rotor_file_fault_fails_with_the_reason():

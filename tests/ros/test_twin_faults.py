@@ -65,6 +65,19 @@ def test_comparator_flags_injected_rub_and_crack_and_nothing_healthy(tmp_path,
     with open_bag(res.bag_dir) as bag:
         recorded = [bag.decode(m) for m in bag.messages(["/rotor/fault_reports"])]
     assert [(r.kind, r.active) for r in recorded] == [(f.kind, f.active) for f in flags]
+    # raised rub and crack reports carry their severity (the rotor file's fault fitted to
+    # the windows that raised it); the others and the cleared ones none
+    for f, r in zip(flags, recorded, strict=True):
+        if f.active and f.kind in ("rub", "crack"):
+            assert f.severity is not None and r.severity.status in (1, 2), f
+            print(f.kind, f.severity)
+        else:
+            assert f.severity is None and r.severity.status == 0, f
+    # the crack is the rotor file's own (a/D 0.4): its interval must hold it
+    sev = crack[0] and next(f.severity for f in flags if f.active and f.kind == "crack")
+    assert sev.status == 1, sev.reason
+    value, low, high = sev.interval("depth_ratio")
+    assert low <= 0.4 <= high, sev
 
 
 

@@ -59,13 +59,24 @@ class RunDigest:
 
 
 def fault_report_key(msg: Any) -> tuple:
-    """A FaultReport as a comparable tuple (all its fields; the plane named as the live
-    flag names it, :meth:`rotor_twin.records.FaultFlag.from_msg`: the frame id is derived
-    from it)."""
+    """A FaultReport as a comparable tuple (all its fields, the severity last; the plane
+    named as the live flag names it, :meth:`rotor_twin.records.FaultFlag.from_msg`: the
+    frame id is derived from it)."""
     return (round(_s(msg.header.stamp), 9), msg.kind, FaultFlag.from_msg(msg).plane,
             bool(msg.active),
             float(msg.confidence), round(_s(msg.onset), 9),
-            tuple((kv.key, kv.value) for kv in msg.evidence))
+            tuple((kv.key, kv.value) for kv in msg.evidence), _severity_key(msg))
+
+
+def _severity_key(msg: Any) -> tuple:
+    """A FaultReport's severity as a tuple (bags before the field: empty)."""
+    s = getattr(msg, "severity", None)
+    if s is None:
+        return ()
+    return (int(s.status), str(s.fault), tuple(s.names), tuple(s.units),
+            tuple(float(v) for v in s.values), tuple(float(v) for v in s.lower),
+            tuple(float(v) for v in s.upper), tuple(float(v) for v in s.speeds_rad_s),
+            repr(float(s.chi2_reduced)), str(s.reason))
 
 
 def _stability(msg: Any) -> int:

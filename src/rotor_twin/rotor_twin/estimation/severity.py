@@ -202,8 +202,9 @@ def estimate_fault(model: RotorModel, measured: OrderVectors, fault: str, *,
         # the interval is clipped to the parameter's admissible range (PARAMETERS): an
         # unconstrained parameter reports that whole range
         if lg:
-            out.append(ParameterEstimate(k, float(np.exp(v)), max(float(np.exp(v - Z95 * s)), lo),
-                                         min(float(np.exp(v + Z95 * s)), hi), s, True))
+            out.append(ParameterEstimate(k, float(np.exp(v)),
+                                         float(np.exp(max(v - Z95 * s, np.log(lo)))),
+                                         float(np.exp(min(v + Z95 * s, np.log(hi)))), s, True))
         else:
             out.append(ParameterEstimate(k, float(v), max(float(v - Z95 * s), lo),
                                          min(float(v + Z95 * s), hi), s, False))
