@@ -90,8 +90,9 @@ class SeverityRequest:
         if not est.converged:
             notes.append(f"fit stopped before converging ({est.message})")
         ranges = {k: (lo, hi) for k, _, lo, hi in PARAMETERS[self.kind]}
-        free = [p.name for p in ps if p.name in ranges
-                and p.low <= ranges[p.name][0] and p.high >= ranges[p.name][1]]
+        free = [p.name for p in ps if p.name in ranges  # (the range to rounding)
+                and p.low <= ranges[p.name][0] * (1 + 1e-9)
+                and p.high >= ranges[p.name][1] * (1 - 1e-9)]
         if free:
             why = (": at one steady speed clearance and contact stiffness are not separable"
                    if self.kind == "rub" and len(speeds) == 1 else "")
