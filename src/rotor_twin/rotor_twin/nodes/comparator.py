@@ -331,8 +331,8 @@ class ComparatorNode(Node):
             self.hardware_id))
         self.diag_pub.publish(common.diagnostic_array(self, statuses, stamp_s=self.data_time_s))
 
-
     def destroy_node(self) -> None:
+        """Stop the severity worker (a fit in progress is abandoned) and the node."""
         self.fits.shutdown(wait=False, cancel_futures=True)
         super().destroy_node()
 
