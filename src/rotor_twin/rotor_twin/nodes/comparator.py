@@ -55,6 +55,10 @@ PARAMETERS = {
                    why="windows in progress were cut with it: restart the node"),
     "status_period_s": P(1.0, "period of the /diagnostics status", "s", (0.01, 3600.0),
                          why="the status timer is set up at start-up"),
+    "mode": P("realtime", "the integrator's mode: in fast the progress of the blocks taken "
+              "is held while a severity fit runs (the integrator waits: the same reports "
+              "every run); in realtime it is not (the twin does not wait for the fit)",
+              why="set as the integrator's, whose pacing is set up at start-up"),
     "prediction_wait_s": P(120.0, "wall time a block waits for its speed's prediction",
                            "s", (0.0, 1e6), live=True),
 }
@@ -112,6 +116,9 @@ class ComparatorNode(Node):
         self.queue: deque[ProbeBlock] = deque()  # blocks received, not yet taken
         self.waiting_since: float | None = None  # wall time the head block began to wait
         self.prediction_wait_s = float(p["prediction_wait_s"])
+        self.mode = str(p["mode"])
+        if self.mode not in ("realtime", "fast"):
+            raise ValueError(f"parameter mode must be 'realtime' or 'fast', got {self.mode!r}")
         self.active: dict[tuple[str, str], FaultFlag] = {}  # (kind, plane) -> raised flag
         self.last_sequence: int | None = None
         self.blocks = 0
@@ -225,7 +232,7 @@ class ComparatorNode(Node):
                                        f"{_describe(flag.severity)}")
             self.outbox.popleft()
             self.report_pub.publish(fault_flag_to_msg(flag, t_s, self.machine))
-        if self.fitting():
+        if self.mode == "fast" and self.fitting():
             wall = time.monotonic()
             if self.released is not None and wall - self.heartbeat_wall > 2.0:
                 self.heartbeat_wall = wall

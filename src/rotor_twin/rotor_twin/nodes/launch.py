@@ -406,6 +406,7 @@ def launch(config: Path, *, output_dir: Path | None = None, duration_s: float | 
         overrides.setdefault(name, {}).update(params)
     if mode:
         overrides["integrator"]["mode"] = mode
+        overrides.setdefault("comparator", {})["mode"] = mode  # holds for severity fits
     if scenario:
         overrides["integrator"]["max_real_time_factor"] = scenario.max_real_time_factor
         if scenario.initial_speed_rad_s is not None:
