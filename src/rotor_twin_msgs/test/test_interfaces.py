@@ -7,6 +7,7 @@ from rotor_twin_msgs.msg import (
     FaultReport,
     HoldUntil,
     ProbeBlock,
+    SeverityEstimate,
     SpeedCommand,
     SteadyStatePrediction,
 )
@@ -21,6 +22,9 @@ def test_enumerations_are_constants():
             SteadyStatePrediction.STABILITY_UNSTABLE) == (0, 1, 2)
     assert SteadyStatePrediction().stability == SteadyStatePrediction.STABILITY_UNKNOWN
     assert FaultReport.KIND_OIL_WHIRL == "oil_whirl"
+    assert (SeverityEstimate.STATUS_NONE, SeverityEstimate.STATUS_ESTIMATED,
+            SeverityEstimate.STATUS_FAILED) == (0, 1, 2)
+    assert FaultReport().severity.status == SeverityEstimate.STATUS_NONE
 
 
 def test_stamped_messages_roundtrip():
