@@ -16,9 +16,9 @@ from rotor_twin.diagnosis.comparator import Comparator
 from rotor_twin.diagnosis.severity import SeverityEstimator
 from rotor_twin.diagnosis.tracker import OrderTracker
 from rotor_twin.io.rotor_file import load_model
-from rotor_twin.nodes.simulation import TwinSimulation
 from rotor_twin.paths import default_case
 from rotor_twin.records import SEVERITY_ESTIMATED, SEVERITY_FAILED, FaultFlag
+from rotor_twin.solvers.twin_simulation import TwinSimulation
 
 pytestmark = pytest.mark.filterwarnings("ignore::UserWarning")
 
