@@ -15,6 +15,7 @@ from rotor_twin.diagnosis.candidates import measurement_planes
 from rotor_twin.diagnosis.comparator import Comparator
 from rotor_twin.diagnosis.severity import SeverityEstimator
 from rotor_twin.diagnosis.tracker import OrderTracker
+from rotor_twin.estimation.flag_severity import fit_severity
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.paths import default_case
 from rotor_twin.records import SEVERITY_ESTIMATED, SEVERITY_FAILED, FaultFlag
@@ -32,7 +33,7 @@ def _run(model, speed, values, t_inject, duration, seed=5, fault="rub"):
                          initial_speed_rad_s=speed)
     planes = measurement_planes(model)
     tracker = OrderTracker(planes, n_revs=32, step_revs=16)
-    comp = Comparator(model, planes)
+    comp = Comparator(model, planes, severity_fit=fit_severity)
     rng = np.random.default_rng(seed)
     flags, requested, due = [], [], []
     injected = False
@@ -114,7 +115,7 @@ def test_raised_rub_flag_at_one_speed_reports_honest_intervals():
 
 def test_a_flag_at_a_location_without_a_rotor_file_fault_fails_with_the_reason():
     model = load_model(default_case("two_span.yaml"))
-    est = SeverityEstimator(model, measurement_planes(model))
+    est = SeverityEstimator(model, measurement_planes(model), fit_severity)
     flag = FaultFlag("crack", "element 3-4", 1, 0.9, "", {}, 1.0)
     req = est.request(flag, 1.5)
     assert req is not None and req.fault == ""

@@ -30,6 +30,7 @@ vibration left by a speed change or an impact decays at the model's modal rate.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -52,7 +53,7 @@ from rotor_twin.diagnosis.signatures import (
     crack_depth_from_scale,
 )
 from rotor_twin.model.assembly import RotorModel
-from rotor_twin.records import ERROR, OK, WARN, FaultFlag
+from rotor_twin.records import ERROR, OK, WARN, FaultFlag, Severity
 
 __all__ = ["ERROR", "KINDS", "OK", "WARN", "Assessment", "Comparator", "ComparatorConfig",
            "DiagnosticSummary", "FaultFlag", "SpeedSignatures"]
@@ -151,7 +152,8 @@ class Comparator:
 
     def __init__(self, model: RotorModel, planes: list, config: ComparatorConfig | None = None,
                  candidates: Candidates | None = None, orders: tuple[float, ...] = TRACKED_ORDERS,
-                 model_faults: list | None = None) -> None:
+                 model_faults: list | None = None,
+                 severity_fit: Callable[[SeverityRequest], Severity] | None = None) -> None:
         self.config = config or ComparatorConfig()
         self.model = model
         self.planes = list(planes)
@@ -183,9 +185,11 @@ class Comparator:
         # the uncertainties right that is MONITOR_LEVEL per group per healthy window
         self.windows_scored = 0
         self.monitor_exceedances = 0
-        # severity of raised rub / crack flags (diagnosis.severity): the requests the last
+        # severity of raised rub / crack flags (diagnosis.severity; only with a
+        # ``severity_fit``, e.g. estimation.flag_severity.fit_severity): the requests the last
         # update registered (new raises) and those it made due (run them: SeverityRequest.run)
-        self.severity = SeverityEstimator(model, self.planes)
+        self.severity = (SeverityEstimator(model, self.planes, severity_fit)
+                         if severity_fit is not None else None)
         self.severity_requested: list[SeverityRequest] = []
         self.severity_due: list[SeverityRequest] = []
 
@@ -277,11 +281,13 @@ class Comparator:
             fl = self._hysteresis(kind, a)
             if fl is not None:
                 out.append(fl)
-                if fl.active and not was:
+                if fl.active and not was and self.severity is not None:
                     req = self.severity.request(fl, a.t_end_s)
                     if req is not None:
                         self.severity_requested.append(req)
-        self.severity_due = self.severity.add(features, [f for f in out if not f.active])
+        if self.severity is not None:
+            self.severity_due = self.severity.add(features,
+                                                  [f for f in out if not f.active])
         return out
 
     # ------------------------------------------------------------------ scoring

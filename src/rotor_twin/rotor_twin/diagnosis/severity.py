@@ -8,9 +8,11 @@ waits for data that may not come (a run that stops). The windows' order vectors 
 the estimator's noise floor (10⁻³ of the largest) and the model's 1 % uncertainty rather
 than a window-to-window scatter. Running it
 (pure: a snapshot of the windows, no comparator state; the node runs it in a worker
-thread) fits the rotor file's fault at the flagged location to the windows' order vectors
-with the library's estimator (:func:`rotor_twin.estimation.estimate_fault`: harmonic
-balance, weighted least squares, 95 % intervals) and returns a
+thread) calls the fit the comparator was given — the node and the tests give
+:func:`rotor_twin.estimation.flag_severity.fit_severity` (estimation sits above diagnosis:
+it fits the rotor file's fault at the flagged location to the windows' order vectors with
+:func:`rotor_twin.estimation.estimate_fault`: harmonic balance, weighted least squares,
+95 % intervals); a comparator without a fit makes no requests — and returns a
 :class:`~rotor_twin.records.Severity`: ESTIMATED with the intervals, or FAILED with the
 reason. A parameter the order vectors do not constrain gets its whole admissible range as
 interval, and the estimate says which: at one steady speed a full annular rub's orbit is a
@@ -25,11 +27,12 @@ unbalance, which a one-node flag does not give.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 from rotor_twin.diagnosis.candidates import element_label
 from rotor_twin.model.assembly import RotorModel
-from rotor_twin.records import SEVERITY_ESTIMATED, SEVERITY_FAILED, FaultFlag, Severity
+from rotor_twin.records import SEVERITY_FAILED, FaultFlag, Severity
 
 #: flag kinds whose severity is estimated
 ESTIMATED_KINDS = ("rub", "crack")
@@ -57,58 +60,26 @@ class SeverityRequest:
     windows: list = field(default_factory=list)
     reason: str = ""
     min_windows: int = 1
+    fit: Callable[[SeverityRequest], Severity] | None = None
 
     def run(self) -> Severity:
-        """Fit (seconds to a minute of harmonic-balance solves) → the severity record."""
-        if self.reason:
-            return Severity(SEVERITY_FAILED, self.fault, reason=self.reason)
-        from rotor_twin.estimation import estimate_fault, order_vectors_from_windows
-        from rotor_twin.estimation.severity import PARAMETERS
-
-        try:
-            ov = order_vectors_from_windows(self.windows, self.probes, ORDERS,
-                                            rel_tol=STEADY_TOL, min_windows=self.min_windows)
-        except ValueError as exc:
-            return Severity(SEVERITY_FAILED, self.fault, reason=f"no order vectors: {exc}")
-        speeds = [float(w) for w in ov.speeds_rad_s]
-        try:
-            est = estimate_fault(self.model, ov, self.fault, kind=self.kind)
-        except Exception as exc:  # noqa: BLE001 - a failed fit is reported, not raised
-            return Severity(SEVERITY_FAILED, self.fault, speeds_rad_s=speeds,
-                            reason=f"fit failed: {type(exc).__name__}: {exc}")
-        ps = est.parameters
-        sev = Severity(SEVERITY_ESTIMATED, self.fault, names=[p.name for p in ps],
-                       units=[UNITS.get(p.name, "") for p in ps],
-                       values=[p.value for p in ps], low=[p.low for p in ps],
-                       high=[p.high for p in ps], speeds_rad_s=speeds,
-                       chi2_reduced=est.chi2_reduced)
-        bad = [p.name for p in ps if not all(map(math.isfinite, (p.value, p.low, p.high)))]
-        if bad:
-            return Severity(SEVERITY_FAILED, self.fault, speeds_rad_s=speeds,
-                            reason=f"no finite interval for {', '.join(bad)}")
-        notes = [f"{len(speeds)} steady speed(s), {int(ov.windows.sum())} window(s)"]
-        if not est.converged:
-            notes.append(f"fit stopped before converging ({est.message})")
-        ranges = {k: (lo, hi) for k, _, lo, hi in PARAMETERS[self.kind]}
-        free = [p.name for p in ps if p.name in ranges  # (the range to rounding)
-                and p.low <= ranges[p.name][0] * (1 + 1e-9)
-                and p.high >= ranges[p.name][1] * (1 - 1e-9)]
-        if free:
-            why = (": at one steady speed clearance and contact stiffness are not separable"
-                   if self.kind == "rub" and len(speeds) == 1 else "")
-            notes.append(f"not constrained by these order vectors{why}: "
-                         f"{', '.join(free)} (interval: the admissible range)")
-        sev.reason = "; ".join(notes)
-        return sev
+        """Fit (seconds to a minute of harmonic-balance solves) → the severity record; the
+        fit is the estimator given to :class:`SeverityEstimator` (``fit``)."""
+        if self.reason or self.fit is None:
+            return Severity(SEVERITY_FAILED, self.fault,
+                            reason=self.reason or "no severity fit given")
+        return self.fit(self)
 
 
 class SeverityEstimator:
     """Keeps the windows since each raised flag's onset and says when its estimate is due
     (module docstring). ``planes``: the comparator's (order of the features in a window)."""
 
-    def __init__(self, model: RotorModel, planes: list, min_windows: int = 1,
+    def __init__(self, model: RotorModel, planes: list,
+                 fit: Callable[[SeverityRequest], Severity], min_windows: int = 1,
                  max_windows: int = 64) -> None:
         self.model = model
+        self.fit = fit
         self.planes = list(planes)
         self.min_windows = int(min_windows)
         self.max_windows = int(max_windows)
@@ -130,7 +101,7 @@ class SeverityEstimator:
         fault, reason = self._fault_of(flag)
         req = SeverityRequest(self.model, flag, stamp_s, fault,
                               "rub" if flag.kind == "rub" else "crack", self.probes,
-                              reason=reason, min_windows=1)
+                              reason=reason, min_windows=1, fit=self.fit)
         self._pending[_key(flag)] = req
         return req
 

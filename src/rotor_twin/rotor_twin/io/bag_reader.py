@@ -458,7 +458,35 @@ def _same_schema(type_name: str, schema_text: str | None) -> bool:
         local = msgdef.full_text(type_name)
     except msgdef.MessageDefinitionError:
         return True
-    return local.split() == schema_text.split()
+    mine, theirs = _definition_shape(local), _definition_shape(schema_text)
+    return mine[""] == theirs[""] and all(mine[k] == theirs[k] for k in mine.keys() & theirs.keys())
+
+
+def _definition_shape(text: str) -> dict[str, tuple[str, ...]]:
+    """A ros2msg definition's fields and constants per type (``""``: the root type), as
+    writers differ in what they keep: comments, blank lines, package prefixes of field
+    types (``DiagnosticStatus`` or ``diagnostic_msgs/DiagnosticStatus``), spaces around a
+    constant's ``=``, the order of the dependencies."""
+    blocks: dict[str, tuple[str, ...]] = {}
+    for i, block in enumerate(re.split(r"^=+\s*$", text, flags=re.M)):
+        lines = [ln.strip() for ln in block.splitlines()]
+        key = ""
+        if i and lines and (first := next((ln for ln in lines if ln), "")).startswith("MSG:"):
+            key = first[4:].strip().rsplit("/", 1)[-1]
+            lines.remove(first)
+        shape = []
+        for ln in lines:
+            typ, _, rest = ln.partition(" ")
+            if not typ or typ.startswith("#"):
+                continue
+            rest = rest.strip()
+            if not (typ == "string" and "=" in rest.split("#", 1)[0]):
+                rest = rest.split("#", 1)[0].strip()  # a string constant keeps its '#'
+            name, eq, value = rest.partition("=")
+            field_type = typ.rsplit("/", 1)[-1]
+            shape.append(f"{field_type} {name.strip()}{eq}{value.strip()}")
+        blocks[key] = tuple(shape)
+    return blocks
 
 
 def decode(

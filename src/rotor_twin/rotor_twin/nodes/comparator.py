@@ -39,6 +39,7 @@ from rotor_twin.diagnosis.candidates import measurement_planes
 from rotor_twin.diagnosis.comparator import ERROR, OK, WARN, Comparator, FaultFlag
 from rotor_twin.diagnosis.features import SyncPrediction
 from rotor_twin.diagnosis.tracker import OrderTracker, PlaneSpec
+from rotor_twin.estimation.flag_severity import fit_severity
 from rotor_twin.io.rotor_file import load_model
 from rotor_twin.nodes import common, status
 from rotor_twin.nodes.messages import fault_flag_to_msg
@@ -108,7 +109,7 @@ class ComparatorNode(Node):
         self.planes = measurement_planes(model)
         self.n_revs, self.step_revs = int(p["n_revs"]), int(p["step_revs"])
         self.tracker = self.new_tracker()
-        self.comparator = Comparator(model, self.planes)
+        self.comparator = Comparator(model, self.planes, severity_fit=fit_severity)
         # predictions by commanded speed (rounded to 1e-6 rad/s): a block waits for the one
         # for the speed it names (the pacing contract of the node set)
         self.predictions: dict[float, SteadyStatePrediction] = {}
