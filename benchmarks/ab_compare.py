@@ -1,8 +1,8 @@
 """A/B benchmark: two checkouts of rotor_twin timed interleaved in one run, with ratios.
 
-Run:  .venv/bin/python benchmarks/ab_compare.py --a /tmp/ab_main --b . [--rounds 9]
+Run:  .venv/bin/python benchmarks/ab_compare.py --a ../ab_main --b . [--rounds 9]
 
-    (make the other checkout with ``git worktree add --detach /tmp/ab_main main``)
+    (make the other checkout with ``git worktree add --detach ../ab_main main``)
 
 Each checkout runs in a worker process of its own (``PYTHONPATH=<checkout>/src/rotor_twin``,
 this interpreter and its packages), started once and kept; the workers load their

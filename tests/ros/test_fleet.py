@@ -18,12 +18,12 @@ import re
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 import yaml
+from test_launcher import _gone, _wait
 
 pytestmark = pytest.mark.ros
 
@@ -155,23 +155,6 @@ def test_a_fleet_of_two_namespaced_twins_in_one_graph_keep_to_themselves(tmp_pat
         assert rec.unknown_topics == [], rec.unknown_topics
         assert {w for _, w in rec.speed_commands} == COMMANDED[ns]
         assert rec.probes is not None and rec.probes.blocks == len(blocks)
-
-
-def _gone(pid: int) -> bool:
-    """Whether ``pid`` no longer runs (a zombie counts as gone)."""
-    try:
-        with open(f"/proc/{pid}/stat") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] == "Z"
-    except OSError:
-        return True
-
-
-def _wait(cond, timeout_s: float, what: str) -> None:
-    deadline = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.1)
 
 
 @pytest.mark.timeout(900)
