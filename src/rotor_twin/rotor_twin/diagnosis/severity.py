@@ -36,9 +36,6 @@ from rotor_twin.records import SEVERITY_FAILED, FaultFlag, Severity
 
 #: flag kinds whose severity is estimated
 ESTIMATED_KINDS = ("rub", "crack")
-ORDERS = (1.0, 2.0, 3.0)
-UNITS = {"clearance_m": "m", "contact_stiffness_n_per_m": "N/m", "friction": "1",
-         "depth_ratio": "1"}
 STEADY_TOL = 2e-3  # relative speed spread of a steady window (as estimation.orders)
 
 

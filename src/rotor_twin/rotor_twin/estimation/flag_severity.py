@@ -9,10 +9,15 @@ from __future__ import annotations
 
 import math
 
-from rotor_twin.diagnosis.severity import ORDERS, STEADY_TOL, UNITS, SeverityRequest
+from rotor_twin.diagnosis.severity import STEADY_TOL, SeverityRequest
 from rotor_twin.estimation.orders import order_vectors_from_windows
 from rotor_twin.estimation.severity import PARAMETERS, estimate_fault
 from rotor_twin.records import SEVERITY_ESTIMATED, SEVERITY_FAILED, Severity
+
+#: orders fitted, and the unit of each fitted parameter in the report
+ORDERS = (1.0, 2.0, 3.0)
+UNITS = {"clearance_m": "m", "contact_stiffness_n_per_m": "N/m", "friction": "1",
+         "depth_ratio": "1"}
 
 
 def fit_severity(req: SeverityRequest) -> Severity:
